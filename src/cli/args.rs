@@ -1,0 +1,94 @@
+//! Argument types shared by the subcommands.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// A comma-separated list of finite numbers, such as `1,2,0.3`.
+///
+/// Parsing names the offending item, so clap's message reads
+/// `invalid value '1,x' for '--pose <X,Y,THETA>': item 2 ("x") is not a number`.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct FloatList(pub(crate) Vec<f64>);
+
+impl FromStr for FloatList {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.trim().is_empty() {
+            return Err("expected a comma-separated list of numbers, got nothing".into());
+        }
+        s.split(',')
+            .enumerate()
+            .map(|(i, item)| {
+                let item = item.trim();
+                let v: f64 = item
+                    .parse()
+                    .map_err(|_| format!("item {} ({item:?}) is not a number", i + 1))?;
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(format!("item {} ({item:?}) is not finite", i + 1))
+                }
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(FloatList)
+    }
+}
+
+impl fmt::Display for FloatList {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let items: Vec<String> = self.0.iter().map(|v| v.to_string()).collect();
+        f.write_str(&items.join(","))
+    }
+}
+
+impl FloatList {
+    /// The values, checked to number exactly `N`; `flag` names the option in the error.
+    pub(crate) fn exactly<const N: usize>(&self, flag: &str) -> anyhow::Result<[f64; N]> {
+        <[f64; N]>::try_from(self.0.as_slice()).map_err(|_| {
+            anyhow::anyhow!(
+                "{flag} takes {N} comma-separated numbers, got {} ({self})",
+                self.0.len()
+            )
+        })
+    }
+
+    /// The values, checked to number between `min` and `max`; `flag` names the option.
+    pub(crate) fn between(&self, flag: &str, min: usize, max: usize) -> anyhow::Result<&[f64]> {
+        let n = self.0.len();
+        if n < min || n > max {
+            anyhow::bail!("{flag} takes {min} to {max} comma-separated numbers, got {n} ({self})");
+        }
+        Ok(&self.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_and_names_bad_items() {
+        assert_eq!(
+            "1, 2,-0.5".parse::<FloatList>(),
+            Ok(FloatList(vec![1.0, 2.0, -0.5]))
+        );
+        let e = "1,x".parse::<FloatList>().unwrap_err();
+        assert!(e.contains("item 2") && e.contains("\"x\""), "{e}");
+        assert!(
+            "1,inf"
+                .parse::<FloatList>()
+                .unwrap_err()
+                .contains("not finite")
+        );
+        assert!("".parse::<FloatList>().is_err());
+        let l = FloatList(vec![1.0, 2.0]);
+        assert!(
+            l.exactly::<3>("--pose")
+                .unwrap_err()
+                .to_string()
+                .contains("--pose takes 3")
+        );
+        assert_eq!(l.exactly::<2>("--pose").unwrap(), [1.0, 2.0]);
+    }
+}

@@ -1,0 +1,5 @@
+//! Subcommands of the `mcl` binary, one module each, and the argument types they share.
+
+// Shared argument types; the first subcommands to land use them.
+#[allow(dead_code)]
+pub(crate) mod args;

@@ -1,0 +1,6 @@
+//! `mcl`: Monte Carlo localization for 2-D wheeled robots among point landmarks.
+//!
+//! This facade re-exports the member crates as modules; each module's documentation describes
+//! one concept. See the README for the crate map.
+
+pub use mcl_geometry as geometry;

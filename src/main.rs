@@ -1,0 +1,49 @@
+//! The `mcl` command-line tool.
+//!
+//! Each subcommand lives in its own module under `src/cli/`. Every error, whether clap rejects a
+//! flag or a subcommand rejects a value or a file, is printed to stderr with what was wrong and
+//! where, and the process exits with code 2.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Monte Carlo localization for 2-D wheeled robots among point landmarks.
+#[derive(Debug, Parser)]
+#[command(name = "mcl", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        None => {
+            use clap::CommandFactory;
+            Cli::command().print_help()?;
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints --help and --version to stdout (exit 0); usage errors to stderr (exit 2).
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
