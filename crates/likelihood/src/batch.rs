@@ -1,0 +1,177 @@
+//! The batch form: a frame's log-likelihood for a structure-of-arrays slice of particles,
+//! added to their log-weights. This is the filter's hot path.
+//!
+//! # Layout of the loop
+//! Particles are processed in blocks of [`BLOCK`]; within a block, detection by detection, so
+//! the inner loop runs over particles with the landmark and the measurement held in registers,
+//! and a block's x, y, θ and log-weights stay in L1 across the frame's K detections (one pass
+//! over memory per frame instead of K). The sensor poses of a block are computed once (a
+//! `sin_cos` per particle) only when the sensor is mounted off the robot origin; a pure heading
+//! offset is added to θ.
+//!
+//! # Bearing residual without a wrap branch
+//! `angle_diff(φ, angle_diff(atan2(dy, dx), θ)) ≡ φ + θ − atan2(dy, dx) (mod 2π)`; the kernel
+//! reduces `e = φ + θ − atan2(dy, dx)` by `e − 2π·round(e / 2π)` with the round done by the
+//! 1.5·2⁵² add-and-subtract trick (exact round-to-nearest for |v| < 2⁵¹, branch-free). Only e²
+//! is used, so the two representatives ±π of the seam give the same value.
+//!
+//! Unknown-id detections go through the scalar association per particle (grid lookups do not
+//! vectorise); the robust mixture adds one `exp` and one `ln_1p` per pair.
+//!
+//! No allocation: the block buffers live on the stack.
+
+use crate::map::LandmarkMap;
+use crate::measurement::Detection;
+use crate::model::{LandmarkModel, LikelihoodError, log_add_exp};
+use mcl_geometry::DVec2;
+use std::f64::consts::TAU;
+
+/// Particles per block: 4 slices × 256 × 8 bytes = 8 KiB of the block's data, plus 6 KiB of
+/// sensor-pose scratch, well inside a 32 KiB L1.
+pub(crate) const BLOCK: usize = 256;
+
+/// 1.5·2⁵²: `(v + M) − M` rounds v to the nearest integer (ties to even) for |v| < 2⁵¹.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+const INV_TAU: f64 = 1.0 / TAU;
+
+pub(crate) fn accumulate(
+    model: &LandmarkModel,
+    frame: &[Detection],
+    map: &LandmarkMap,
+    x: &[f64],
+    y: &[f64],
+    theta: &[f64],
+    log_weights: &mut [f64],
+) -> Result<(), LikelihoodError> {
+    let n = log_weights.len();
+    if x.len() != n || y.len() != n || theta.len() != n {
+        return Err(LikelihoodError::LengthMismatch {
+            lengths: [x.len(), y.len(), theta.len(), n],
+        });
+    }
+    model.validate_frame(frame, map)?;
+    let mount = *model.robot_from_sensor();
+    let offset = mount.translation() != DVec2::ZERO;
+    let dtheta = mount.theta();
+    let mut sx = [0.0f64; BLOCK];
+    let mut sy = [0.0f64; BLOCK];
+    let mut st = [0.0f64; BLOCK];
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        let len = end - start;
+        let (bx, by, bt) = (&x[start..end], &y[start..end], &theta[start..end]);
+        let (px, py, pt): (&[f64], &[f64], &[f64]) = if offset {
+            let (a, b) = (mount.x(), mount.y());
+            for i in 0..len {
+                let (s, c) = bt[i].sin_cos();
+                sx[i] = bx[i] + c * a - s * b;
+                sy[i] = by[i] + s * a + c * b;
+                st[i] = bt[i] + dtheta;
+            }
+            (&sx[..len], &sy[..len], &st[..len])
+        } else if dtheta != 0.0 {
+            for i in 0..len {
+                st[i] = bt[i] + dtheta;
+            }
+            (bx, by, &st[..len])
+        } else {
+            (bx, by, bt)
+        };
+        let lw = &mut log_weights[start..end];
+        for d in frame {
+            let m = &d.measurement;
+            match d.id.and_then(|id| map.get(id)) {
+                Some(l) => {
+                    let c = model.signature_constant(m, l);
+                    let p = Pair {
+                        mx: l.landmark_in_world.x,
+                        my: l.landmark_in_world.y,
+                        r: m.range,
+                        phi: m.bearing,
+                        c0: model.k.log_norm_rb + c,
+                        k_range: model.k.k_range,
+                        k_bearing: model.k.k_bearing,
+                        bearing_undefined: model.k.bearing_undefined,
+                    };
+                    match model.k.robust {
+                        None => kernel_gaussian(&p, px, py, pt, lw),
+                        Some((ln_in, ln_out)) => {
+                            kernel_robust(&p, c, ln_in, ln_out, px, py, pt, lw)
+                        }
+                    }
+                }
+                // Validated: a detection with an id not in the map was rejected above, so this
+                // is an unknown-correspondence detection.
+                None => {
+                    for i in 0..len {
+                        lw[i] += model
+                            .associate_sensor(px[i], py[i], pt[i], m, map)
+                            .log_likelihood;
+                    }
+                }
+            }
+        }
+        start = end;
+    }
+    Ok(())
+}
+
+/// What one (landmark, measurement) pair contributes, hoisted out of the particle loop.
+struct Pair {
+    mx: f64,
+    my: f64,
+    r: f64,
+    phi: f64,
+    /// −ln(2π σ_r σ_φ) plus the pose-independent signature factor.
+    c0: f64,
+    k_range: f64,
+    k_bearing: f64,
+    bearing_undefined: f64,
+}
+
+impl Pair {
+    /// The Gaussian (r, φ) log-term at one sensor pose, without c0.
+    #[inline(always)]
+    fn quad(&self, sx: f64, sy: f64, st: f64) -> f64 {
+        let dx = self.mx - sx;
+        let dy = self.my - sy;
+        let r_hat = (dx * dx + dy * dy).sqrt();
+        let er = self.r - r_hat;
+        let e = self.phi + st - dy.atan2(dx);
+        let k = e * INV_TAU;
+        let eb = e - TAU * ((k + ROUND_MAGIC) - ROUND_MAGIC);
+        let bearing = if r_hat > 0.0 {
+            -self.k_bearing * eb * eb
+        } else {
+            self.bearing_undefined
+        };
+        bearing - self.k_range * er * er
+    }
+}
+
+fn kernel_gaussian(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+    let n = lw.len();
+    let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
+    for i in 0..n {
+        lw[i] += p.c0 + p.quad(px[i], py[i], pt[i]);
+    }
+}
+
+fn kernel_robust(
+    p: &Pair,
+    signature: f64,
+    ln_in: f64,
+    ln_out: f64,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    lw: &mut [f64],
+) {
+    let n = lw.len();
+    let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
+    let g0 = p.c0 - signature + ln_in;
+    for i in 0..n {
+        lw[i] += log_add_exp(g0 + p.quad(px[i], py[i], pt[i]), ln_out) + signature;
+    }
+}

@@ -1,0 +1,1065 @@
+//! `LandmarkModel`: the range-bearing(-signature) measurement model — prediction, log-likelihood
+//! with known or unknown correspondence, the robust outlier mixture, and the samplers.
+
+use crate::MeasurementModel;
+use crate::map::{Landmark, LandmarkId, LandmarkMap};
+use crate::measurement::{Detection, RangeBearing, measurement_jacobian, predict};
+use crate::noise::{RangeBearingNoise, SamplePoseError, check_sigma};
+use crate::sensor::{ModelError, SensorSpec};
+use mcl_geometry::{DMat3, DVec2, Pose2, angle_diff};
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, Poisson};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
+use std::f64::consts::TAU;
+use std::fmt;
+
+/// ln √(2π).
+const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
+
+/// The landmark measurement model of Probabilistic Robotics (course notes eq. 30–32).
+///
+/// # Algorithm
+/// `landmark_model_known_correspondence` (Table 6.4, `probrob.md` §7.1) in log space; maximum-
+/// likelihood association for unknown correspondence (§7.3); an optional robust mixture with a
+/// uniform outlier density; `sample_landmark_model_known_correspondence` (Table 6.5, §7.2) for
+/// sensor resetting.
+///
+/// # Formula
+/// ```text
+/// world_from_sensor = world_from_robot ∘ robot_from_sensor,   (x, y, θ) = world_from_sensor
+/// r̂ = √((m_x − x)² + (m_y − y)²),   φ̂ = angle_diff(atan2(m_y − y, m_x − x), θ)
+/// ln q = ln N(r − r̂; σ_r²) + ln N(angle_diff(φ, φ̂); σ_φ²) [+ ln N(s − s_j; σ_s²)]
+/// ln N(e; σ²) = −ln(σ √(2π)) − e² / (2σ²)
+/// robust:  ln q' = ln((1 − z_rand)·q_rφ + z_rand / (max_range · fov)) [+ ln N(s − s_j; σ_s²)]
+/// a frame: ln p(z | x, m) = Σ_i ln q_i
+/// ```
+///
+/// # Parameters
+/// * `sigma_range` σ_r (m), `sigma_bearing` σ_φ (rad), `sigma_signature` σ_s (unitless):
+///   **standard deviations**, finite and > 0. (The book writes the variances σ²; we take σ.)
+/// * `sensor`: [`SensorSpec`] (default unbounded); its uniform density is the outlier density.
+/// * `z_rand` ∈ [0, 1): the robust option's outlier weight (off by default).
+/// * `gate_probability` ∈ (0, 1), default 0.99: association gate, a χ² quantile with 2 degrees
+///   of freedom (3 with the signature term).
+/// * `robot_from_sensor`: the sensor's mounting pose on the robot, default identity.
+///
+/// # Example
+/// ```
+/// use mcl_likelihood::{Detection, Landmark, LandmarkMap, LandmarkModel, MeasurementModel, RangeBearing};
+/// use mcl_geometry::Pose2;
+/// let map = LandmarkMap::new(vec![Landmark::new(6, 3.0, 4.0)])?;
+/// let model = LandmarkModel::new(0.1, 0.05)?;
+/// let world_from_robot = Pose2::new(0.0, 0.0, 0.0)?;
+/// let frame = [Detection::known(6, RangeBearing::new(5.0, (4.0f64).atan2(3.0)))];
+/// let ll = model.log_likelihood(&world_from_robot, &frame, &map)?;
+/// // Zero residual: ln q = −ln(2π σ_r σ_φ).
+/// assert!((ll + (2.0 * std::f64::consts::PI * 0.1 * 0.05).ln()).abs() < 1e-12);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// # Notes
+/// * r̂ = 0 (sensor on the landmark): the bearing is undefined, so its term is the uniform
+///   density 1/(2π) (`probrob.md` §7.1).
+/// * The density is the Gaussian on ℝ × ℝ of the residuals; it is not renormalised for r ≥ 0
+///   or for the wrap of φ. The missing mass is Φ(−r̂/σ_r) + 2Φ(−π/σ_φ), negligible when
+///   r̂ ≫ σ_r and σ_φ ≪ π.
+/// * The signature factor, when both the detection and the landmark carry a signature and
+///   σ_s is set, does not depend on the pose. It is kept outside the robust mixture: it
+///   multiplies every particle alike and cannot make a wrong detection hurt one more than
+///   another.
+/// * Unknown correspondence (`Detection::id == None`): per particle, the landmark k that
+///   maximises `q(f | c = k)` among those inside the Mahalanobis gate
+///   `d² = (e_r/σ_r)² + (e_φ/σ_φ)² [+ (e_s/σ_s)²] ≤ χ²_dof(gate_probability)`. When the
+///   detection carries a signature and σ_s is set, only landmarks with a signature are
+///   candidates (dof 3); otherwise dof 2. If no landmark passes the gate, the detection scores
+///   the outlier floor: the Gaussian value at the gate's edge, `−ln(2π σ_r σ_φ) − gate/2`
+///   (× the signature normaliser for dof 3), so the score is continuous in the pose and a
+///   clutter detection never favours a particle by being unmatched. With the robust option,
+///   the floor is `ln(z_rand / (max_range·fov))` instead (the mixture with no inlier).
+///   Mutual exclusion (two features associated with one landmark) is **not** enforced, as in
+///   the book's per-feature ML.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LandmarkModel {
+    noise: RangeBearingNoise,
+    sensor: SensorSpec,
+    robot_from_sensor: Pose2,
+    z_rand: Option<f64>,
+    gate_probability: f64,
+    pub(crate) k: Derived,
+}
+
+/// Constants derived from the parameters, recomputed by every setter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Derived {
+    /// 1 / (2σ_r²), 1 / (2σ_φ²).
+    pub(crate) k_range: f64,
+    pub(crate) k_bearing: f64,
+    /// −ln(2π σ_r σ_φ): the (r, φ) normaliser.
+    pub(crate) log_norm_rb: f64,
+    /// ln(1/(2π)) − (−ln(σ_φ √(2π))): the bearing term replaced by the uniform one at r̂ = 0.
+    pub(crate) bearing_undefined: f64,
+    /// 1 / (2σ_s²) and −ln(σ_s √(2π)), if σ_s is set.
+    pub(crate) k_signature: Option<(f64, f64)>,
+    /// χ² gates with 2 and 3 degrees of freedom.
+    pub(crate) gate2: f64,
+    pub(crate) gate3: f64,
+    /// ln(1 − z_rand) and ln(z_rand) + ln p_uniform, if robust.
+    pub(crate) robust: Option<(f64, f64)>,
+}
+
+/// Why a frame could not be scored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum LikelihoodError {
+    /// A detection names a landmark id the map does not have.
+    UnknownLandmark {
+        /// Position of the detection in the frame.
+        index: usize,
+        /// The id.
+        id: LandmarkId,
+    },
+    /// A detection has a NaN or infinite component.
+    NonFiniteMeasurement {
+        /// Position of the detection in the frame.
+        index: usize,
+        /// `"range"`, `"bearing"` or `"signature"`.
+        field: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// The structure-of-arrays slices differ in length.
+    LengthMismatch {
+        /// Lengths of x, y, theta, log_weights.
+        lengths: [usize; 4],
+    },
+}
+
+impl fmt::Display for LikelihoodError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::UnknownLandmark { index, id } => {
+                write!(f, "detection {index}: landmark id {id} is not in the map")
+            }
+            Self::NonFiniteMeasurement {
+                index,
+                field,
+                value,
+            } => write!(
+                f,
+                "detection {index}: {field} is {value}; it must be finite"
+            ),
+            Self::LengthMismatch { lengths } => write!(
+                f,
+                "particle slices differ in length: x {}, y {}, theta {}, log_weights {}",
+                lengths[0], lengths[1], lengths[2], lengths[3]
+            ),
+        }
+    }
+}
+
+impl std::error::Error for LikelihoodError {}
+
+/// The result of associating one feature at one pose ([`LandmarkModel::associate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Association {
+    /// Index into [`LandmarkMap::landmarks`] of the chosen landmark; `None` if none passed the
+    /// gate.
+    pub landmark_index: Option<usize>,
+    /// Squared Mahalanobis distance of the chosen landmark (∞ if none).
+    pub mahalanobis_squared: f64,
+    /// ln q of the feature: the chosen landmark's value, or the outlier floor.
+    pub log_likelihood: f64,
+}
+
+impl LandmarkModel {
+    /// A model with noise σ_r (m) and σ_φ (rad), both **standard deviations** > 0; unbounded
+    /// sensor, no signature term, no robust mixture, gate probability 0.99, sensor at the robot
+    /// origin.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidSigma`] naming the parameter.
+    pub fn new(sigma_range: f64, sigma_bearing: f64) -> Result<Self, ModelError> {
+        check_sigma("sigma_range", sigma_range, false)?;
+        check_sigma("sigma_bearing", sigma_bearing, false)?;
+        let mut m = Self {
+            noise: RangeBearingNoise::new(sigma_range, sigma_bearing)?,
+            sensor: SensorSpec::UNBOUNDED,
+            robot_from_sensor: Pose2::IDENTITY,
+            z_rand: None,
+            gate_probability: 0.99,
+            k: Derived {
+                k_range: 0.0,
+                k_bearing: 0.0,
+                log_norm_rb: 0.0,
+                bearing_undefined: 0.0,
+                k_signature: None,
+                gate2: 0.0,
+                gate3: 0.0,
+                robust: None,
+            },
+        };
+        m.rebuild();
+        Ok(m)
+    }
+
+    /// The same model with the signature term: σ_s, a **standard deviation** > 0.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidSigma`] for `"sigma_signature"`.
+    pub fn with_sigma_signature(mut self, sigma_signature: f64) -> Result<Self, ModelError> {
+        check_sigma("sigma_signature", sigma_signature, false)?;
+        self.noise = self.noise.with_sigma_signature(sigma_signature)?;
+        self.rebuild();
+        Ok(self)
+    }
+
+    /// The same model with a sensor description.
+    ///
+    /// # Errors
+    /// [`ModelError::UnboundedSensor`] if the robust option is on and `sensor` is unbounded.
+    pub fn with_sensor(mut self, sensor: SensorSpec) -> Result<Self, ModelError> {
+        if self.z_rand.is_some() && !sensor.max_range().is_finite() {
+            return Err(ModelError::UnboundedSensor);
+        }
+        self.sensor = sensor;
+        self.rebuild();
+        Ok(self)
+    }
+
+    /// The same model with the robust mixture `(1 − z_rand)·N + z_rand·uniform`, the uniform
+    /// density being over the sensor's range × field of view. `z_rand = 0` is the plain model
+    /// computed through the mixture code.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidOutlierWeight`] unless 0 ≤ z_rand < 1;
+    /// [`ModelError::UnboundedSensor`] if the sensor's max range is infinite.
+    pub fn with_robust(mut self, z_rand: f64) -> Result<Self, ModelError> {
+        if !(0.0..1.0).contains(&z_rand) {
+            return Err(ModelError::InvalidOutlierWeight { value: z_rand });
+        }
+        if !self.sensor.max_range().is_finite() {
+            return Err(ModelError::UnboundedSensor);
+        }
+        self.z_rand = Some(z_rand);
+        self.rebuild();
+        Ok(self)
+    }
+
+    /// The same model with another association gate probability (χ² quantile).
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidGate`] unless 0 < p < 1.
+    pub fn with_gate_probability(mut self, p: f64) -> Result<Self, ModelError> {
+        if !(p > 0.0 && p < 1.0) {
+            return Err(ModelError::InvalidGate { value: p });
+        }
+        self.gate_probability = p;
+        self.rebuild();
+        Ok(self)
+    }
+
+    /// The same model with the sensor mounted at `robot_from_sensor` on the robot.
+    pub fn with_robot_from_sensor(mut self, robot_from_sensor: Pose2) -> Self {
+        self.robot_from_sensor = robot_from_sensor;
+        self
+    }
+
+    fn rebuild(&mut self) {
+        let (sr, sb) = (self.noise.sigma_range(), self.noise.sigma_bearing());
+        let log_norm_b = -(sb.ln() + LN_SQRT_2PI);
+        let gate3 = ChiSquared::new(3.0)
+            .map(|c| c.inverse_cdf(self.gate_probability))
+            .unwrap_or(f64::INFINITY);
+        self.k = Derived {
+            k_range: 0.5 / (sr * sr),
+            k_bearing: 0.5 / (sb * sb),
+            log_norm_rb: -(sr.ln() + LN_SQRT_2PI) + log_norm_b,
+            bearing_undefined: -TAU.ln() - log_norm_b,
+            k_signature: self
+                .noise
+                .sigma_signature()
+                .map(|ss| (0.5 / (ss * ss), -(ss.ln() + LN_SQRT_2PI))),
+            // χ²₂ has the closed-form quantile −2 ln(1 − p).
+            gate2: -2.0 * (-self.gate_probability).ln_1p(),
+            gate3,
+            robust: self
+                .z_rand
+                .map(|z| ((-z).ln_1p(), z.ln() + self.sensor.log_uniform_density())),
+        };
+    }
+
+    /// σ_r, metres (a standard deviation).
+    pub fn sigma_range(&self) -> f64 {
+        self.noise.sigma_range()
+    }
+
+    /// σ_φ, radians (a standard deviation).
+    pub fn sigma_bearing(&self) -> f64 {
+        self.noise.sigma_bearing()
+    }
+
+    /// σ_s (a standard deviation), if the signature term is on.
+    pub fn sigma_signature(&self) -> Option<f64> {
+        self.noise.sigma_signature()
+    }
+
+    /// The noise, for the samplers.
+    pub fn noise(&self) -> &RangeBearingNoise {
+        &self.noise
+    }
+
+    /// The sensor description.
+    pub fn sensor(&self) -> &SensorSpec {
+        &self.sensor
+    }
+
+    /// The robust option's outlier weight, if on.
+    pub fn z_rand(&self) -> Option<f64> {
+        self.z_rand
+    }
+
+    /// The association gate probability.
+    pub fn gate_probability(&self) -> f64 {
+        self.gate_probability
+    }
+
+    /// The sensor's mounting pose on the robot.
+    pub fn robot_from_sensor(&self) -> &Pose2 {
+        &self.robot_from_sensor
+    }
+
+    /// `world_from_robot ∘ robot_from_sensor`.
+    #[inline]
+    pub fn world_from_sensor(&self, world_from_robot: &Pose2) -> Pose2 {
+        world_from_robot.compose(&self.robot_from_sensor)
+    }
+
+    /// h (eq. 30): the noise-free feature of `landmark` seen from `world_from_robot` (through
+    /// the sensor mount), the bearing wrapped to (−π, π], the signature copied.
+    pub fn predict(&self, world_from_robot: &Pose2, landmark: &Landmark) -> RangeBearing {
+        let (range, bearing) = predict(
+            &self.world_from_sensor(world_from_robot),
+            landmark.landmark_in_world,
+        );
+        RangeBearing {
+            range,
+            bearing,
+            signature: landmark.signature,
+        }
+    }
+
+    /// The Jacobian H of h with respect to the robot pose (see [`measurement_jacobian`]);
+    /// `None` when the sensor is on the landmark.
+    pub fn jacobian(&self, world_from_robot: &Pose2, landmark: &Landmark) -> Option<DMat3> {
+        measurement_jacobian(
+            world_from_robot,
+            &self.robot_from_sensor,
+            landmark.landmark_in_world,
+        )
+    }
+
+    /// The signature factor's ln, if it applies (both sides carry a signature and σ_s is set).
+    #[inline]
+    fn signature_term(&self, measured: Option<f64>, landmark: Option<f64>) -> Option<(f64, f64)> {
+        match (self.k.k_signature, measured, landmark) {
+            (Some((k, norm)), Some(s), Some(sj)) => {
+                let e = s - sj;
+                Some((norm - k * e * e, 2.0 * k * e * e))
+            }
+            _ => None,
+        }
+    }
+
+    /// The Gaussian (r, φ) term and its squared Mahalanobis distance, from a sensor pose
+    /// given as numbers (the scalar reference for the batch kernel).
+    #[inline]
+    pub(crate) fn gaussian_rb(
+        &self,
+        sx: f64,
+        sy: f64,
+        stheta: f64,
+        landmark_in_world: DVec2,
+        m: &RangeBearing,
+    ) -> (f64, f64) {
+        let dx = landmark_in_world.x - sx;
+        let dy = landmark_in_world.y - sy;
+        let r_hat = (dx * dx + dy * dy).sqrt();
+        let er = m.range - r_hat;
+        let mut d2k = self.k.k_range * er * er;
+        let mut ll = self.k.log_norm_rb;
+        if r_hat > 0.0 {
+            let phi_hat = angle_diff(dy.atan2(dx), stheta);
+            let eb = angle_diff(m.bearing, phi_hat);
+            d2k += self.k.k_bearing * eb * eb;
+        } else {
+            ll += self.k.bearing_undefined;
+        }
+        (ll - d2k, 2.0 * d2k)
+    }
+
+    /// The robust mixture applied to a Gaussian (r, φ) log-term `g`, if the option is on.
+    #[inline]
+    pub(crate) fn mix(&self, g: f64) -> f64 {
+        match self.k.robust {
+            Some((ln_in, ln_out)) => log_add_exp(ln_in + g, ln_out),
+            None => g,
+        }
+    }
+
+    /// ln q of a feature `m` of a known landmark (Table 6.4 in log space), robust mixture
+    /// included if on. The frame functions sum this over detections.
+    pub fn log_likelihood_known(
+        &self,
+        world_from_robot: &Pose2,
+        m: &RangeBearing,
+        landmark: &Landmark,
+    ) -> f64 {
+        let s = self.world_from_sensor(world_from_robot);
+        let (g, _) = self.gaussian_rb(s.x(), s.y(), s.theta(), landmark.landmark_in_world, m);
+        let sig = self
+            .signature_term(m.signature, landmark.signature)
+            .map_or(0.0, |t| t.0);
+        self.mix(g) + sig
+    }
+
+    /// Maximum-likelihood association of a feature at one pose (`probrob.md` §7.3; see the
+    /// type's notes for the gate and the floor). The candidates come from the map's spatial
+    /// index: landmarks within `r + √gate·σ_r` of the sensor, the only ones that can pass.
+    pub fn associate(
+        &self,
+        world_from_robot: &Pose2,
+        m: &RangeBearing,
+        map: &LandmarkMap,
+    ) -> Association {
+        let s = self.world_from_sensor(world_from_robot);
+        self.associate_sensor(s.x(), s.y(), s.theta(), m, map)
+    }
+
+    pub(crate) fn associate_sensor(
+        &self,
+        sx: f64,
+        sy: f64,
+        stheta: f64,
+        m: &RangeBearing,
+        map: &LandmarkMap,
+    ) -> Association {
+        let with_sig = self.k.k_signature.is_some() && m.signature.is_some();
+        let gate = if with_sig { self.k.gate3 } else { self.k.gate2 };
+        let radius = m.range + gate.sqrt() * self.noise.sigma_range();
+        let mut best = Association {
+            landmark_index: None,
+            mahalanobis_squared: f64::INFINITY,
+            log_likelihood: f64::NEG_INFINITY,
+        };
+        // The (r, φ) Gaussian part of the best candidate, for the robust mixture.
+        let mut best_g = f64::NEG_INFINITY;
+        map.for_each_within(DVec2::new(sx, sy), radius, |i, l| {
+            if with_sig && l.signature.is_none() {
+                return;
+            }
+            let (g, mut d2) = self.gaussian_rb(sx, sy, stheta, l.landmark_in_world, m);
+            let mut ll = g;
+            if let Some((t, e2)) = self.signature_term(m.signature, l.signature) {
+                ll += t;
+                d2 += e2;
+            }
+            if d2 <= gate && ll > best.log_likelihood {
+                best = Association {
+                    landmark_index: Some(i),
+                    mahalanobis_squared: d2,
+                    log_likelihood: ll,
+                };
+                best_g = g;
+            }
+        });
+        let sig_norm = if with_sig {
+            self.k.k_signature.map_or(0.0, |(_, n)| n)
+        } else {
+            0.0
+        };
+        let log_likelihood = match (self.k.robust, best.landmark_index) {
+            (None, Some(_)) => best.log_likelihood,
+            (None, None) => self.k.log_norm_rb + sig_norm - 0.5 * gate,
+            // Mix the (r, φ) part only; the signature factor stays outside (see Notes).
+            (Some(_), Some(_)) => self.mix(best_g) + (best.log_likelihood - best_g),
+            (Some((_, ln_out)), None) => ln_out + sig_norm,
+        };
+        Association {
+            log_likelihood,
+            ..best
+        }
+    }
+
+    /// ln q of one detection: known correspondence if it carries an id, ML association if not.
+    ///
+    /// # Errors
+    /// [`LikelihoodError::UnknownLandmark`] if the id is not in the map (reported with index 0).
+    pub fn log_likelihood_detection(
+        &self,
+        world_from_robot: &Pose2,
+        detection: &Detection,
+        map: &LandmarkMap,
+    ) -> Result<f64, LikelihoodError> {
+        match detection.id {
+            Some(id) => {
+                let l = map
+                    .get(id)
+                    .ok_or(LikelihoodError::UnknownLandmark { index: 0, id })?;
+                Ok(self.log_likelihood_known(world_from_robot, &detection.measurement, l))
+            }
+            None => Ok(self
+                .associate(world_from_robot, &detection.measurement, map)
+                .log_likelihood),
+        }
+    }
+
+    /// Checks a frame against the map: every id known, every component finite.
+    ///
+    /// # Errors
+    /// The first offending detection, as [`LikelihoodError`].
+    pub fn validate_frame(
+        &self,
+        frame: &[Detection],
+        map: &LandmarkMap,
+    ) -> Result<(), LikelihoodError> {
+        for (index, d) in frame.iter().enumerate() {
+            let m = &d.measurement;
+            for (field, value) in [
+                ("range", m.range),
+                ("bearing", m.bearing),
+                ("signature", m.signature.unwrap_or(0.0)),
+            ] {
+                if !value.is_finite() {
+                    return Err(LikelihoodError::NonFiniteMeasurement {
+                        index,
+                        field,
+                        value,
+                    });
+                }
+            }
+            if let Some(id) = d.id {
+                if map.index_of(id).is_none() {
+                    return Err(LikelihoodError::UnknownLandmark { index, id });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The per-detection constant of a known detection in the batch kernel: the signature
+    /// factor (pose-independent).
+    pub(crate) fn signature_constant(&self, m: &RangeBearing, l: &Landmark) -> f64 {
+        self.signature_term(m.signature, l.signature)
+            .map_or(0.0, |t| t.0)
+    }
+
+    /// A noisy feature of `landmark` seen from `world_from_robot` (eq. 30–31, through the sensor
+    /// mount): h plus Gaussian noise, the signature noisy too when the landmark has one.
+    pub fn sample<R: Rng + ?Sized>(
+        &self,
+        world_from_robot: &Pose2,
+        landmark: &Landmark,
+        rng: &mut R,
+    ) -> RangeBearing {
+        self.noise.sample_measurement(
+            &self.world_from_sensor(world_from_robot),
+            landmark.landmark_in_world,
+            landmark.signature,
+            rng,
+        )
+    }
+
+    /// One simulated frame, appended to `out`: a known-id detection (noisy, by
+    /// [`LandmarkModel::sample`]) of every landmark whose noise-free feature is in the sensor's
+    /// view, in map-index order, then Poisson(`false_detection_rate`) false detections, uniform
+    /// over range × field of view, with `id: None`.
+    ///
+    /// The random stream: the detections' noise in order, then the Poisson count, then two
+    /// uniforms per false detection.
+    pub fn sample_frame<R: Rng + ?Sized>(
+        &self,
+        world_from_robot: &Pose2,
+        map: &LandmarkMap,
+        rng: &mut R,
+        out: &mut Vec<Detection>,
+    ) {
+        let s = self.world_from_sensor(world_from_robot);
+        let first = out.len();
+        map.for_each_within(s.translation(), self.sensor.max_range(), |i, l| {
+            let (range, bearing) = predict(&s, l.landmark_in_world);
+            if self.sensor.in_view(&RangeBearing::new(range, bearing)) {
+                // Stash the index; the noise is drawn below in map order.
+                out.push(Detection {
+                    id: Some(LandmarkId(i as u32)),
+                    measurement: RangeBearing::new(range, bearing),
+                });
+            }
+        });
+        out[first..].sort_unstable_by_key(|d| d.id);
+        for d in &mut out[first..] {
+            let l = &map.landmarks()[d.id.map_or(0, |id| id.0 as usize)];
+            d.id = Some(l.id);
+            d.measurement = self.sample(world_from_robot, l, rng);
+        }
+        let rate = self.sensor.false_detection_rate();
+        let fov = self.sensor.field_of_view();
+        if rate > 0.0 && self.sensor.max_range().is_finite() {
+            let count = Poisson::new(rate).map_or(0.0, |p| p.sample(rng)) as usize;
+            for _ in 0..count {
+                let range = self.sensor.max_range() * rng.random::<f64>();
+                let bearing = fov * (rng.random::<f64>() - 0.5);
+                out.push(Detection::unknown(RangeBearing::new(range, bearing)));
+            }
+        }
+    }
+
+    /// A robot pose consistent with `measurement` of `landmark` (Table 6.5 with the redraw of
+    /// r̂ ≤ 0, see [`RangeBearingNoise::sample_sensor_pose`]), mapped through the sensor
+    /// mount: `world_from_robot = world_from_sensor ∘ robot_from_sensor⁻¹`.
+    ///
+    /// # Errors
+    /// [`SamplePoseError`] for a range ≤ 0 or non-finite inputs.
+    pub fn sample_pose_from<R: Rng + ?Sized>(
+        &self,
+        landmark: &Landmark,
+        measurement: &RangeBearing,
+        rng: &mut R,
+    ) -> Result<Pose2, SamplePoseError> {
+        let world_from_sensor =
+            self.noise
+                .sample_sensor_pose(landmark.landmark_in_world, measurement, rng)?;
+        Ok(world_from_sensor.compose(&self.robot_from_sensor.inverse()))
+    }
+
+    /// Whether a detection can seed a pose: known id in the map, finite, range > 0.
+    fn usable_for_pose(d: &Detection, map: &LandmarkMap) -> bool {
+        let m = &d.measurement;
+        d.id.is_some_and(|id| map.index_of(id).is_some())
+            && m.range > 0.0
+            && m.range.is_finite()
+            && m.bearing.is_finite()
+    }
+}
+
+/// ln(eᵃ + eᵇ) without overflow; −∞ if both are −∞.
+#[inline]
+pub(crate) fn log_add_exp(a: f64, b: f64) -> f64 {
+    let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
+    if hi == f64::NEG_INFINITY {
+        return hi;
+    }
+    hi + (lo - hi).exp().ln_1p()
+}
+
+impl MeasurementModel for LandmarkModel {
+    type Frame = [Detection];
+    type Map = LandmarkMap;
+    type Error = LikelihoodError;
+
+    /// Σ over the frame's detections of ln q (known or associated); validates the frame first.
+    fn log_likelihood(
+        &self,
+        pose: &Pose2,
+        frame: &[Detection],
+        map: &LandmarkMap,
+    ) -> Result<f64, LikelihoodError> {
+        self.validate_frame(frame, map)?;
+        let mut sum = 0.0;
+        for d in frame {
+            sum += self.log_likelihood_detection(pose, d, map)?;
+        }
+        Ok(sum)
+    }
+
+    fn accumulate_log_likelihood(
+        &self,
+        frame: &[Detection],
+        map: &LandmarkMap,
+        x: &[f64],
+        y: &[f64],
+        theta: &[f64],
+        log_weights: &mut [f64],
+    ) -> Result<(), LikelihoodError> {
+        crate::batch::accumulate(self, frame, map, x, y, theta, log_weights)
+    }
+
+    /// Picks one usable detection uniformly (known id in the map, range > 0, finite; an
+    /// unknown-id detection cannot seed a pose), then [`LandmarkModel::sample_pose_from`].
+    /// Draws one uniform index, then the Table 6.5 stream.
+    fn sample_pose<R: rand::Rng + ?Sized>(
+        &self,
+        frame: &[Detection],
+        map: &LandmarkMap,
+        rng: &mut R,
+    ) -> Option<Pose2> {
+        let usable = frame
+            .iter()
+            .filter(|d| Self::usable_for_pose(d, map))
+            .count();
+        if usable == 0 {
+            return None;
+        }
+        let k = rng.random_range(0..usable);
+        let d = frame
+            .iter()
+            .filter(|d| Self::usable_for_pose(d, map))
+            .nth(k)?;
+        let l = map.get(d.id?)?;
+        self.sample_pose_from(l, &d.measurement, rng).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+    use std::f64::consts::PI;
+
+    fn map2() -> LandmarkMap {
+        LandmarkMap::new(vec![
+            Landmark::new(6, 3.0, 4.0),
+            Landmark::new(7, -2.0, 1.0),
+        ])
+        .unwrap()
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        for (r, b, name) in [
+            (0.0, 0.1, "sigma_range"),
+            (-0.1, 0.1, "sigma_range"),
+            (f64::NAN, 0.1, "sigma_range"),
+            (0.1, 0.0, "sigma_bearing"),
+            (0.1, f64::INFINITY, "sigma_bearing"),
+        ] {
+            let e = LandmarkModel::new(r, b).unwrap_err();
+            assert!(
+                matches!(e, ModelError::InvalidSigma { name: n, .. } if n == name),
+                "{e}"
+            );
+            assert!(e.to_string().starts_with(name), "{e}");
+        }
+        let m = LandmarkModel::new(0.1, 0.1).unwrap();
+        assert!(m.clone().with_sigma_signature(0.0).is_err());
+        assert_eq!(
+            m.clone().with_robust(0.1).unwrap_err(),
+            ModelError::UnboundedSensor
+        );
+        let bounded = m
+            .clone()
+            .with_sensor(SensorSpec::new(10.0, PI, 0.0).unwrap())
+            .unwrap();
+        for z in [-0.1, 1.0, f64::NAN] {
+            assert!(matches!(
+                bounded.clone().with_robust(z),
+                Err(ModelError::InvalidOutlierWeight { .. })
+            ));
+        }
+        let robust = bounded.with_robust(0.1).unwrap();
+        assert_eq!(
+            robust.with_sensor(SensorSpec::UNBOUNDED).unwrap_err(),
+            ModelError::UnboundedSensor
+        );
+        for p in [0.0, 1.0, f64::NAN] {
+            assert!(m.clone().with_gate_probability(p).is_err());
+        }
+    }
+
+    /// The gates are the χ² quantiles: χ²₂(0.99) = 9.210340371976184, χ²₃(0.99) = 11.344866730144373.
+    #[test]
+    fn gate_quantiles() {
+        let m = LandmarkModel::new(0.1, 0.1).unwrap();
+        assert!((m.k.gate2 - 9.210_340_371_976_184).abs() < 1e-12);
+        // 1e-8: statrs' inverse CDF is iterative.
+        assert!(
+            (m.k.gate3 - 11.344_866_730_144_373).abs() < 1e-8,
+            "{}",
+            m.k.gate3
+        );
+    }
+
+    /// Table 6.4 by hand. Robot at (0, 0, 0.5), landmark (3, 4): r̂ = 5, φ̂ = atan2(4, 3) − 0.5 =
+    /// 0.42729521800161223. Measurement (5.1, 0.4): e_r = −0.1, e_φ = −0.027295218001612165.
+    /// σ_r = 0.2, σ_φ = 0.05: ln q = −ln(2π·0.2·0.05) − 0.01/0.08 − e_φ²/0.005
+    /// = 2.767293119578746 − 0.125 − 0.14900578515110655 = 2.4932873344276394.
+    #[test]
+    fn known_correspondence_hand_computed() {
+        let m = LandmarkModel::new(0.2, 0.05).unwrap();
+        let pose = Pose2::new(0.0, 0.0, 0.5).unwrap();
+        let l = Landmark::new(6, 3.0, 4.0);
+        let z = RangeBearing::new(5.1, 0.4);
+        let eb = 0.4 - (4f64.atan2(3.0) - 0.5);
+        let want = -(TAU * 0.2 * 0.05).ln() - 0.01 / 0.08 - eb * eb / 0.005;
+        let got = m.log_likelihood_known(&pose, &z, &l);
+        // 1e-12: a handful of operations on O(1) values.
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        assert!((want - 2.493_287_334_427_639_4).abs() < 1e-12, "{want}");
+        // σ passed where a variance belongs (σ² = 0.04 as σ) gives a clearly different value.
+        let wrong = LandmarkModel::new(0.04, 0.0025).unwrap();
+        assert!((wrong.log_likelihood_known(&pose, &z, &l) - want).abs() > 1.0);
+    }
+
+    /// Bearing residual across ±π: landmark behind the robot, measured at +3.13 and predicted
+    /// at −3.13; the residual is 2π − 6.26 = 0.0231853, not 6.26.
+    #[test]
+    fn bearing_residual_wraps() {
+        let m = LandmarkModel::new(0.1, 0.05).unwrap();
+        let l = Landmark::new(1, (-3.13f64).cos() * 2.0, (-3.13f64).sin() * 2.0);
+        let z = RangeBearing::new(2.0, 3.13);
+        let eb = TAU - 6.26;
+        let want = -(TAU * 0.1 * 0.05).ln() - eb * eb / (2.0 * 0.05 * 0.05);
+        let got = m.log_likelihood_known(&Pose2::IDENTITY, &z, &l);
+        // 1e-9: r̂ = 2 up to round-off in cos/sin, e_r ≈ 1e-16.
+        assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+    }
+
+    /// r̂ = 0: the bearing term is the uniform 1/(2π), whatever the bearing.
+    #[test]
+    fn range_zero_skips_bearing() {
+        let m = LandmarkModel::new(0.1, 0.05).unwrap();
+        let l = Landmark::new(1, 1.0, 1.0);
+        let pose = Pose2::new(1.0, 1.0, 0.3).unwrap();
+        let a = m.log_likelihood_known(&pose, &RangeBearing::new(0.0, 0.0), &l);
+        let b = m.log_likelihood_known(&pose, &RangeBearing::new(0.0, 2.0), &l);
+        let want = -(0.1 * TAU.sqrt()).ln() - TAU.ln();
+        assert_eq!(a, b);
+        assert!((a - want).abs() < 1e-12);
+    }
+
+    /// The signature factor: N(s − s_j; σ_s²) added when both sides have one, ignored otherwise.
+    #[test]
+    fn signature_term() {
+        let m = LandmarkModel::new(0.1, 0.05)
+            .unwrap()
+            .with_sigma_signature(0.5)
+            .unwrap();
+        let l = Landmark::new(1, 3.0, 4.0).with_signature(2.0);
+        let z = RangeBearing::new(5.0, 4f64.atan2(3.0));
+        let base = m.log_likelihood_known(&Pose2::IDENTITY, &z, &l);
+        let with = m.log_likelihood_known(&Pose2::IDENTITY, &z.with_signature(3.0), &l);
+        let want = -(0.5 * TAU.sqrt()).ln() - 1.0 / (2.0 * 0.25);
+        assert!((with - base - want).abs() < 1e-12);
+        let plain = LandmarkModel::new(0.1, 0.05).unwrap();
+        assert_eq!(
+            plain.log_likelihood_known(&Pose2::IDENTITY, &z.with_signature(3.0), &l),
+            base
+        );
+    }
+
+    /// The mount: a sensor 0.5 m ahead and turned by π/2 sees what a robot at that pose sees.
+    #[test]
+    fn mount_is_applied() {
+        let mount = Pose2::new(0.5, 0.0, PI / 2.0).unwrap();
+        let m = LandmarkModel::new(0.1, 0.05)
+            .unwrap()
+            .with_robot_from_sensor(mount);
+        let l = Landmark::new(1, 1.0, 2.0);
+        let robot = Pose2::new(0.5, 0.0, 0.0).unwrap();
+        let z = m.predict(&robot, &l);
+        // Sensor at (1, 0) facing +y: landmark (1, 2) is dead ahead at 2 m.
+        assert!(
+            (z.range - 2.0).abs() < 1e-12 && z.bearing.abs() < 1e-12,
+            "{z:?}"
+        );
+        // sample_pose_from at zero noise inverts it.
+        let exact = LandmarkModel::new(1e-300, 1e-300)
+            .unwrap()
+            .with_robot_from_sensor(mount);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        for _ in 0..50 {
+            let p = exact.sample_pose_from(&l, &z, &mut rng).unwrap();
+            let back = exact.predict(&p, &l);
+            assert!((back.range - 2.0).abs() < 1e-12 && back.bearing.abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn unknown_landmark_is_an_error() {
+        let m = LandmarkModel::new(0.1, 0.05).unwrap();
+        let frame = [
+            Detection::known(6, RangeBearing::new(5.0, 0.0)),
+            Detection::known(99, RangeBearing::new(5.0, 0.0)),
+        ];
+        let e = m
+            .log_likelihood(&Pose2::IDENTITY, &frame, &map2())
+            .unwrap_err();
+        assert_eq!(
+            e,
+            LikelihoodError::UnknownLandmark {
+                index: 1,
+                id: LandmarkId(99)
+            }
+        );
+        assert!(e.to_string().contains("landmark id 99"), "{e}");
+        let frame = [Detection::known(6, RangeBearing::new(f64::NAN, 0.0))];
+        assert!(matches!(
+            m.log_likelihood(&Pose2::IDENTITY, &frame, &map2()),
+            Err(LikelihoodError::NonFiniteMeasurement { field: "range", .. })
+        ));
+    }
+
+    /// Association: landmark B generated the measurement; ML picks B and scores it exactly as
+    /// the known-correspondence model does. Close landmarks (0.3 m apart, σ_r = 0.05).
+    #[test]
+    fn association_picks_the_right_landmark() {
+        let map = LandmarkMap::new(vec![
+            Landmark::new(1, 5.0, 0.0),
+            Landmark::new(2, 5.0, 0.3),
+            Landmark::new(3, 5.3, 0.0),
+        ])
+        .unwrap();
+        let m = LandmarkModel::new(0.05, 0.01).unwrap();
+        let pose = Pose2::new(0.1, -0.2, 0.05).unwrap();
+        for j in 0..3 {
+            let l = &map.landmarks()[j];
+            let z = m.predict(&pose, l);
+            let z = RangeBearing::new(z.range + 0.01, z.bearing - 0.002);
+            let a = m.associate(&pose, &z, &map);
+            assert_eq!(a.landmark_index, Some(j));
+            assert_eq!(a.log_likelihood, m.log_likelihood_known(&pose, &z, l));
+            let d = Detection::unknown(z);
+            assert_eq!(
+                m.log_likelihood(&pose, &[d], &map).unwrap(),
+                a.log_likelihood
+            );
+        }
+    }
+
+    /// Equal geometry, different signatures: the choice follows the signature.
+    #[test]
+    fn association_follows_the_signature() {
+        let map = LandmarkMap::new(vec![
+            Landmark::new(1, 5.0, 0.0).with_signature(1.0),
+            Landmark::new(2, 5.0, 0.0).with_signature(4.0),
+        ])
+        .unwrap();
+        let m = LandmarkModel::new(0.05, 0.01)
+            .unwrap()
+            .with_sigma_signature(0.5)
+            .unwrap();
+        for (s, want) in [(1.2, 0), (3.7, 1)] {
+            let z = RangeBearing::new(5.0, 0.0).with_signature(s);
+            let a = m.associate(&Pose2::IDENTITY, &z, &map);
+            assert_eq!(a.landmark_index, Some(want), "s = {s}");
+            assert_eq!(
+                a.log_likelihood,
+                m.log_likelihood_known(&Pose2::IDENTITY, &z, &map.landmarks()[want])
+            );
+        }
+    }
+
+    /// The gate rejects an outlier: a feature 1 m (20 σ_r) from every landmark's prediction
+    /// scores the floor, the Gaussian value at the gate's edge; just inside the gate it
+    /// matches. The floor is below every gated match's score.
+    #[test]
+    fn gate_rejects_outliers() {
+        let map = map2();
+        let m = LandmarkModel::new(0.05, 0.01).unwrap();
+        let l = &map.landmarks()[0];
+        let z = m.predict(&Pose2::IDENTITY, l);
+        let far = RangeBearing::new(z.range + 1.0, z.bearing);
+        let a = m.associate(&Pose2::IDENTITY, &far, &map);
+        assert_eq!(a.landmark_index, None);
+        let floor = -(TAU * 0.05 * 0.01).ln() - 0.5 * m.k.gate2;
+        assert!((a.log_likelihood - floor).abs() < 1e-12);
+        // √9.21 σ_r = 0.1517 m: 0.15 m passes, 0.153 m does not.
+        let inside = RangeBearing::new(z.range + 0.15, z.bearing);
+        let a = m.associate(&Pose2::IDENTITY, &inside, &map);
+        assert_eq!(a.landmark_index, Some(0));
+        assert!(a.log_likelihood > floor);
+        let outside = RangeBearing::new(z.range + 0.153, z.bearing);
+        assert_eq!(
+            m.associate(&Pose2::IDENTITY, &outside, &map).landmark_index,
+            None
+        );
+        // Robust: the floor is ln(z_rand · p_uniform).
+        let r = m
+            .clone()
+            .with_sensor(SensorSpec::new(10.0, PI, 0.0).unwrap())
+            .unwrap()
+            .with_robust(0.2)
+            .unwrap();
+        let a = r.associate(&Pose2::IDENTITY, &far, &map);
+        assert!((a.log_likelihood - (0.2f64.ln() - (10.0 * PI).ln())).abs() < 1e-12);
+        let a = r.associate(&Pose2::IDENTITY, &inside, &map);
+        let want = r.log_likelihood_known(&Pose2::IDENTITY, &inside, l);
+        assert!((a.log_likelihood - want).abs() < 1e-12);
+    }
+
+    /// The robust mixture by hand: ln(0.9·q + 0.1/(10·π)), and a wrong detection costs at most
+    /// ln(z_rand·p_uniform) instead of −e²/(2σ²).
+    #[test]
+    fn robust_mixture_hand_computed() {
+        let m = LandmarkModel::new(0.2, 0.05)
+            .unwrap()
+            .with_sensor(SensorSpec::new(10.0, PI, 0.0).unwrap())
+            .unwrap()
+            .with_robust(0.1)
+            .unwrap();
+        let pose = Pose2::new(0.0, 0.0, 0.5).unwrap();
+        let l = Landmark::new(6, 3.0, 4.0);
+        let z = RangeBearing::new(5.1, 0.4);
+        let eb = 0.4 - (4f64.atan2(3.0) - 0.5);
+        let q = (-(TAU * 0.2 * 0.05).ln() - 0.01 / 0.08 - eb * eb / 0.005).exp();
+        let want = (0.9 * q + 0.1 / (10.0 * PI)).ln();
+        assert!((m.log_likelihood_known(&pose, &z, &l) - want).abs() < 1e-12);
+        let wrong = RangeBearing::new(1.0, -1.0);
+        let ll = m.log_likelihood_known(&pose, &wrong, &l);
+        assert!((ll - (0.1f64 / (10.0 * PI)).ln()).abs() < 1e-9, "{ll}");
+        assert!(log_add_exp(f64::NEG_INFINITY, f64::NEG_INFINITY) == f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn sample_pose_picks_a_usable_detection() {
+        let m = LandmarkModel::new(1e-300, 1e-300).unwrap();
+        let map = map2();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+        assert_eq!(m.sample_pose(&[], &map, &mut rng), None);
+        let unusable = [
+            Detection::unknown(RangeBearing::new(2.0, 0.0)),
+            Detection::known(6, RangeBearing::new(0.0, 0.0)),
+            Detection::known(99, RangeBearing::new(2.0, 0.0)),
+        ];
+        assert_eq!(m.sample_pose(&unusable, &map, &mut rng), None);
+        let mut frame = unusable.to_vec();
+        frame.push(Detection::known(7, RangeBearing::new(2.0, 0.7)));
+        for _ in 0..20 {
+            let p = m.sample_pose(&frame, &map, &mut rng).unwrap();
+            let z = m.predict(&p, &map.landmarks()[1]);
+            assert!((z.range - 2.0).abs() < 1e-12 && (z.bearing - 0.7).abs() < 1e-12);
+        }
+    }
+
+    /// sample_frame: every in-view landmark once, in map order, none outside; false
+    /// detections unknown and in view.
+    #[test]
+    fn sample_frame_sees_what_is_in_view() {
+        let map = LandmarkMap::new(vec![
+            Landmark::new(10, 3.0, 0.0),
+            Landmark::new(11, -3.0, 0.0),
+            Landmark::new(12, 0.0, 3.0),
+            Landmark::new(13, 20.0, 0.0),
+        ])
+        .unwrap();
+        let sensor = SensorSpec::new(5.0, PI, 2.0).unwrap();
+        let m = LandmarkModel::new(0.01, 0.01)
+            .unwrap()
+            .with_sensor(sensor)
+            .unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let mut total_false = 0;
+        for _ in 0..500 {
+            let mut out = vec![];
+            m.sample_frame(&Pose2::IDENTITY, &map, &mut rng, &mut out);
+            let ids: Vec<_> = out.iter().filter_map(|d| d.id).collect();
+            assert_eq!(ids, vec![LandmarkId(10), LandmarkId(12)]);
+            for d in out.iter().filter(|d| d.id.is_none()) {
+                assert!(sensor.in_view(&d.measurement));
+                total_false += 1;
+            }
+        }
+        // Poisson(2) × 500 frames: mean 1000, sd √1000 = 31.6; 4 sd = 126.
+        assert!((total_false as f64 - 1000.0).abs() < 126.0, "{total_false}");
+    }
+}

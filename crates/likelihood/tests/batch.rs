@@ -1,0 +1,223 @@
+//! The batch (structure-of-arrays) path against the scalar path, and its error contract.
+
+use mcl_geometry::Pose2;
+use mcl_likelihood::{
+    Detection, Landmark, LandmarkId, LandmarkMap, LandmarkModel, LikelihoodError, MeasurementModel,
+    RangeBearing, SensorSpec,
+};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::f64::consts::PI;
+
+struct Case {
+    map: LandmarkMap,
+    frame: Vec<Detection>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    theta: Vec<f64>,
+}
+
+/// A random map, a frame generated from a random true pose (some detections without id, some
+/// with signatures, one with a wrong id), and particles scattered around the truth, with a few
+/// exactly on a landmark (r̂ = 0) and headings at ±π.
+fn case(seed: u64, n: usize, with_unknown: bool) -> Case {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let landmarks: Vec<Landmark> = (0..30)
+        .map(|i| {
+            let l = Landmark::new(
+                6 + i,
+                rng.random_range(-10.0..10.0),
+                rng.random_range(-10.0..10.0),
+            );
+            if i % 3 == 0 {
+                l.with_signature(i as f64)
+            } else {
+                l
+            }
+        })
+        .collect();
+    let map = LandmarkMap::new(landmarks).unwrap();
+    let truth = Pose2::new(0.5, -0.3, 2.9).unwrap();
+    let generator = LandmarkModel::new(0.2, 0.05).unwrap();
+    let mut frame = Vec::new();
+    for (k, l) in map.landmarks().iter().take(8).enumerate() {
+        let mut m = generator.sample(&truth, l, &mut rng);
+        if k == 2 {
+            m.signature = Some(3.5);
+        }
+        let id = if with_unknown && k % 4 == 1 {
+            None
+        } else if k == 5 {
+            Some(map.landmarks()[20].id) // a wrong id
+        } else {
+            Some(l.id)
+        };
+        frame.push(Detection { id, measurement: m });
+    }
+    let mut x = Vec::with_capacity(n);
+    let mut y = Vec::with_capacity(n);
+    let mut theta = Vec::with_capacity(n);
+    for i in 0..n {
+        if i % 97 == 3 {
+            // Exactly on a landmark.
+            let l = &map.landmarks()[i % 8];
+            x.push(l.landmark_in_world.x);
+            y.push(l.landmark_in_world.y);
+            theta.push(0.1);
+        } else {
+            x.push(truth.x() + rng.random_range(-1.0..1.0));
+            y.push(truth.y() + rng.random_range(-1.0..1.0));
+            theta.push(if i % 50 == 7 {
+                PI
+            } else {
+                truth.theta() + rng.random_range(-0.5..0.5)
+            });
+        }
+    }
+    Case {
+        map,
+        frame,
+        x,
+        y,
+        theta,
+    }
+}
+
+fn models() -> Vec<LandmarkModel> {
+    let sensor = SensorSpec::new(15.0, 2.0 * PI, 0.0).unwrap();
+    let base = LandmarkModel::new(0.2, 0.05).unwrap();
+    let sig = base.clone().with_sigma_signature(0.7).unwrap();
+    let robust = sig
+        .clone()
+        .with_sensor(sensor)
+        .unwrap()
+        .with_robust(0.05)
+        .unwrap();
+    let mut out = Vec::new();
+    for m in [base, sig, robust] {
+        for mount in [
+            Pose2::IDENTITY,
+            Pose2::new(0.0, 0.0, 0.3).unwrap(),
+            Pose2::new(0.2, -0.1, -0.4).unwrap(),
+        ] {
+            out.push(m.clone().with_robot_from_sensor(mount));
+        }
+    }
+    out
+}
+
+/// Every particle's accumulated value equals the scalar log_likelihood at its pose, for every
+/// model variant, with known, unknown and wrong ids, r̂ = 0 particles and headings at π, and N
+/// not a multiple of the block size.
+#[test]
+fn batch_matches_scalar() {
+    for (seed, n, unknown) in [
+        (1, 1000, false),
+        (2, 777, true),
+        (3, 1, true),
+        (4, 0, false),
+    ] {
+        let c = case(seed, n, unknown);
+        for model in models() {
+            let init: Vec<f64> = (0..n).map(|i| -0.01 * i as f64).collect();
+            let mut lw = init.clone();
+            model
+                .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut lw)
+                .unwrap();
+            for i in 0..n {
+                let pose = Pose2::new_unchecked(c.x[i], c.y[i], c.theta[i]);
+                let want = model.log_likelihood(&pose, &c.frame, &c.map).unwrap();
+                let got = lw[i] - init[i];
+                // Relative 1e-10: the batch kernel sums terms in another order and reduces the
+                // bearing residual by round-to-nearest instead of two wraps; terms reach ~1e4
+                // (a 1 m error at σ_r = 0.2 is 12.5, a 3 rad error at σ_φ = 0.05 is 1800).
+                let tol = 1e-10 * want.abs().max(1.0);
+                assert!(
+                    (got - want).abs() <= tol,
+                    "seed {seed} particle {i}: batch {got} vs scalar {want} ({model:?})"
+                );
+            }
+        }
+    }
+}
+
+/// The batch path adds; it does not overwrite. Two frames accumulated one after the other equal
+/// the two frames concatenated.
+#[test]
+fn batch_accumulates() {
+    let c = case(5, 300, true);
+    let model = LandmarkModel::new(0.2, 0.05).unwrap();
+    let (a, b) = c.frame.split_at(3);
+    let mut lw1 = vec![0.0; 300];
+    model
+        .accumulate_log_likelihood(a, &c.map, &c.x, &c.y, &c.theta, &mut lw1)
+        .unwrap();
+    model
+        .accumulate_log_likelihood(b, &c.map, &c.x, &c.y, &c.theta, &mut lw1)
+        .unwrap();
+    let mut lw2 = vec![0.0; 300];
+    model
+        .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut lw2)
+        .unwrap();
+    for i in 0..300 {
+        // 1e-10 relative: the same terms summed in another order.
+        assert!((lw1[i] - lw2[i]).abs() <= 1e-10 * lw2[i].abs().max(1.0));
+    }
+}
+
+/// An unknown id or a non-finite value anywhere in the frame: an error, and nothing added.
+#[test]
+fn batch_errors_leave_weights_untouched() {
+    let c = case(6, 600, false);
+    let model = LandmarkModel::new(0.2, 0.05).unwrap();
+    let init = vec![1.5; 600];
+    let mut frame = c.frame.clone();
+    frame.push(Detection::known(999, RangeBearing::new(1.0, 0.0)));
+    let mut lw = init.clone();
+    let e = model
+        .accumulate_log_likelihood(&frame, &c.map, &c.x, &c.y, &c.theta, &mut lw)
+        .unwrap_err();
+    assert_eq!(
+        e,
+        LikelihoodError::UnknownLandmark {
+            index: 8,
+            id: LandmarkId(999)
+        }
+    );
+    assert_eq!(lw, init);
+    let mut frame = c.frame.clone();
+    frame[4].measurement.bearing = f64::NAN;
+    let e = model
+        .accumulate_log_likelihood(&frame, &c.map, &c.x, &c.y, &c.theta, &mut lw)
+        .unwrap_err();
+    assert!(matches!(
+        e,
+        LikelihoodError::NonFiniteMeasurement {
+            index: 4,
+            field: "bearing",
+            ..
+        }
+    ));
+    assert_eq!(lw, init);
+    let e = model
+        .accumulate_log_likelihood(&c.frame, &c.map, &c.x[..599], &c.y, &c.theta, &mut lw)
+        .unwrap_err();
+    assert!(e.to_string().contains("x 599"), "{e}");
+    assert_eq!(lw, init);
+}
+
+/// Same inputs, same bits (no hidden state, no thread dependence).
+#[test]
+fn batch_is_deterministic() {
+    let c = case(7, 2000, true);
+    let model = models().pop().unwrap();
+    let mut a = vec![0.0; 2000];
+    let mut b = vec![0.0; 2000];
+    model
+        .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut a)
+        .unwrap();
+    model
+        .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut b)
+        .unwrap();
+    assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+}
