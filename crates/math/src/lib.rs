@@ -1,0 +1,78 @@
+//! Vectorisable `f64` transcendental functions and standard-normal generation for mcl's hot loops.
+//!
+//! Everything here is plain, branch-free Rust (IEEE `+ - * /`, `sqrt`, comparisons turned into
+//! selects, integer bit tricks) so that LLVM auto-vectorises it for whatever target the crate is
+//! built for (SSE2 on baseline x86-64, AVX2/AVX-512 with `-C target-cpu`, NEON on aarch64).
+//! No `unsafe`, no runtime CPU dispatch, no fused multiply-add (Rust never contracts `a * b + c`),
+//! so a given input gives the same bits on every machine of a build target, and in fact on every
+//! target whose `f64` is IEEE binary64 with round-to-nearest.
+//!
+//! # Two layers
+//!
+//! * `#[inline(always)]` lane functions, [`sin_cos`], [`atan2`], [`ln`], [`exp`], [`box_muller`]:
+//!   call them per element inside your own fused loop over structure-of-arrays slices and the loop
+//!   still vectorises (they contain no branches and no calls).
+//! * Slice functions, [`sin_cos_slice`], [`atan2_slice`], [`ln_slice`], [`exp_slice`],
+//!   [`fill_standard_normal`]: one call per batch.
+//!
+//! # Accuracy (measured against Rust `std`, i.e. the platform libm; see `NOTES.md` and `tests/`)
+//!
+//! | function | domain | max error vs std |
+//! |---|---|---|
+//! | [`sin_cos`] | \|x\| ≤ [`SIN_COS_MAX`] = 2²⁰ (NaN outside; the slice form falls back to std) | see `NOTES.md` |
+//! | [`atan2`] | all of `f64 × f64` | see `NOTES.md` |
+//! | [`ln`] | all of `f64` (subnormals included) | see `NOTES.md` |
+//! | [`exp`] | all of `f64` (subnormal results included) | see `NOTES.md` |
+//!
+//! # Example
+//!
+//! ```
+//! use mcl_math::{atan2, fill_standard_normal, sin_cos};
+//! use rand::SeedableRng;
+//! use rand_xoshiro::Xoshiro256PlusPlus;
+//!
+//! let (s, c) = sin_cos(0.5);
+//! assert!((s - 0.5f64.sin()).abs() < 1e-15 && (c - 0.5f64.cos()).abs() < 1e-15);
+//! assert!((atan2(1.0, -1.0) - 0.75 * std::f64::consts::PI).abs() < 1e-15);
+//!
+//! let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+//! let mut z = [0.0; 100];
+//! fill_standard_normal(&mut rng, &mut z);
+//! assert!(z.iter().all(|v| v.is_finite()));
+//! # Ok::<(), mcl_math::MathError>(())
+//! ```
+
+mod error;
+mod explog;
+mod normal;
+mod trig;
+
+pub use error::MathError;
+pub use explog::{exp, exp_slice, ln, ln_slice};
+pub use normal::{
+    NORMAL_BLOCK, NORMAL_BLOCK_WORDS, box_muller, fill_standard_normal, standard_normal_block,
+};
+pub use trig::{SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns};
+
+/// `1.5 · 2⁵²`: adding and subtracting it rounds an `f64` with |v| < 2⁵¹ to the nearest integer
+/// (ties to even), and the low mantissa bits of the sum hold that integer in two's complement.
+pub(crate) const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+/// The bit pattern of [`ROUND_MAGIC`].
+pub(crate) const ROUND_MAGIC_BITS: u64 = 0x4338_0000_0000_0000;
+
+/// Checks that an output slice has the length of the input.
+pub(crate) fn check_len(
+    what: &'static str,
+    expected: usize,
+    actual: usize,
+) -> Result<(), MathError> {
+    if expected == actual {
+        Ok(())
+    } else {
+        Err(MathError::LengthMismatch {
+            what,
+            expected,
+            actual,
+        })
+    }
+}

@@ -1,0 +1,158 @@
+//! Standard-normal generation: Box–Muller on blocks of random `u64`, vectorised.
+//!
+//! # Algorithm
+//! Box–Muller (Box & Muller 1958): with U uniform on (0, 1) and T uniform on (0, 1)
+//! independent, `R = sqrt(−2 ln U)` and `(R cos 2πT, R sin 2πT)` are two independent N(0, 1).
+//!
+//! # Formula
+//! ```text
+//! U = (⌊w / 2¹²⌋ + ½) · 2⁻⁵²          52 random bits, U ∈ [2⁻⁵³, 1 − 2⁻⁵³]
+//! T = (a + ½) · 2⁻³²                  a: 32 random bits
+//! (z₀, z₁) = sqrt(−2 ln U) · (cos 2πT, sin 2πT)
+//! ```
+//! A block of [`NORMAL_BLOCK`] = 32 normals uses [`NORMAL_BLOCK_WORDS`] = 24 words: 16 for the
+//! radii and 8 whose low and high halves give the 16 angles.
+//!
+//! # Notes
+//! * Exactness: the only departures from N(0, 1) are the 52-bit grid of U (|z| ≤ 8.57: the
+//!   largest radius, sqrt(2 · 53 ln 2); P(|Z| > 8.57) ≈ 1e-17), the 32-bit grid of the angle
+//!   (a 1.5e-9 rad step) and the ≤ 1-ulp errors of [`crate::ln`] and [`crate::sin_cos_turns`].
+//!   The KS, moment and power tests are in `tests/normal.rs`.
+//! * Why not the ziggurat (rand_distr's `StandardNormal`): it is scalar, with a data-dependent
+//!   branch and table loads; Box–Muller here is branch-free and vectorises. See `NOTES.md` for
+//!   the benchmark.
+//! * Stream layout: [`fill_standard_normal`] consumes exactly `NORMAL_BLOCK_WORDS ·
+//!   ceil(len / NORMAL_BLOCK)` words from the RNG (`Rng::next_u64`), so a partial last block
+//!   still consumes a whole block. The same seed gives the same bits.
+
+use rand::Rng;
+
+use crate::{ln, sin_cos_turns};
+
+/// Normals produced per block by [`standard_normal_block`] and [`fill_standard_normal`].
+pub const NORMAL_BLOCK: usize = 32;
+/// Random `u64` words consumed per block: `NORMAL_BLOCK / 2` radii + `NORMAL_BLOCK / 4` words
+/// holding two 32-bit angles each.
+pub const NORMAL_BLOCK_WORDS: usize = NORMAL_BLOCK / 2 + NORMAL_BLOCK / 4;
+
+const HALF: usize = NORMAL_BLOCK / 2;
+const QUARTER: usize = NORMAL_BLOCK / 4;
+const TWO52: f64 = 4_503_599_627_370_496.0;
+const TWO_M53: f64 = 1.110_223_024_625_156_5e-16;
+const TWO_M32: f64 = 2.328_306_436_538_696_3e-10;
+
+/// Two independent standard normals from 64 + 32 random bits (Box–Muller), branch-free.
+///
+/// `radius_bits` supplies U (its top 52 bits), `angle_bits` the angle T. Returns
+/// `(R cos 2πT, R sin 2πT)`; both are finite, |z| ≤ 8.58, for every input. Inline it into your
+/// own loop over a buffer of random words to fuse normal generation with a kernel.
+///
+/// # Example
+/// ```
+/// let (z0, z1) = mcl_math::box_muller(0x9E37_79B9_7F4A_7C15, 0x1234_5678);
+/// assert!(z0.is_finite() && z1.is_finite());
+/// ```
+#[inline(always)]
+pub fn box_muller(radius_bits: u64, angle_bits: u32) -> (f64, f64) {
+    // 1 + m·2⁻⁵² built from bits, minus 1: exact; + 2⁻⁵³ centres the grid: exact.
+    let u = (f64::from_bits(0x3ff0_0000_0000_0000 | (radius_bits >> 12)) - 1.0) + TWO_M53;
+    let r = (-2.0 * ln(u)).sqrt();
+    // a as f64 by the 2⁵² trick (exact), then (a + ½)·2⁻³².
+    let a = f64::from_bits(0x4330_0000_0000_0000 | u64::from(angle_bits)) - TWO52;
+    let t = (a + 0.5) * TWO_M32;
+    let (s, c) = sin_cos_turns(t);
+    (r * c, r * s)
+}
+
+/// [`NORMAL_BLOCK`] standard normals from [`NORMAL_BLOCK_WORDS`] words of `rng`.
+///
+/// Element `i < 16` is `R_i cos 2πT_i`, element `16 + i` is `R_i sin 2πT_i`, where `R_i` comes
+/// from word `i` and `T_i` from the low (i < 8) or high (i ≥ 8) half of word `16 + i mod 8`.
+#[inline]
+pub fn standard_normal_block<R: Rng + ?Sized>(rng: &mut R) -> [f64; NORMAL_BLOCK] {
+    let mut words = [0u64; NORMAL_BLOCK_WORDS];
+    for w in words.iter_mut() {
+        *w = rng.next_u64();
+    }
+    normals_from_words(&words)
+}
+
+/// The deterministic map from a block of words to a block of normals (vectorised).
+#[inline(always)]
+fn normals_from_words(words: &[u64; NORMAL_BLOCK_WORDS]) -> [f64; NORMAL_BLOCK] {
+    let mut out = [0.0; NORMAL_BLOCK];
+    let (lo, hi) = out.split_at_mut(HALF);
+    for i in 0..HALF {
+        let aw = words[HALF + (i % QUARTER)];
+        let angle = if i < QUARTER {
+            aw as u32
+        } else {
+            (aw >> 32) as u32
+        };
+        (lo[i], hi[i]) = box_muller(words[i], angle);
+    }
+    out
+}
+
+/// Fills `out` with independent standard normals from `rng` (vectorised Box–Muller).
+///
+/// Consumes `NORMAL_BLOCK_WORDS · ceil(out.len() / NORMAL_BLOCK)` words; the output for a
+/// prefix length is a prefix of the output for a longer length only when the shorter length is a
+/// multiple of [`NORMAL_BLOCK`].
+///
+/// # Example
+/// ```
+/// use rand::SeedableRng;
+/// use rand_xoshiro::Xoshiro256PlusPlus;
+///
+/// let mut rng = Xoshiro256PlusPlus::seed_from_u64(42);
+/// let mut z = vec![0.0; 1000];
+/// mcl_math::fill_standard_normal(&mut rng, &mut z);
+/// let mean = z.iter().sum::<f64>() / 1000.0;
+/// assert!(mean.abs() < 0.2); // 6.3 standard errors (1/sqrt(1000) = 0.032)
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn fill_standard_normal<R: Rng + ?Sized>(rng: &mut R, out: &mut [f64]) {
+    let mut chunks = out.chunks_exact_mut(NORMAL_BLOCK);
+    for chunk in &mut chunks {
+        chunk.copy_from_slice(&standard_normal_block(rng));
+    }
+    let rest = chunks.into_remainder();
+    if !rest.is_empty() {
+        let block = standard_normal_block(rng);
+        rest.copy_from_slice(&block[..rest.len()]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_muller_hand_values() {
+        // radius bits 0 → U = 2^-53, R = sqrt(106 ln 2) = 8.571674; angle bits 0 → T = 2^-33.
+        let (z0, z1) = box_muller(0, 0);
+        let r = (106.0 * core::f64::consts::LN_2).sqrt();
+        let th = core::f64::consts::TAU * 2f64.powi(-33);
+        assert!((z0 - r * th.cos()).abs() < 1e-14, "{z0}");
+        assert!((z1 - r * th.sin()).abs() < 1e-20, "{z1}");
+        // top bit set, rest zero → U = 0.5 + 2^-53; angle a = 2^30 → T ≈ 1/4 → (≈0, R).
+        let (z0, z1) = box_muller(1 << 63, 1 << 30);
+        let r = (-2.0 * (0.5 + 2f64.powi(-53)).ln()).sqrt();
+        assert!(z0.abs() < 1e-9 && (z1 - r).abs() < 1e-15, "{z0} {z1}");
+        // all ones: U = 1 − 2^-53, R = sqrt(2·2^-53) ≈ 1.49e-8.
+        let (z0, z1) = box_muller(u64::MAX, u32::MAX);
+        assert!(z0.abs() <= 1.5e-8 && z1.abs() < 1e-15, "{z0} {z1}");
+    }
+
+    #[test]
+    fn block_layout() {
+        let words: [u64; NORMAL_BLOCK_WORDS] =
+            core::array::from_fn(|i| (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let out = normals_from_words(&words);
+        let (c3, s3) = box_muller(words[3], words[16 + 3] as u32);
+        let (c12, s12) = box_muller(words[12], (words[16 + 4] >> 32) as u32);
+        assert_eq!((out[3], out[16 + 3]), (c3, s3));
+        assert_eq!((out[12], out[16 + 12]), (c12, s12));
+    }
+}
