@@ -257,6 +257,8 @@ pub struct ParticleFilter<M: MotionModel, S: MeasurementModel> {
     force_resample: bool,
     kld_bins: HashSet<BinKey>,
     clusters: ClusterWorkspace,
+    sums: Vec<f64>,
+    scans: Vec<WeightScan>,
 }
 
 /// Runs `f(chunk_index, x, y, theta, log_weights)` over the fixed chunks, in parallel when the
@@ -288,8 +290,9 @@ where
     }
 }
 
-/// Per-chunk reduction over a slice, combined in chunk order.
-fn reduce_chunks<T, F, G>(v: &[f64], f: F, init: T, combine: G) -> T
+/// Per-chunk reduction over a slice, combined in chunk order. `partials` is a reusable buffer,
+/// so a reduction allocates nothing once it has grown to the number of chunks.
+fn reduce_chunks<T, F, G>(v: &[f64], partials: &mut Vec<T>, f: F, init: T, combine: G) -> T
 where
     T: Send + Copy,
     F: Fn(usize, &[f64]) -> T + Sync + Send,
@@ -299,9 +302,13 @@ where
     #[cfg(feature = "parallel")]
     if v.len() > c {
         use rayon::prelude::*;
-        let partials: Vec<T> = v.par_chunks(c).enumerate().map(|(i, s)| f(i, s)).collect();
-        return partials.into_iter().fold(init, combine);
+        v.par_chunks(c)
+            .enumerate()
+            .map(|(i, s)| f(i, s))
+            .collect_into_vec(partials);
+        return partials.iter().copied().fold(init, combine);
     }
+    let _ = &partials;
     v.chunks(c)
         .enumerate()
         .map(|(i, s)| f(i, s))
@@ -316,9 +323,10 @@ struct WeightScan {
     first_bad: usize,
 }
 
-fn scan(lw: &[f64]) -> WeightScan {
+fn scan(lw: &[f64], partials: &mut Vec<WeightScan>) -> WeightScan {
     reduce_chunks(
         lw,
+        partials,
         |ci, s| {
             let mut r = WeightScan {
                 max: f64::NEG_INFINITY,
@@ -450,6 +458,8 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             force_resample: false,
             kld_bins: HashSet::new(),
             clusters: ClusterWorkspace::default(),
+            sums: Vec::with_capacity(capacity.div_ceil(PARTICLE_CHUNK)),
+            scans: Vec::with_capacity(capacity.div_ceil(PARTICLE_CHUNK)),
         })
     }
 
@@ -521,9 +531,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     }
 
     /// ESS `1 / Σ w̃²` of the current weights.
-    pub fn ess(&self) -> f64 {
+    pub fn ess(&mut self) -> f64 {
         let s = reduce_chunks(
             &self.log_weights,
+            &mut self.sums,
             |_, s| s.iter().map(|l| (2.0 * l).exp()).sum::<f64>(),
             0.0,
             |a, b| a + b,
@@ -575,7 +586,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// Log-sum-exp normalisation, or the uniform reset of a degenerate state.
     fn normalise(&mut self) -> UpdateStatus {
         let n = self.log_weights.len();
-        let s = scan(&self.log_weights);
+        let s = scan(&self.log_weights, &mut self.scans);
         let degenerate = if s.bad > 0 {
             Some(Degeneracy::NonFiniteWeight {
                 count: s.bad,
@@ -593,6 +604,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         let max = s.max;
         let sum = reduce_chunks(
             &self.log_weights,
+            &mut self.sums,
             |_, c| c.iter().map(|l| (l - max).exp()).sum::<f64>(),
             0.0,
             |a, b| a + b,
