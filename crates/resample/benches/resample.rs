@@ -1,0 +1,2 @@
+//! Criterion benches of mcl-resample (placeholder).
+fn main() {}

@@ -1,0 +1,169 @@
+//! Gathering a structure-of-arrays particle set by ancestor indices, through one reusable
+//! spare column.
+
+use crate::exec::{Execution, for_each_chunk_mut};
+use crate::scheme::AncestorError;
+
+/// Applies ancestor indices to the columns of a structure-of-arrays particle set in place:
+/// `column[m] ← column_old[ancestors[m]]`.
+///
+/// # Algorithm
+/// Each column is gathered into a spare column, which is then swapped with it (`O(1)`); the old
+/// column becomes the spare for the next one. One spare column serves any number of columns,
+/// so gathering `(x, y, θ)` needs 8 extra bytes per particle, and after the first call (for a
+/// constant particle count) nothing is allocated. The gather runs in parallel over fixed
+/// chunks of outputs; it moves values only, so its result does not depend on the execution.
+///
+/// # Example
+/// ```
+/// use mcl_resample::SoaGather;
+/// let (mut x, mut y) = (vec![10.0, 20.0, 30.0], vec![1.0, 2.0, 3.0]);
+/// let mut gather = SoaGather::new();
+/// gather.gather_columns(&[2, 2, 0], &mut [&mut x, &mut y])?;
+/// assert_eq!(x, [30.0, 30.0, 10.0]);
+/// assert_eq!(y, [3.0, 3.0, 1.0]);
+/// # Ok::<(), mcl_resample::AncestorError>(())
+/// ```
+///
+/// # Notes
+/// The number of outputs (`ancestors.len()`) may differ from the column length (KLD-sampling
+/// changes the particle count); the columns then take the new length.
+#[derive(Clone, Debug, Default)]
+pub struct SoaGather {
+    spare: Vec<f64>,
+    exec: Execution,
+}
+
+impl SoaGather {
+    /// A gather with no spare column yet (allocated on first use).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A gather whose spare column already holds `capacity` values.
+    pub fn with_capacity(capacity: usize) -> Self {
+        Self {
+            spare: Vec::with_capacity(capacity),
+            exec: Execution::default(),
+        }
+    }
+
+    /// Sets how the chunked passes run (speed only).
+    pub fn with_execution(mut self, exec: Execution) -> Self {
+        self.exec = exec;
+        self
+    }
+
+    /// Gathers one column.
+    ///
+    /// # Errors
+    /// [`AncestorError`] if an ancestor is out of range of the column; the column is then
+    /// unchanged.
+    pub fn gather(
+        &mut self,
+        ancestors: &[u32],
+        column: &mut Vec<f64>,
+    ) -> Result<(), AncestorError> {
+        self.gather_columns(ancestors, &mut [column])
+    }
+
+    /// Gathers every column by the same ancestors.
+    ///
+    /// # Errors
+    /// [`AncestorError`] if an ancestor is out of range of the shortest column; every column is
+    /// then unchanged.
+    pub fn gather_columns(
+        &mut self,
+        ancestors: &[u32],
+        columns: &mut [&mut Vec<f64>],
+    ) -> Result<(), AncestorError> {
+        let len = columns.iter().map(|c| c.len()).min().unwrap_or(0);
+        let n_out = ancestors.len();
+        let exec = self.exec;
+        let par = exec.parallel_for(n_out);
+        if !columns.is_empty() {
+            check_ancestors(par, ancestors, len)?;
+        }
+        for column in columns.iter_mut() {
+            self.spare.resize(n_out, 0.0);
+            let src: &[f64] = column;
+            for_each_chunk_mut(&exec, par, &mut self.spare, |_, m0, out| {
+                let anc = &ancestors[m0..m0 + out.len()];
+                for (o, &a) in out.iter_mut().zip(anc) {
+                    *o = src[a as usize];
+                }
+            });
+            std::mem::swap(&mut self.spare, *column);
+        }
+        Ok(())
+    }
+}
+
+/// The first ancestor `≥ len`, if any.
+fn check_ancestors(par: bool, ancestors: &[u32], len: usize) -> Result<(), AncestorError> {
+    let bad = |&a: &u32| a as usize >= len;
+    #[cfg(feature = "parallel")]
+    let found = if par {
+        use rayon::prelude::*;
+        ancestors.par_iter().position_first(bad)
+    } else {
+        ancestors.iter().position(bad)
+    };
+    #[cfg(not(feature = "parallel"))]
+    let found = {
+        let _ = par;
+        ancestors.iter().position(bad)
+    };
+    match found {
+        Some(position) => Err(AncestorError {
+            position,
+            ancestor: ancestors[position],
+            len,
+        }),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gathers_and_reuses_the_spare() {
+        let mut x: Vec<f64> = (0..10).map(f64::from).collect();
+        let mut y: Vec<f64> = (0..10).map(|i| f64::from(i) * 10.0).collect();
+        let mut t: Vec<f64> = (0..10).map(|i| -f64::from(i)).collect();
+        let anc = [9, 9, 3, 3, 3, 0, 1, 2, 5, 5];
+        let mut g = SoaGather::with_capacity(10);
+        g.gather_columns(&anc, &mut [&mut x, &mut y, &mut t])
+            .unwrap();
+        let expect: Vec<f64> = anc.iter().map(|&a| f64::from(a)).collect();
+        assert_eq!(x, expect);
+        assert_eq!(y, expect.iter().map(|v| v * 10.0).collect::<Vec<_>>());
+        assert_eq!(t, expect.iter().map(|v| -v).collect::<Vec<_>>());
+        let before = (x.capacity(), y.capacity(), t.capacity(), g.spare.capacity());
+        g.gather_columns(&anc, &mut [&mut x, &mut y, &mut t])
+            .unwrap();
+        let after = (x.capacity(), y.capacity(), t.capacity(), g.spare.capacity());
+        let total = |c: (usize, usize, usize, usize)| c.0 + c.1 + c.2 + c.3;
+        assert_eq!(total(before), total(after), "no new buffer");
+    }
+
+    #[test]
+    fn other_output_count_and_out_of_range() {
+        let mut x = vec![1.0, 2.0, 3.0];
+        let mut g = SoaGather::new().with_execution(Execution::new().with_chunk_len(2).unwrap());
+        g.gather(&[2, 0, 0, 1, 2], &mut x).unwrap();
+        assert_eq!(x, [3.0, 1.0, 1.0, 2.0, 3.0]);
+        let e = g.gather(&[0, 1, 2, 5, 9], &mut x).unwrap_err();
+        assert_eq!(
+            e,
+            AncestorError {
+                position: 3,
+                ancestor: 5,
+                len: 5
+            }
+        );
+        assert_eq!(x, [3.0, 1.0, 1.0, 2.0, 3.0], "unchanged on error");
+    }
+}
