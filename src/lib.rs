@@ -4,3 +4,4 @@
 //! one concept. See the README for the crate map.
 
 pub use mcl_geometry as geometry;
+pub use mcl_data as data;

@@ -18,7 +18,10 @@ struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {}
+enum Command {
+    /// Inspect datasets: `mcl data info DIR`, `mcl data info --mrclam DIR --robot R`.
+    Data(cli::data::DataArgs),
+}
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
@@ -27,6 +30,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Cli::command().print_help()?;
             Ok(())
         }
+        Some(Command::Data(args)) => cli::data::run(args),
     }
 }
 

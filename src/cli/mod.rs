@@ -3,3 +3,4 @@
 // Shared argument types; the first subcommands to land use them.
 #[allow(dead_code)]
 pub(crate) mod args;
+pub(crate) mod data;

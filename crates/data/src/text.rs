@@ -48,7 +48,9 @@ pub(crate) fn split<'a>(file: &str, bytes: &'a [u8], sep: Separator) -> Result<S
     })?;
     let mut out = Split::default();
     let mut seen_data_or_header = false;
-    for (i, raw) in text.split('\n').enumerate() {
+    // A final newline ends the last line; it does not start an empty one.
+    let body = text.strip_suffix('\n').unwrap_or(text);
+    for (i, raw) in body.split('\n').enumerate() {
         let line_no = i as u64 + 1;
         let line = raw.strip_suffix('\r').unwrap_or(raw);
         let trimmed = line.trim();
@@ -261,6 +263,7 @@ mod tests {
         let text = b"# c1\r\n# c2\r\n1248446188.323 \t  0.086 \t -0.398 \r\n\r\n  1 \t 5 \r\n";
         let s = split("f", text, Separator::Whitespace).unwrap();
         assert_eq!(s.comment_lines, 2);
+        assert_eq!(s.blank_lines, 1);
         assert_eq!(s.rows.len(), 2);
         assert_eq!(s.rows[0].line, 3);
         assert_eq!(s.rows[0].fields, vec!["1248446188.323", "0.086", "-0.398"]);
