@@ -43,6 +43,7 @@
 
 mod error;
 mod euler;
+mod kernel;
 mod odometry;
 mod omni;
 mod point;
@@ -80,8 +81,10 @@ pub trait MotionModel: Send + Sync {
     /// Moves every particle of a structure-of-arrays slice in place with one RNG (`x`, `y`,
     /// `theta` have equal length). No allocation.
     ///
-    /// The result equals calling [`MotionModel::sample`] on each particle in index order with
-    /// the same RNG, bit for bit.
+    /// The same seed gives the same bits. The result has the distribution of calling
+    /// [`MotionModel::sample`] on each particle; for the simple models it is that call, bit for
+    /// bit, while [`VelocityModel`] and [`OdometryModel`] use a vectorised kernel (Box–Muller
+    /// normals and `mcl_math`'s `sin_cos`) that draws a different stream.
     ///
     /// # Panics
     /// If the three slices differ in length (a programming error, not a data error).

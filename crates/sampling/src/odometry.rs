@@ -397,12 +397,14 @@ impl MotionModel for OdometryModel {
     ) {
         check_lengths(x, y, theta);
         let sigma = self.variances(control).map(f64::sqrt);
-        for i in 0..x.len() {
-            let (nx, ny, nt) = draw(x[i], y[i], theta[i], control, sigma, rng);
-            x[i] = nx;
-            y[i] = ny;
-            theta[i] = nt;
-        }
+        crate::kernel::odometry_batch(
+            [control.rot1, control.trans, control.rot2],
+            sigma,
+            x,
+            y,
+            theta,
+            rng,
+        );
     }
 
     fn log_density(&self, from: &Pose2, control: &OdometryControl, to: &Pose2) -> f64 {
@@ -484,9 +486,10 @@ mod tests {
             p.abs_diff_eq(&pose(1.6771347198, -1.0125702358, -2.9831853072), 1e-9),
             "{p}"
         );
+        // The batch kernel (mcl_math's sin_cos, ≤ 1 ulp) agrees to 1e-15.
         let (mut x, mut y, mut t) = ([2.0], [-1.0], [2.9]);
         model.sample_batch(&u, &mut x, &mut y, &mut t, &mut rng);
-        assert!(pose(x[0], y[0], t[0]).abs_diff_eq(&p, 0.0));
+        assert!(pose(x[0], y[0], t[0]).abs_diff_eq(&p, 1e-15));
     }
 
     #[test]

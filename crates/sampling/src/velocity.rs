@@ -319,12 +319,14 @@ impl MotionModel for VelocityModel {
     ) {
         check_lengths(x, y, theta);
         let sigma = self.variances(control).map(f64::sqrt);
-        for i in 0..x.len() {
-            let (nx, ny, nt) = draw(x[i], y[i], theta[i], control, sigma, rng);
-            x[i] = nx;
-            y[i] = ny;
-            theta[i] = nt;
-        }
+        crate::kernel::velocity_batch(
+            [control.v, control.omega, control.dt],
+            sigma,
+            x,
+            y,
+            theta,
+            rng,
+        );
     }
 
     fn log_density(&self, from: &Pose2, control: &VelocityControl, to: &Pose2) -> f64 {
@@ -418,10 +420,10 @@ mod tests {
                 p.abs_diff_eq(&pose(want[0], want[1], want[2]), 1e-9),
                 "{v} {w}: {p}"
             );
-            // The batch path gives the same pose.
+            // The batch kernel (mcl_math's sin_cos, ≤ 1 ulp) agrees to 1e-15.
             let (mut x, mut y, mut t) = ([1.0], [2.0], [0.3]);
             model.sample_batch(&u, &mut x, &mut y, &mut t, &mut rng);
-            assert!(pose(x[0], y[0], t[0]).abs_diff_eq(&p, 0.0));
+            assert!(pose(x[0], y[0], t[0]).abs_diff_eq(&p, 1e-15));
         }
     }
 

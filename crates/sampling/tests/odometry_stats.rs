@@ -127,24 +127,41 @@ fn ks_fails_when_variance_is_used_as_std() {
 }
 
 #[test]
-fn batch_equals_scalar_and_is_deterministic() {
-    let model = OdometryModel::new([0.02, 0.01, 0.03, 0.01]).unwrap();
+fn batch_is_deterministic_and_noise_free_equals_scalar() {
     let u = OdometryControl::from_poses(&pose(0.0, 0.0, 0.0), &pose(0.2, 0.05, -0.4));
+    // 1000 is not a multiple of the 32-particle chunk: the partial last chunk is exercised.
     let n = 1000;
-    let mut x: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
-    let mut y: Vec<f64> = (0..n).map(|i| -(i as f64) * 0.02).collect();
-    let mut t: Vec<f64> = (0..n)
-        .map(|i| -PI + 2.0 * PI * (i as f64 + 0.5) / n as f64)
-        .collect();
     let starts: Vec<Pose2> = (0..n)
-        .map(|i| Pose2::new_unchecked(x[i], y[i], t[i]))
+        .map(|i| {
+            Pose2::new_unchecked(
+                i as f64 * 0.01,
+                -(i as f64) * 0.02,
+                -PI + 2.0 * PI * (i as f64 + 0.5) / n as f64,
+            )
+        })
         .collect();
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
-    model.sample_batch(&u, &mut x, &mut y, &mut t, &mut rng);
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+    let run = |model: &OdometryModel, seed: u64| {
+        let mut x: Vec<f64> = starts.iter().map(Pose2::x).collect();
+        let mut y: Vec<f64> = starts.iter().map(Pose2::y).collect();
+        let mut t: Vec<f64> = starts.iter().map(Pose2::theta).collect();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        model.sample_batch(&u, &mut x, &mut y, &mut t, &mut rng);
+        (x, y, t)
+    };
+    let model = OdometryModel::new([0.02, 0.01, 0.03, 0.01]).unwrap();
+    assert!(run(&model, 8) == run(&model, 8));
+    assert!(run(&model, 8).0 != run(&model, 9).0);
+    // Without noise the kernel is the scalar map up to mcl_math's ≤ 1-ulp sin_cos: 1e-14
+    // absolute on coordinates up to 20 m.
+    let quiet = OdometryModel::new([0.0; 4]).unwrap();
+    let (x, y, t) = run(&quiet, 1);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     for i in 0..n {
-        let p = model.sample(&starts[i], &u, &mut rng);
-        assert_eq!((p.x(), p.y(), p.theta()), (x[i], y[i], t[i]));
+        let p = quiet.sample(&starts[i], &u, &mut rng);
+        assert!(
+            p.abs_diff_eq(&Pose2::new_unchecked(x[i], y[i], t[i]), 1e-14),
+            "{i}"
+        );
     }
 }
 

@@ -145,16 +145,29 @@ fn batch_headings_are_wrapped() {
 }
 
 #[test]
-fn batch_equals_scalar_and_is_deterministic() {
+fn batch_is_deterministic_and_noise_free_equals_scalar() {
     let model = VelocityModel::new(ALPHA).unwrap();
     let u = VelocityControl::new(0.7, -0.3, 0.2).unwrap();
+    // 1000 is not a multiple of the 32-particle chunk: the partial last chunk is exercised.
     let (_, x1, y1, t1) = batch_cloud(&model, &u, 1000, 42);
-    let (starts, x2, y2, t2) = batch_cloud(&model, &u, 1000, 42);
+    let (_, x2, y2, t2) = batch_cloud(&model, &u, 1000, 42);
     assert!(x1 == x2 && y1 == y2 && t1 == t2);
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(42);
-    for i in 0..starts.len() {
-        let p = model.sample(&starts[i], &u, &mut rng);
-        assert_eq!((p.x(), p.y(), p.theta()), (x1[i], y1[i], t1[i]));
+    let (_, x3, _, _) = batch_cloud(&model, &u, 1000, 43);
+    assert!(x1 != x3);
+    // Without noise the batch kernel is the scalar map up to mcl_math's ≤ 1-ulp sin_cos:
+    // 1e-14 absolute on coordinates up to 5 m.
+    let quiet = VelocityModel::new([0.0; 6]).unwrap();
+    for w in [0.0, 1e-9, -0.3, 2.0] {
+        let u = VelocityControl::new(0.7, w, 0.2).unwrap();
+        let (starts, x, y, t) = batch_cloud(&quiet, &u, 1000, 1);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        for i in 0..starts.len() {
+            let p = quiet.sample(&starts[i], &u, &mut rng);
+            assert!(
+                p.abs_diff_eq(&Pose2::new_unchecked(x[i], y[i], t[i]), 1e-14),
+                "{i}"
+            );
+        }
     }
 }
 
