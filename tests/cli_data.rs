@@ -67,13 +67,13 @@ fn dataset() -> Dataset {
                 t: 0.5,
                 detections: vec![
                     Detection {
-                        landmark_id: 1,
+                        landmark_id: Some(1),
                         range: 1.0,
                         bearing: 0.1,
                         signature: None,
                     },
                     Detection {
-                        landmark_id: 2,
+                        landmark_id: Some(2),
                         range: 2.0,
                         bearing: -0.1,
                         signature: None,

@@ -89,9 +89,12 @@ impl Controls {
 /// One detection of a landmark in a measurement frame, in the robot (= sensor) frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Detection {
-    /// Id of the landmark seen (the correspondence `c^i`); an id of [`Dataset::landmarks`].
-    pub landmark_id: u32,
-    /// Range [m], non-negative.
+    /// Id of the landmark seen (the correspondence `c^i`), an id of [`Dataset::landmarks`];
+    /// `None` when the correspondence is unknown (e.g. a simulated false detection).
+    pub landmark_id: Option<u32>,
+    /// Range [m]. Finite; readers of recorded data reject negative ranges, but the Gaussian
+    /// sensor model of a simulator can draw one for a landmark within a few σ_r, so the
+    /// dataset itself allows it.
     pub range: f64,
     /// Bearing [rad] in the robot frame: 0 straight ahead, positive to the left.
     pub bearing: f64,
@@ -111,9 +114,9 @@ pub struct MeasurementFrame {
 /// A dataset: known map, controls, measurement frames, optional ground truth.
 ///
 /// # Invariants ([`Dataset::validate`])
-/// * every number is finite; ranges are `>= 0`;
+/// * every number is finite;
 /// * control, frame and ground-truth times are strictly increasing within their stream;
-/// * landmark ids are unique, and every detection names a landmark of the map.
+/// * landmark ids are unique, and every detection with an id names a landmark of the map.
 ///
 /// # Time
 /// All times are seconds relative to `t0`, the absolute reference (for MRCLAM a Unix time, kept
@@ -224,21 +227,17 @@ impl Dataset {
         check_times("measurements", self.frames.iter().map(|f| f.t))?;
         for (i, f) in self.frames.iter().enumerate() {
             for d in &f.detections {
-                if !ids.contains(&d.landmark_id) {
-                    return Err(Error::invalid(
-                        "measurements",
-                        "a landmark id of the map",
-                        format!("id {} in frame {i}", d.landmark_id),
-                    ));
+                if let Some(id) = d.landmark_id {
+                    if !ids.contains(&id) {
+                        return Err(Error::invalid(
+                            "measurements",
+                            "a landmark id of the map",
+                            format!("id {id} in frame {i}"),
+                        ));
+                    }
                 }
                 check_finite("measurements", "bearing", i, d.bearing)?;
-                if !(d.range.is_finite() && d.range >= 0.0) {
-                    return Err(Error::invalid(
-                        "measurements",
-                        "a finite, non-negative range",
-                        format!("{} in frame {i}", d.range),
-                    ));
-                }
+                check_finite("measurements", "range", i, d.range)?;
                 if let Some(s) = d.signature {
                     check_finite("measurements", "signature", i, s)?;
                 }
@@ -386,13 +385,13 @@ pub(crate) mod tests {
                     t: 0.1,
                     detections: vec![
                         Detection {
-                            landmark_id: 6,
+                            landmark_id: Some(6),
                             range: 1.682,
                             bearing: 0.032,
                             signature: None,
                         },
                         Detection {
-                            landmark_id: 7,
+                            landmark_id: None,
                             range: 0.0,
                             bearing: -0.0,
                             signature: Some(1e-300),
@@ -417,7 +416,7 @@ pub(crate) mod tests {
     fn validate_accepts_tiny_and_names_each_violation() {
         tiny().validate().unwrap();
         let mut d = tiny();
-        d.frames[0].detections[0].landmark_id = 99;
+        d.frames[0].detections[0].landmark_id = Some(99);
         let e = d.validate().unwrap_err().to_string();
         assert!(e.contains("measurements") && e.contains("id 99"), "{e}");
         let mut d = tiny();
@@ -425,12 +424,12 @@ pub(crate) mod tests {
         let e = d.validate().unwrap_err().to_string();
         assert!(e.contains("strictly increasing"), "{e}");
         let mut d = tiny();
-        d.frames[0].detections[0].range = -1.0;
+        d.frames[0].detections[0].range = f64::INFINITY;
         assert!(
             d.validate()
                 .unwrap_err()
                 .to_string()
-                .contains("non-negative range")
+                .contains("finite range")
         );
         let mut d = tiny();
         d.landmarks[1].id = 6;

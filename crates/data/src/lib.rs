@@ -31,14 +31,14 @@
 //! | empty file / no data rows | error | error if not even the header; a header alone is an empty stream |
 //! | missing column, extra column | error | error |
 //! | a field that is not a number, NaN, ±inf | error | error |
-//! | negative range | error | error |
+//! | negative range | error | allowed (a simulator's Gaussian sensor can draw one) |
 //! | time stamp earlier than the previous row | error | error |
 //! | equal time stamps, measurements | one frame (the point of it) | one frame |
 //! | equal time stamps, odometry / ground truth | **counted skip**: the later row replaces the earlier | error |
 //! | barcode not in `Barcodes` | **counted skip** (clutter) | — |
 //! | sighting of another robot (subject 1..=5) | **counted skip** | — |
 //! | subject neither robot nor map landmark | **counted skip** | — |
-//! | detection of a landmark id not in the map | — | error |
+//! | detection of a landmark id not in the map | — | error (an empty id is an unknown correspondence) |
 //! | duplicate subject, barcode or landmark id | error | error |
 //!
 //! Why: an MRCLAM file is a recording, and the skips are what the data's README says to expect
@@ -56,7 +56,7 @@
 //!     controls: Controls::Velocity(vec![VelocityCommand { t: 0.0, v: 0.1, omega: 0.0 }]),
 //!     frames: vec![MeasurementFrame {
 //!         t: 0.5,
-//!         detections: vec![Detection { landmark_id: 1, range: 1.95, bearing: 0.0, signature: None }],
+//!         detections: vec![Detection { landmark_id: Some(1), range: 1.95, bearing: 0.0, signature: None }],
 //!     }],
 //!     ground_truth: None,
 //! };

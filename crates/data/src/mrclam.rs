@@ -512,7 +512,7 @@ pub fn parse_mrclam(
             Some(&subject) if landmarks.iter().any(|l| l.id == subject) => {
                 *report.detections_per_landmark.entry(subject).or_insert(0) += 1;
                 detections.push(Detection {
-                    landmark_id: subject,
+                    landmark_id: Some(subject),
                     range,
                     bearing,
                     signature: None,
@@ -653,8 +653,8 @@ mod tests {
         assert_eq!(r.frames, 3);
         assert_eq!(r.frames_without_landmarks, 1);
         assert_eq!(d.frames[0].detections.len(), 1);
-        assert_eq!(d.frames[0].detections[0].landmark_id, 6);
-        assert_eq!(d.frames[2].detections[0].landmark_id, 7);
+        assert_eq!(d.frames[0].detections[0].landmark_id, Some(6));
+        assert_eq!(d.frames[2].detections[0].landmark_id, Some(7));
         assert_eq!(r.robot_sightings(), 1);
         assert_eq!(r.unknown_barcodes(), 1);
         assert_eq!(r.subjects_not_in_map(), 1);

@@ -23,7 +23,8 @@
 //!   blanks are ignored. Times are seconds relative to `t0`.
 //! * Numbers are written with Rust's shortest round-trip formatting (`{:?}` of `f64`), so reading
 //!   what was written gives back the same bits: the round trip is exact.
-//! * An optional field (`signature`) is empty when absent.
+//! * An optional field (`signature`) is empty when absent. An empty `landmark_id` with a range
+//!   is a detection of unknown correspondence (e.g. a simulated false detection).
 //! * Rows of `measurements.csv` with the same `t` (consecutive) form one frame, in row order. A
 //!   frame with no detections is one row with only `t` filled: `12.5,,,,`.
 //! * Times strictly increase in `controls.csv` and `ground_truth.csv`, and from frame to frame.
@@ -161,7 +162,7 @@ pub fn to_native_files(dataset: &Dataset) -> Result<Vec<(&'static str, Vec<u8>)>
             .map(move |d| {
                 [
                     num(f.t),
-                    d.landmark_id.to_string(),
+                    d.landmark_id.map(|id| id.to_string()).unwrap_or_default(),
                     num(d.range),
                     num(d.bearing),
                     opt(d.signature),
@@ -586,28 +587,36 @@ pub fn parse_native(files: &NativeFiles<'_>) -> Result<Dataset, Error> {
         if empty_row {
             continue;
         }
-        let landmark_id = r.u32(MEASUREMENTS, 1, "landmark_id as an unsigned integer")?;
-        if !ids.contains(&landmark_id) {
-            return Err(r.err(
+        let landmark_id = if r.fields[1].is_empty() {
+            None
+        } else {
+            let id = r.u32(
                 MEASUREMENTS,
                 1,
-                ErrorKind::UnknownId {
-                    expected: "a landmark id listed in landmarks.csv",
-                    id: landmark_id.to_string(),
+                "landmark_id as an unsigned integer or empty",
+            )?;
+            if !ids.contains(&id) {
+                return Err(r.err(
+                    MEASUREMENTS,
+                    1,
+                    ErrorKind::UnknownId {
+                        expected: "a landmark id listed in landmarks.csv",
+                        id: id.to_string(),
+                    },
+                ));
+            }
+            Some(id)
+        };
+        if r.fields[2].is_empty() {
+            return Err(r.err(
+                MEASUREMENTS,
+                2,
+                ErrorKind::MissingColumn {
+                    expected: "range [m] (only an empty-frame row leaves it empty)",
                 },
             ));
         }
         let range = r.f64(MEASUREMENTS, 2, "range [m] as a finite number")?;
-        if range < 0.0 {
-            return Err(r.err(
-                MEASUREMENTS,
-                2,
-                ErrorKind::BadValue {
-                    expected: "range [m] as a non-negative number",
-                    found: excerpt(&r.fields[2]),
-                },
-            ));
-        }
         let bearing = r.f64(MEASUREMENTS, 3, "bearing [rad] as a finite number")?;
         let signature = r.opt_f64(MEASUREMENTS, 4, "signature as a finite number or empty")?;
         if let Some(f) = frames.last_mut() {
@@ -671,7 +680,7 @@ mod tests {
         let text = |n| String::from_utf8(get(&files, n).unwrap().to_vec()).unwrap();
         assert_eq!(
             text(MEASUREMENTS),
-            "t,landmark_id,range,bearing,signature\n0.1,6,1.682,0.032,\n0.1,7,0.0,-0.0,1e-300\n0.2,,,,\n"
+            "t,landmark_id,range,bearing,signature\n0.1,6,1.682,0.032,\n0.1,,0.0,-0.0,1e-300\n0.2,,,,\n"
         );
         assert_eq!(
             text(LANDMARKS),

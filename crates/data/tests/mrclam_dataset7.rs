@@ -215,7 +215,7 @@ fn ground_truth_speed_and_measurement_residuals() {
             let l = d
                 .landmarks
                 .iter()
-                .find(|l| l.id == det.landmark_id)
+                .find(|l| Some(l.id) == det.landmark_id)
                 .unwrap();
             let (dx, dy) = (l.x - pose.x(), l.y - pose.y());
             dr.push(det.range - dx.hypot(dy));

@@ -215,7 +215,13 @@ fn dataset() -> impl Strategy<Value = Dataset> {
         Just(1.7976931348623157e308),
         Just(0.1 + 0.2),
     ];
-    let nonneg = prop_oneof![0.0f64..100.0, Just(0.0), Just(5e-324), Just(1e300)];
+    let nonneg = prop_oneof![
+        0.0f64..100.0,
+        Just(0.0),
+        Just(5e-324),
+        Just(1e300),
+        Just(-0.25)
+    ];
     let sig = prop::option::of(num.clone());
     (
         prop::collection::btree_set(0u32..1000, 1..6),
@@ -228,7 +234,7 @@ fn dataset() -> impl Strategy<Value = Dataset> {
         prop::collection::vec(
             (
                 0.001f64..10.0,
-                prop::collection::vec((0usize..6, nonneg, num.clone(), sig), 0..4),
+                prop::collection::vec((0usize..7, nonneg, num.clone(), sig), 0..4),
             ),
             0..8,
         ),
@@ -288,7 +294,7 @@ fn dataset() -> impl Strategy<Value = Dataset> {
                         detections: dets
                             .into_iter()
                             .map(|(k, range, bearing, signature)| Detection {
-                                landmark_id: ids[k % ids.len()],
+                                landmark_id: (k < 6).then(|| ids[k % ids.len()]),
                                 range,
                                 bearing,
                                 signature,
