@@ -15,14 +15,22 @@
 //! 1.5·2⁵² add-and-subtract trick (exact round-to-nearest for |v| < 2⁵¹, branch-free). Only e²
 //! is used, so the two representatives ±π of the seam give the same value.
 //!
+//! # Transcendentals
+//! `atan2`, `sin_cos`, `exp` and `ln` come from `mcl-math`: branch-free polynomial versions
+//! within 2 ulp of std that LLVM vectorises inside this loop (std's are libm calls, which keep
+//! the loop scalar: ≈ 22 ns per pair here against the 6 ns target). The scalar reference path
+//! ([`LandmarkModel::log_likelihood`](crate::LandmarkModel)) keeps std, and the tests compare
+//! the two. No cross/dot trick is used: it would need the measured direction rotated into the
+//! world frame per particle (a `sin_cos` per pair) and still an `atan2` for the angle.
+//!
 //! Unknown-id detections go through the scalar association per particle (grid lookups do not
-//! vectorise); the robust mixture adds one `exp` and one `ln_1p` per pair.
+//! vectorise); the robust mixture adds one `exp` and one `ln` per pair.
 //!
 //! No allocation: the block buffers live on the stack.
 
 use crate::map::LandmarkMap;
 use crate::measurement::Detection;
-use crate::model::{LandmarkModel, LikelihoodError, log_add_exp};
+use crate::model::{LandmarkModel, LikelihoodError};
 use mcl_geometry::DVec2;
 use std::f64::consts::TAU;
 
@@ -64,7 +72,7 @@ pub(crate) fn accumulate(
         let (px, py, pt): (&[f64], &[f64], &[f64]) = if offset {
             let (a, b) = (mount.x(), mount.y());
             for i in 0..len {
-                let (s, c) = bt[i].sin_cos();
+                let (s, c) = mcl_math::sin_cos(bt[i]);
                 sx[i] = bx[i] + c * a - s * b;
                 sy[i] = by[i] + s * a + c * b;
                 st[i] = bt[i] + dtheta;
@@ -96,9 +104,18 @@ pub(crate) fn accumulate(
                     };
                     match model.k.robust {
                         None => kernel_gaussian(&p, px, py, pt, lw),
-                        Some((ln_in, ln_out)) => {
-                            kernel_robust(&p, c, ln_in, ln_out, px, py, pt, lw)
-                        }
+                        Some((ln_in, ln_out)) => kernel_robust(
+                            &p,
+                            &Robust {
+                                signature: c,
+                                ln_in,
+                                ln_out,
+                            },
+                            px,
+                            py,
+                            pt,
+                            lw,
+                        ),
                     }
                 }
                 // Validated: a detection with an id not in the map was rejected above, so this
@@ -138,7 +155,7 @@ impl Pair {
         let dy = self.my - sy;
         let r_hat = (dx * dx + dy * dy).sqrt();
         let er = self.r - r_hat;
-        let e = self.phi + st - dy.atan2(dx);
+        let e = self.phi + st - mcl_math::atan2(dy, dx);
         let k = e * INV_TAU;
         let eb = e - TAU * ((k + ROUND_MAGIC) - ROUND_MAGIC);
         let bearing = if r_hat > 0.0 {
@@ -150,7 +167,36 @@ impl Pair {
     }
 }
 
+/// Runs `$body` through an AVX2 build of itself when the CPU has AVX2, else the baseline
+/// (SSE2) build. Same source, same IEEE operations in the same order, no FMA (Rust never
+/// contracts `a * b + c`, and only `avx2` is enabled), so both builds give the same bits;
+/// `tests::avx2_and_baseline_agree_bitwise` checks it.
+macro_rules! dispatch {
+    ($avx2:ident, $base:ident, ($($arg:expr),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: `$avx2` only requires AVX2, which the CPU was just found to support.
+                unsafe { $avx2($($arg),*) };
+                return;
+            }
+        }
+        $base($($arg),*)
+    }};
+}
+
 fn kernel_gaussian(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+    dispatch!(gaussian_avx2, gaussian_body, (p, px, py, pt, lw))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gaussian_avx2(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+    gaussian_body(p, px, py, pt, lw)
+}
+
+#[inline(always)]
+fn gaussian_body(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
     let n = lw.len();
     let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
     for i in 0..n {
@@ -158,20 +204,78 @@ fn kernel_gaussian(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64])
     }
 }
 
-fn kernel_robust(
-    p: &Pair,
+/// The robust kernel's per-detection constants.
+struct Robust {
     signature: f64,
     ln_in: f64,
     ln_out: f64,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    lw: &mut [f64],
-) {
+}
+
+fn kernel_robust(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+    dispatch!(robust_avx2, robust_body, (p, r, px, py, pt, lw))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn robust_avx2(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+    robust_body(p, r, px, py, pt, lw)
+}
+
+#[inline(always)]
+fn robust_body(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
     let n = lw.len();
     let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
-    let g0 = p.c0 - signature + ln_in;
+    let g0 = p.c0 - r.signature + r.ln_in;
+    let ln_out = r.ln_out;
     for i in 0..n {
-        lw[i] += log_add_exp(g0 + p.quad(px[i], py[i], pt[i]), ln_out) + signature;
+        let a = g0 + p.quad(px[i], py[i], pt[i]);
+        // ln(eᵃ + eᵇ) = max + ln(1 + e^(min − max)), branch-free with mcl-math's exp and ln:
+        // the argument of ln is in [1, 2], where ln(1 + u) and ln_1p(u) differ by < 1 ulp of 1.
+        let hi = a.max(ln_out);
+        let lo = a.min(ln_out);
+        // Clamped at −50: e⁻⁵⁰ = 2e-22 is below any log-weight's resolution, and a subnormal
+        // exp result (from a far-off particle, lo − hi ≪ −700) would be slow.
+        let u = mcl_math::exp((lo - hi).max(-50.0));
+        let t = hi + mcl_math::ln(1.0 + u);
+        // Both −∞ (a particle with −∞ Gaussian term and z_rand = 0): −∞, not NaN.
+        lw[i] += if hi == f64::NEG_INFINITY { hi } else { t } + r.signature;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 and baseline builds of both kernels give identical bits (on a CPU with AVX2;
+    /// elsewhere the dispatch runs the baseline and this compares it with itself).
+    #[test]
+    fn avx2_and_baseline_agree_bitwise() {
+        let n = 1001;
+        let px: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect();
+        let py: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect();
+        let pt: Vec<f64> = (0..n).map(|i| (i as f64 * 0.73).sin() * 3.0).collect();
+        let p = Pair {
+            mx: 1.0,
+            my: -2.0,
+            r: 3.0,
+            phi: 0.4,
+            c0: 1.5,
+            k_range: 12.5,
+            k_bearing: 200.0,
+            bearing_undefined: -1.0,
+        };
+        let r = Robust {
+            signature: -0.3,
+            ln_in: -0.05,
+            ln_out: -4.0,
+        };
+        let mut a = vec![0.25; n];
+        let mut b = vec![0.25; n];
+        kernel_gaussian(&p, &px, &py, &pt, &mut a);
+        gaussian_body(&p, &px, &py, &pt, &mut b);
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        kernel_robust(&p, &r, &px, &py, &pt, &mut a);
+        robust_body(&p, &r, &px, &py, &pt, &mut b);
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 }
