@@ -7,39 +7,23 @@ use crate::estimate::{
 use crate::kld::{BinKey, KldConfig};
 use crate::particles::{Particles, Region, RegionError};
 use crate::recovery::{RecoveryError, RecoveryEstimator};
-use crate::resampling::{self, Scheme};
 use crate::streams::{Stage, stream_rng};
 use mcl_geometry::{Pose2, PoseGaussian};
 use mcl_likelihood::MeasurementModel;
+use mcl_resample::{LogWeights, ResamplePolicy, Resampler, Scheme, SoaGather, WeightError};
 use mcl_sampling::MotionModel;
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 use std::collections::HashSet;
 use std::fmt;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Particles per chunk. Every stage splits the set at these fixed boundaries and gives each chunk
 /// its own random stream, so results do not depend on how chunks are scheduled on threads.
 /// 2048 particles × 32 bytes (x, y, θ, log-weight) = 64 KiB: a chunk stays in L2 through the fused
 /// predict + update pass.
 pub const PARTICLE_CHUNK: usize = 2048;
-
-/// When to resample.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ResamplePolicy {
-    /// When ESS < `resample_threshold` · N (default, with threshold 0.5; amcl's
-    /// `selective_resampling`).
-    EssBelow(f64),
-    /// Every `k`-th update.
-    Every(u32),
-    /// After every update (the book's MCL).
-    Always,
-}
-
-impl Default for ResamplePolicy {
-    fn default() -> Self {
-        Self::EssBelow(0.5)
-    }
-}
 
 /// Where Augmented MCL's injected particles come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,7 +82,7 @@ pub struct FilterConfig {
     pub particles: usize,
     /// Seed of every random stream of the run.
     pub seed: u64,
-    /// Resampling scheme.
+    /// Resampling scheme (default systematic, the book's low-variance sampler).
     pub scheme: Scheme,
     /// When to resample (ignored with KLD-sampling, which draws a new set every step).
     pub policy: ResamplePolicy,
@@ -138,8 +122,6 @@ pub enum FilterError {
         /// Its index.
         index: usize,
     },
-    /// The resample threshold is outside (0, 1], or the interval is 0.
-    Policy(ResamplePolicy),
     /// Bad Augmented MCL rates.
     Recovery(RecoveryError),
     /// Bad region.
@@ -158,10 +140,6 @@ impl fmt::Display for FilterError {
             Self::NonFiniteParticle { index } => {
                 write!(f, "initial particle {index} has a non-finite coordinate")
             }
-            Self::Policy(p) => write!(
-                f,
-                "resample policy {p:?} is invalid: the ESS threshold must lie in (0, 1], the interval be ≥ 1"
-            ),
             Self::Recovery(e) => write!(f, "augmented MCL: {e}"),
             Self::Region(e) => write!(f, "{e}"),
             Self::Measurement(e) => write!(f, "measurement update rejected the frame: {e}"),
@@ -180,21 +158,6 @@ impl std::error::Error for FilterError {
     }
 }
 
-/// A weight state that normalisation cannot handle. The filter recovers by giving every particle
-/// the same weight and keeping the set (probrob.md §5.6); the caller decides what else to do.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Degeneracy {
-    /// Every log-weight is −∞: no particle explains the frame.
-    AllWeightsZero,
-    /// Some log-weights are NaN or +∞.
-    NonFiniteWeight {
-        /// How many.
-        count: usize,
-        /// The first such index.
-        first: usize,
-    },
-}
-
 /// Outcome of a measurement update.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum UpdateStatus {
@@ -204,8 +167,10 @@ pub enum UpdateStatus {
         /// Augmented MCL tracks.
         log_likelihood: f64,
     },
-    /// The update was degenerate; the weights were reset to uniform.
-    Degenerate(Degeneracy),
+    /// The update was degenerate (every weight zero, or some NaN or +∞, with how many and the
+    /// first index); the weights were reset to uniform and the particles kept (probrob.md
+    /// §5.6). The caller decides what else to do.
+    Degenerate(WeightError),
 }
 
 /// What one step did.
@@ -230,137 +195,146 @@ pub struct StepReport {
 ///
 /// # Algorithm
 /// `MCL` (Table 8.2), `Augmented_MCL` (Table 8.3) and `KLD_Sampling_MCL` (Table 8.4) of
-/// Probabilistic Robotics, with log-weights and the corrections of probrob.md §5.6, §6.
+/// Probabilistic Robotics, with log-weights and the corrections of probrob.md §5.6 and §6.
 ///
 /// # Determinism
 /// Every stage works on fixed chunks of [`PARTICLE_CHUNK`] particles; chunk `c` of stage `s` at
 /// step `t` draws from its own stream [`stream_rng`]`(seed, t, s, c)`; sums are formed per chunk
-/// and combined in chunk order. The same seed therefore gives bit-identical particles and
-/// estimates at any thread count and with the `parallel` feature off.
+/// and combined in chunk order (the resampler's own chunked passes likewise). The same seed
+/// therefore gives bit-identical particles and estimates at any thread count and with the
+/// `parallel` feature off.
+///
+/// # Memory
+/// `(x, y, θ)`, one log-weight, one `u32` ancestor and the gather's spare column: 44 bytes per
+/// particle, allocated once ([`ParticleFilter::buffer_bytes`]). KLD-sampling adds a second
+/// particle set of `max_particles` for its adaptive draw.
 ///
 /// # Notes
-/// Log-weights are kept normalised (`logsumexp = 0`) between updates, so an update's new
-/// `logsumexp` is directly `ln Σ w̃_{t−1,i} p(z | x_i)`, the weighted predictive likelihood that
-/// Augmented MCL averages (probrob.md §6.2), with no extra buffer. A predict never touches the
-/// weights (the 2014 amcl fix, §3.2).
+/// * Log-weights stay normalised between updates, so an update's log-sum-exp is exactly
+///   `ln Σ w̃_{t−1,i} p(z | x_i)`, the weighted predictive likelihood that Augmented MCL
+///   averages (probrob.md §6.2), with no extra buffer.
+/// * A predict never touches the weights (the 2014 amcl fix, §3.2), so selective resampling
+///   multiplies weights across updates as it must (§5.6).
+/// * Degenerate weights (all zero, NaN, +∞) reset the weights to uniform and keep the set
+///   ([`UpdateStatus::Degenerate`]); without Augmented MCL the step does not resample, with it
+///   `ℓ_avg = −∞` is fed to the averages and the step resamples with injection, so that the
+///   raised injection probability takes effect (§5.6; amcl instead skips the update).
 pub struct ParticleFilter<M: MotionModel, S: MeasurementModel> {
     motion: M,
     sensor: S,
     config: FilterConfig,
+    resampler: Resampler,
     particles: Particles,
-    scratch: Particles,
-    log_weights: Vec<f64>,
+    weights: LogWeights,
     ancestors: Vec<u32>,
+    gather: SoaGather,
+    /// KLD-sampling's second particle set (empty without KLD).
+    kld_set: Particles,
+    kld_bins: HashSet<BinKey>,
     step: u64,
-    updates_since_resample: u32,
+    updates_since_resample: u64,
     recovery: Option<RecoveryEstimator>,
     force_resample: bool,
-    kld_bins: HashSet<BinKey>,
     clusters: ClusterWorkspace,
-    sums: Vec<f64>,
-    scans: Vec<WeightScan>,
+    cluster_weights: Vec<f64>,
 }
 
 /// Runs `f(chunk_index, x, y, theta, log_weights)` over the fixed chunks, in parallel when the
 /// `parallel` feature is on and there is more than one chunk.
-fn for_each_chunk<F>(p: &mut Particles, lw: &mut [f64], f: F)
+fn for_each_chunk<F>(x: &mut [f64], y: &mut [f64], t: &mut [f64], lw: &mut [f64], f: F)
 where
     F: Fn(usize, &mut [f64], &mut [f64], &mut [f64], &mut [f64]) + Sync + Send,
 {
     let c = PARTICLE_CHUNK;
     #[cfg(feature = "parallel")]
-    if lw.len() > c {
+    if x.len() > c {
         use rayon::prelude::*;
-        p.x.par_chunks_mut(c)
-            .zip(p.y.par_chunks_mut(c))
-            .zip(p.theta.par_chunks_mut(c))
+        x.par_chunks_mut(c)
+            .zip(y.par_chunks_mut(c))
+            .zip(t.par_chunks_mut(c))
             .zip(lw.par_chunks_mut(c))
             .enumerate()
             .for_each(|(i, (((x, y), t), w))| f(i, x, y, t, w));
         return;
     }
-    for (i, (((x, y), t), w)) in
-        p.x.chunks_mut(c)
-            .zip(p.y.chunks_mut(c))
-            .zip(p.theta.chunks_mut(c))
-            .zip(lw.chunks_mut(c))
-            .enumerate()
+    for (i, (((x, y), t), w)) in x
+        .chunks_mut(c)
+        .zip(y.chunks_mut(c))
+        .zip(t.chunks_mut(c))
+        .zip(lw.chunks_mut(c))
+        .enumerate()
     {
         f(i, x, y, t, w);
     }
 }
 
-/// Per-chunk reduction over a slice, combined in chunk order. `partials` is a reusable buffer,
-/// so a reduction allocates nothing once it has grown to the number of chunks.
-fn reduce_chunks<T, F, G>(v: &[f64], partials: &mut Vec<T>, f: F, init: T, combine: G) -> T
+/// `for_each_chunk` over the particles only.
+fn for_each_particle_chunk<F>(p: &mut Particles, f: F)
 where
-    T: Send + Copy,
-    F: Fn(usize, &[f64]) -> T + Sync + Send,
-    G: Fn(T, T) -> T,
+    F: Fn(usize, &mut [f64], &mut [f64], &mut [f64]) + Sync + Send,
 {
     let c = PARTICLE_CHUNK;
     #[cfg(feature = "parallel")]
-    if v.len() > c {
+    if p.x.len() > c {
         use rayon::prelude::*;
-        v.par_chunks(c)
+        p.x.par_chunks_mut(c)
+            .zip(p.y.par_chunks_mut(c))
+            .zip(p.theta.par_chunks_mut(c))
             .enumerate()
-            .map(|(i, s)| f(i, s))
-            .collect_into_vec(partials);
-        return partials.iter().copied().fold(init, combine);
+            .for_each(|(i, ((x, y), t))| f(i, x, y, t));
+        return;
     }
-    let _ = &partials;
-    v.chunks(c)
-        .enumerate()
-        .map(|(i, s)| f(i, s))
-        .fold(init, combine)
+    for (i, ((x, y), t)) in
+        p.x.chunks_mut(c)
+            .zip(p.y.chunks_mut(c))
+            .zip(p.theta.chunks_mut(c))
+            .enumerate()
+    {
+        f(i, x, y, t);
+    }
 }
 
-/// Statistics of one pass over log-weights.
-#[derive(Clone, Copy, Debug)]
-struct WeightScan {
-    max: f64,
-    bad: usize,
-    first_bad: usize,
-}
-
-fn scan(lw: &[f64], partials: &mut Vec<WeightScan>) -> WeightScan {
-    reduce_chunks(
-        lw,
-        partials,
-        |ci, s| {
-            let mut r = WeightScan {
-                max: f64::NEG_INFINITY,
-                bad: 0,
-                first_bad: usize::MAX,
-            };
-            for (j, &l) in s.iter().enumerate() {
-                if l.is_nan() || l == f64::INFINITY {
-                    r.bad += 1;
-                    r.first_bad = r.first_bad.min(ci * PARTICLE_CHUNK + j);
-                } else if l > r.max {
-                    r.max = l;
-                }
+/// Lower Cholesky factor of a pose covariance, with zero rows where it is singular (a zero
+/// variance then gives a zero spread instead of NaN).
+fn cholesky_lower(g: &PoseGaussian) -> [[f64; 3]; 3] {
+    let a = |r: usize, c: usize| g.cov.col(c)[r];
+    let mut l = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..=i {
+            let mut s = a(i, j);
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
             }
-            r
-        },
-        WeightScan {
-            max: f64::NEG_INFINITY,
-            bad: 0,
-            first_bad: usize::MAX,
-        },
-        |a, b| WeightScan {
-            max: a.max.max(b.max),
-            bad: a.bad + b.bad,
-            first_bad: a.first_bad.min(b.first_bad),
-        },
-    )
+            if i == j {
+                l[i][i] = s.max(0.0).sqrt();
+            } else {
+                l[i][j] = if l[j][j] > 0.0 { s / l[j][j] } else { 0.0 };
+            }
+        }
+    }
+    l
+}
+
+/// Draws one injected pose.
+fn inject_pose<S: MeasurementModel, R: rand::Rng + ?Sized>(
+    sensor: &S,
+    injection: &Injection,
+    frame: Option<(&S::Frame, &S::Map)>,
+    rng: &mut R,
+) -> Pose2 {
+    match injection {
+        Injection::Uniform(region) => region.sample(rng),
+        Injection::SensorResetting { fallback } => frame
+            .and_then(|(f, m)| sensor.sample_pose(f, m, rng))
+            .unwrap_or_else(|| fallback.sample(rng)),
+    }
 }
 
 impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
-    /// A filter with its particles drawn from `init` (stream stage `Init`, step 0).
+    /// A filter with its particles drawn from `init` (stream stage [`Stage::Init`], step 0).
     ///
     /// # Errors
-    /// [`FilterError`] for zero particles, a bad policy, bad Augmented MCL rates, or a
+    /// [`FilterError`] for zero particles, more than `u32::MAX`, bad Augmented MCL rates, or a
     /// non-finite given particle.
     pub fn new(
         motion: M,
@@ -368,13 +342,6 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         config: FilterConfig,
         init: Initialization,
     ) -> Result<Self, FilterError> {
-        match config.policy {
-            ResamplePolicy::EssBelow(t) if !(t > 0.0 && t <= 1.0) => {
-                return Err(FilterError::Policy(config.policy));
-            }
-            ResamplePolicy::Every(0) => return Err(FilterError::Policy(config.policy)),
-            _ => {}
-        }
         let recovery = match config.augmented {
             Some(a) => Some(
                 RecoveryEstimator::new(a.alpha_slow, a.alpha_fast)
@@ -396,8 +363,6 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         }
         let mut particles = Particles::with_capacity(capacity);
         particles.resize(n);
-        let mut log_weights = Vec::with_capacity(capacity);
-        log_weights.resize(n, -(n as f64).ln());
         let seed = config.seed;
         match &init {
             Initialization::Particles(poses) => {
@@ -405,13 +370,12 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                     if !p.is_finite() {
                         return Err(FilterError::NonFiniteParticle { index: i });
                     }
-                    particles.x[i] = p.x();
-                    particles.y[i] = p.y();
-                    particles.theta[i] = p.theta();
+                    (particles.x[i], particles.y[i], particles.theta[i]) =
+                        (p.x(), p.y(), p.theta());
                 }
             }
             Initialization::Uniform(region) => {
-                for_each_chunk(&mut particles, &mut log_weights, |c, x, y, t, _| {
+                for_each_particle_chunk(&mut particles, |c, x, y, t| {
                     let mut rng = stream_rng(seed, 0, Stage::Init, c as u64);
                     for j in 0..x.len() {
                         let p = region.sample(&mut rng);
@@ -421,7 +385,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             }
             Initialization::Gaussian(g) => {
                 let l = cholesky_lower(g);
-                for_each_chunk(&mut particles, &mut log_weights, |c, x, y, t, _| {
+                for_each_particle_chunk(&mut particles, |c, x, y, t| {
                     let mut rng = stream_rng(seed, 0, Stage::Init, c as u64);
                     for j in 0..x.len() {
                         let z: [f64; 3] = [
@@ -429,37 +393,36 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                             StandardNormal.sample(&mut rng),
                             StandardNormal.sample(&mut rng),
                         ];
-                        let d = [
-                            l[0][0] * z[0],
-                            l[1][0] * z[0] + l[1][1] * z[1],
-                            l[2][0] * z[0] + l[2][1] * z[1] + l[2][2] * z[2],
-                        ];
                         let p = Pose2::new_unchecked(
-                            g.mean.x() + d[0],
-                            g.mean.y() + d[1],
-                            g.mean.theta() + d[2],
+                            g.mean.x() + l[0][0] * z[0],
+                            g.mean.y() + l[1][0] * z[0] + l[1][1] * z[1],
+                            g.mean.theta() + l[2][0] * z[0] + l[2][1] * z[1] + l[2][2] * z[2],
                         );
                         (x[j], y[j], t[j]) = (p.x(), p.y(), p.theta());
                     }
                 });
             }
         }
+        let mut weights = LogWeights::uniform(capacity);
+        weights.reset_uniform(n);
+        let kld_capacity = if config.kld.is_some() { capacity } else { 0 };
         Ok(Self {
             motion,
             sensor,
+            resampler: Resampler::new(config.scheme),
             config,
             particles,
-            scratch: Particles::with_capacity(capacity),
-            log_weights,
+            weights,
             ancestors: Vec::with_capacity(capacity),
+            gather: SoaGather::with_capacity(capacity),
+            kld_set: Particles::with_capacity(kld_capacity),
+            kld_bins: HashSet::new(),
             step: 0,
             updates_since_resample: 0,
             recovery,
             force_resample: false,
-            kld_bins: HashSet::new(),
             clusters: ClusterWorkspace::default(),
-            sums: Vec::with_capacity(capacity.div_ceil(PARTICLE_CHUNK)),
-            scans: Vec::with_capacity(capacity.div_ceil(PARTICLE_CHUNK)),
+            cluster_weights: Vec::new(),
         })
     }
 
@@ -483,9 +446,9 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         &self.particles
     }
 
-    /// Normalised log-weights, one per particle (`logsumexp = 0`).
+    /// Log-weights, one per particle, normalised (`Σ exp ℓ_i = 1`) between updates.
     pub fn log_weights(&self) -> &[f64] {
-        &self.log_weights
+        self.weights.log_weights()
     }
 
     /// Number of particles.
@@ -508,53 +471,46 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         self.recovery.as_ref()
     }
 
-    /// Bytes held by every per-particle buffer of the filter.
+    /// Bytes held by every per-particle buffer of the filter (capacities, not lengths).
     pub fn buffer_bytes(&self) -> usize {
         self.particles.capacity_bytes()
-            + self.scratch.capacity_bytes()
-            + self.log_weights.capacity() * size_of::<f64>()
+            + self.kld_set.capacity_bytes()
+            + self.weights.len().max(self.particles.x.capacity()) * size_of::<f64>()
             + self.ancestors.capacity() * size_of::<u32>()
+            + self.gather.spare_capacity() * size_of::<f64>()
+    }
+
+    /// ESS `1 / Σ w̃²` of the current weights (N after a resample).
+    pub fn ess(&self) -> f64 {
+        self.weights.ess().unwrap_or(self.len() as f64)
     }
 
     /// Moves every particle by the motion model. Weights are untouched.
     pub fn predict(&mut self, control: &M::Control) {
         self.step += 1;
         let (seed, step, motion) = (self.config.seed, self.step, &self.motion);
-        for_each_chunk(
-            &mut self.particles,
-            &mut self.log_weights,
-            |c, x, y, t, _| {
-                let mut rng = stream_rng(seed, step, Stage::Predict, c as u64);
-                motion.sample_batch(control, x, y, t, &mut rng);
-            },
-        );
+        for_each_particle_chunk(&mut self.particles, |c, x, y, t| {
+            let mut rng = stream_rng(seed, step, Stage::Predict, c as u64);
+            motion.sample_batch(control, x, y, t, &mut rng);
+        });
     }
 
-    /// ESS `1 / Σ w̃²` of the current weights.
-    pub fn ess(&mut self) -> f64 {
-        let s = reduce_chunks(
-            &self.log_weights,
-            &mut self.sums,
-            |_, s| s.iter().map(|l| (2.0 * l).exp()).sum::<f64>(),
-            0.0,
-            |a, b| a + b,
-        );
-        1.0 / s
-    }
-
-    /// Weighs the particles by a frame: `ℓ_i += ln p(frame | x_i)`, then normalises.
+    /// Weighs the particles by a frame, `ℓ_i += ln p(frame | x_i)`, and normalises.
     ///
     /// # Errors
-    /// [`FilterError::Measurement`] if the model rejects the frame (nothing changes then).
-    /// A degenerate result is not an error: it is reported as [`UpdateStatus::Degenerate`],
-    /// and the weights are reset to uniform.
+    /// [`FilterError::Measurement`] if the model rejects the frame (e.g. an unknown landmark
+    /// id); no weight has changed then. A degenerate result is not an error: it is reported as
+    /// [`UpdateStatus::Degenerate`] and the weights are reset to uniform.
     pub fn update(&mut self, frame: &S::Frame, map: &S::Map) -> Result<UpdateStatus, FilterError> {
         let sensor = &self.sensor;
-        let first_error = std::sync::Mutex::new(None);
+        let first_error = Mutex::new(None);
+        let p = &mut self.particles;
         // Models validate the frame before adding anything, so either every chunk fails or none.
         for_each_chunk(
-            &mut self.particles,
-            &mut self.log_weights,
+            &mut p.x,
+            &mut p.y,
+            &mut p.theta,
+            self.weights.log_weights_mut(),
             |_, x, y, t, w| {
                 if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w) {
                     if let Ok(mut slot) = first_error.lock() {
@@ -567,7 +523,13 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             return Err(FilterError::Measurement(Box::new(e)));
         }
         self.updates_since_resample += 1;
-        let status = self.normalise();
+        let status = match self.weights.normalize() {
+            Ok(n) => UpdateStatus::Normal {
+                // The buffer is normalised before every update, so the average is defined.
+                log_likelihood: n.log_mean_likelihood.unwrap_or(n.log_total),
+            },
+            Err(e) => UpdateStatus::Degenerate(e),
+        };
         if let Some(rec) = self.recovery.as_mut() {
             match status {
                 UpdateStatus::Normal { log_likelihood } => {
@@ -583,85 +545,41 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         Ok(status)
     }
 
-    /// Log-sum-exp normalisation, or the uniform reset of a degenerate state.
-    fn normalise(&mut self) -> UpdateStatus {
-        let n = self.log_weights.len();
-        let s = scan(&self.log_weights, &mut self.scans);
-        let degenerate = if s.bad > 0 {
-            Some(Degeneracy::NonFiniteWeight {
-                count: s.bad,
-                first: s.first_bad,
-            })
-        } else if s.max == f64::NEG_INFINITY {
-            Some(Degeneracy::AllWeightsZero)
-        } else {
-            None
-        };
-        if let Some(d) = degenerate {
-            self.log_weights.fill(-(n as f64).ln());
-            return UpdateStatus::Degenerate(d);
-        }
-        let max = s.max;
-        let sum = reduce_chunks(
-            &self.log_weights,
-            &mut self.sums,
-            |_, c| c.iter().map(|l| (l - max).exp()).sum::<f64>(),
-            0.0,
-            |a, b| a + b,
-        );
-        let lse = max + sum.ln();
-        for_each_chunk(
-            &mut self.particles,
-            &mut self.log_weights,
-            |_, _, _, _, w| {
-                for l in w.iter_mut() {
-                    *l -= lse;
-                }
-            },
-        );
-        UpdateStatus::Normal {
-            log_likelihood: lse,
-        }
-    }
-
-    /// Whether the policy asks for a resample now.
-    fn policy_wants_resample(&self, ess: f64) -> bool {
-        match self.config.policy {
-            ResamplePolicy::Always => true,
-            ResamplePolicy::Every(k) => self.updates_since_resample >= k,
-            ResamplePolicy::EssBelow(t) => ess < t * self.len() as f64,
-        }
-    }
-
-    /// Resamples now (whatever the policy), injecting random particles with Augmented MCL's
-    /// probability. Returns `(probability, injected)`.
-    pub fn resample(&mut self) -> (f64, usize) {
-        self.resample_inner(None)
-    }
-
     fn injection_probability(&self) -> f64 {
         self.recovery
             .as_ref()
             .map_or(0.0, RecoveryEstimator::probability)
     }
 
-    /// Draws one injected pose.
-    fn inject_pose<R: rand::Rng + ?Sized>(
-        sensor: &S,
-        injection: &Injection,
-        frame: Option<(&S::Frame, &S::Map)>,
-        rng: &mut R,
-    ) -> Pose2 {
-        match injection {
-            Injection::Uniform(region) => region.sample(rng),
-            Injection::SensorResetting { fallback } => frame
-                .and_then(|(f, m)| sensor.sample_pose(f, m, rng))
-                .unwrap_or_else(|| fallback.sample(rng)),
-        }
+    /// Resamples now (whatever the policy), injecting random particles with Augmented MCL's
+    /// probability (sensor resetting falls back to its region: no frame is at hand). Returns
+    /// `(probability, injected)`.
+    pub fn resample(&mut self) -> (f64, usize) {
+        self.resample_with(None)
     }
 
-    fn resample_inner(&mut self, frame: Option<(&S::Frame, &S::Map)>) -> (f64, usize) {
-        self.step_resample_ancestors();
+    fn resample_with(&mut self, frame: Option<(&S::Frame, &S::Map)>) -> (f64, usize) {
+        let n = self.len();
+        self.ancestors.clear();
+        self.ancestors.resize(n, 0);
+        let mut rng = stream_rng(self.config.seed, self.step, Stage::Resample, 0);
+        // The weights are normalised and non-degenerate here (a degenerate update reset them
+        // to uniform), so neither call can fail; if one did, the set stays as it is.
+        let resampled = self
+            .resampler
+            .resample(&mut self.weights, &mut self.ancestors, &mut rng)
+            .is_ok()
+            && {
+                let p = &mut self.particles;
+                self.gather
+                    .gather_columns(&self.ancestors, &mut [&mut p.x, &mut p.y, &mut p.theta])
+                    .is_ok()
+            };
+        if !resampled {
+            self.weights.reset_uniform(n);
+        }
+        self.updates_since_resample = 0;
+        self.force_resample = false;
         let p = self.injection_probability();
         let injected = if p > 0.0 { self.inject(p, frame) } else { 0 };
         if let Some(rec) = self.recovery.as_mut() {
@@ -670,55 +588,32 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         (p, injected)
     }
 
-    /// Ancestors by the scheme, gather, uniform weights.
-    fn step_resample_ancestors(&mut self) {
-        let n = self.len();
-        let (seed, step) = (self.config.seed, self.step);
-        resampling::resample_in_place(
-            self.config.scheme,
-            &mut self.log_weights,
-            &mut self.ancestors,
-            &mut self.particles,
-            &mut self.scratch,
-            seed,
-            step,
-        );
-        self.log_weights.clear();
-        self.log_weights.resize(n, -(n as f64).ln());
-        self.updates_since_resample = 0;
-        self.force_resample = false;
-    }
-
     /// Replaces each particle with probability `p` by an injected pose. Returns the count.
     fn inject(&mut self, p: f64, frame: Option<(&S::Frame, &S::Map)>) -> usize {
         let Some(aug) = self.config.augmented else {
             return 0;
         };
         let (seed, step, sensor) = (self.config.seed, self.step, &self.sensor);
-        let counts = std::sync::atomic::AtomicUsize::new(0);
-        let injection = aug.injection;
-        for_each_chunk(
-            &mut self.particles,
-            &mut self.log_weights,
-            |c, x, y, t, _| {
-                let mut rng = stream_rng(seed, step, Stage::Inject, c as u64);
-                let mut k = 0;
-                for j in 0..x.len() {
-                    if rng.random::<f64>() < p {
-                        let pose = Self::inject_pose(sensor, &injection, frame, &mut rng);
-                        (x[j], y[j], t[j]) = (pose.x(), pose.y(), pose.theta());
-                        k += 1;
-                    }
+        let count = AtomicUsize::new(0);
+        for_each_particle_chunk(&mut self.particles, |c, x, y, t| {
+            let mut rng = stream_rng(seed, step, Stage::Inject, c as u64);
+            let mut k = 0;
+            for j in 0..x.len() {
+                if rng.random::<f64>() < p {
+                    let pose = inject_pose(sensor, &aug.injection, frame, &mut rng);
+                    (x[j], y[j], t[j]) = (pose.x(), pose.y(), pose.theta());
+                    k += 1;
                 }
-                // An integer sum: the same whatever order the chunks finish in.
-                counts.fetch_add(k, std::sync::atomic::Ordering::Relaxed);
-            },
-        );
-        counts.into_inner()
+            }
+            // An integer sum: the same whatever order the chunks finish in.
+            count.fetch_add(k, Ordering::Relaxed);
+        });
+        count.into_inner()
     }
 
-    /// KLD-sampling draw: a new set of adaptive size, each particle drawn ∝ w and moved by the
-    /// motion model (or injected with Augmented MCL's probability), until the KLD bound is met.
+    /// KLD-sampling: a new set of adaptive size, each particle drawn ∝ w̃ and moved by the
+    /// motion model (or, with Augmented MCL, replaced by an injected pose with its probability),
+    /// until the KLD bound is met (Table 8.4, probrob.md §6.3). Returns `(probability, injected)`.
     fn kld_predict(
         &mut self,
         control: &M::Control,
@@ -727,58 +622,74 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     ) -> (f64, usize) {
         self.step += 1;
         let p = self.injection_probability();
-        let n_old = self.len();
-        // Cumulative normalised weights, in place (the set is replaced below).
-        resampling::cumulative_in_place(&mut self.log_weights);
+        // Cumulative normalised weights, in place: the set is replaced below.
+        {
+            let cum = self.weights.log_weights_mut();
+            let mut acc = 0.0;
+            for l in cum.iter_mut() {
+                acc += l.exp();
+                *l = acc;
+            }
+            // Round-off must neither select past the end nor leave a gap before it.
+            if let Some(last) = cum.last_mut() {
+                *last = f64::INFINITY;
+            }
+        }
         let max = kld.max_particles();
         let (seed, step) = (self.config.seed, self.step);
         let injection = self.config.augmented.map(|a| a.injection);
-        self.scratch.resize(0);
+        self.kld_set.resize(0);
         self.kld_bins.clear();
-        let mut count = 0usize;
-        let mut injected = 0usize;
-        let mut k = 0usize;
-        // Fixed batches of chunks: chunk `c` depends only on (seed, step, c), so the set does
-        // not depend on the batch size or the thread count.
+        self.ancestors.clear();
+        let (mut count, mut injected, mut k) = (0usize, 0usize, 0usize);
+        // Batches of chunks: chunk `c` depends only on (seed, step, c), so the set depends
+        // neither on the batch size nor on the thread count.
         const BATCH: usize = 4;
-        let mut chunk = 0usize;
-        'outer: while count < max {
-            let start_len = self.scratch.len();
-            let batch_len = (BATCH * PARTICLE_CHUNK).min(max - start_len);
-            self.scratch.resize(start_len + batch_len);
-            self.ancestors.clear();
-            self.ancestors.resize(batch_len, 0);
-            let cum = &self.log_weights;
-            let (px, py, pt) = (&self.particles.x, &self.particles.y, &self.particles.theta);
-            let motion = &self.motion;
-            let sensor = &self.sensor;
-            let (sx, sy, st) = (
-                &mut self.scratch.x[start_len..],
-                &mut self.scratch.y[start_len..],
-                &mut self.scratch.theta[start_len..],
-            );
-            let flags = &mut self.ancestors; // 1 = injected
-            let work = |ci: usize, x: &mut [f64], y: &mut [f64], t: &mut [f64], f: &mut [u32]| {
-                let mut rng = stream_rng(seed, step, Stage::Kld, (chunk + ci) as u64);
-                for j in 0..x.len() {
-                    let u: f64 = rng.random();
-                    let i = resampling::search(cum, u);
-                    (x[j], y[j], t[j]) = (px[i], py[i], pt[i]);
-                }
-                motion.sample_batch(control, x, y, t, &mut rng);
-                if p > 0.0 {
-                    if let Some(inj) = injection.as_ref() {
+        let mut next_chunk = 0usize;
+        'draw: while count < max {
+            let start = self.kld_set.len();
+            let len = (BATCH * PARTICLE_CHUNK).min(max - start);
+            self.kld_set.resize(start + len);
+            self.ancestors.resize(start + len, 0);
+            let cum = self.weights.log_weights();
+            let total = cum
+                .len()
+                .checked_sub(2)
+                .map_or(1.0, |i| cum[i])
+                .max(f64::MIN_POSITIVE);
+            let src = &self.particles;
+            let (motion, sensor) = (&self.motion, &self.sensor);
+            let first_chunk = next_chunk;
+            let work =
+                |ci: usize, x: &mut [f64], y: &mut [f64], t: &mut [f64], flag: &mut [u32]| {
+                    let mut rng = stream_rng(seed, step, Stage::Kld, (first_chunk + ci) as u64);
+                    for j in 0..x.len() {
+                        // The first i with C_i > u·C_{N−1}: a zero-weight particle is never drawn.
+                        let u = rng.random::<f64>() * total;
+                        let i = cum.partition_point(|&c| c <= u).min(cum.len() - 1);
+                        (x[j], y[j], t[j]) = (src.x[i], src.y[i], src.theta[i]);
+                    }
+                    motion.sample_batch(control, x, y, t, &mut rng);
+                    for j in 0..x.len() {
+                        flag[j] = 0;
+                    }
+                    if let (true, Some(inj)) = (p > 0.0, injection.as_ref()) {
                         for j in 0..x.len() {
-                            f[j] = 0;
                             if rng.random::<f64>() < p {
-                                let pose = Self::inject_pose(sensor, inj, frame, &mut rng);
+                                let pose = inject_pose(sensor, inj, frame, &mut rng);
                                 (x[j], y[j], t[j]) = (pose.x(), pose.y(), pose.theta());
-                                f[j] = 1;
+                                flag[j] = 1;
                             }
                         }
                     }
-                }
-            };
+                };
+            let set = &mut self.kld_set;
+            let (sx, sy, st, sf) = (
+                &mut set.x[start..],
+                &mut set.y[start..],
+                &mut set.theta[start..],
+                &mut self.ancestors[start..],
+            );
             let c = PARTICLE_CHUNK;
             #[cfg(feature = "parallel")]
             {
@@ -786,7 +697,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 sx.par_chunks_mut(c)
                     .zip(sy.par_chunks_mut(c))
                     .zip(st.par_chunks_mut(c))
-                    .zip(flags.par_chunks_mut(c))
+                    .zip(sf.par_chunks_mut(c))
                     .enumerate()
                     .for_each(|(ci, (((x, y), t), f))| work(ci, x, y, t, f));
             }
@@ -795,31 +706,30 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 .chunks_mut(c)
                 .zip(sy.chunks_mut(c))
                 .zip(st.chunks_mut(c))
-                .zip(flags.chunks_mut(c))
+                .zip(sf.chunks_mut(c))
                 .enumerate()
             {
                 work(ci, x, y, t, f);
             }
-            chunk += batch_len.div_ceil(c);
-            // Sequential stopping rule, in particle order.
-            for j in 0..batch_len {
-                let i = start_len + j;
-                let key = kld.bin(self.scratch.x[i], self.scratch.y[i], self.scratch.theta[i]);
-                if self.kld_bins.insert(key) {
+            next_chunk += len.div_ceil(c);
+            // The stopping rule, sequentially in particle order.
+            for i in start..start + len {
+                if self
+                    .kld_bins
+                    .insert(kld.bin(set.x[i], set.y[i], set.theta[i]))
+                {
                     k += 1;
                 }
-                injected += self.ancestors[j] as usize;
+                injected += self.ancestors[i] as usize;
                 count += 1;
                 if count >= kld.bound(k) {
-                    break 'outer;
+                    break 'draw;
                 }
             }
         }
-        self.scratch.resize(count);
-        std::mem::swap(&mut self.particles, &mut self.scratch);
-        let _ = n_old;
-        self.log_weights.clear();
-        self.log_weights.resize(count, -(count as f64).ln());
+        self.kld_set.resize(count);
+        std::mem::swap(&mut self.particles, &mut self.kld_set);
+        self.weights.reset_uniform(count);
         self.updates_since_resample = 0;
         self.force_resample = false;
         if let Some(rec) = self.recovery.as_mut() {
@@ -828,8 +738,8 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         (p, injected)
     }
 
-    /// One full step: predict, update, resample by policy (or, with KLD-sampling, an adaptive
-    /// draw-and-predict followed by the update).
+    /// One full step: predict, update, resample by policy; with KLD-sampling, an adaptive
+    /// draw-and-predict followed by the update.
     ///
     /// # Errors
     /// As [`ParticleFilter::update`]; the prediction has happened by then.
@@ -854,13 +764,21 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         self.predict(control);
         let update = self.update(frame, map)?;
         let ess = self.ess();
-        let (resampled, injection_probability, injected) =
-            if self.force_resample || self.policy_wants_resample(ess) {
-                let (p, k) = self.resample_inner(Some((frame, map)));
-                (true, p, k)
-            } else {
-                (false, 0.0, 0)
-            };
+        let wanted = match update {
+            UpdateStatus::Normal { .. } => {
+                self.config
+                    .policy
+                    .should_resample(ess, self.len(), self.updates_since_resample)
+            }
+            // Without recovery, a degenerate step does not resample (probrob.md §5.6).
+            UpdateStatus::Degenerate(_) => false,
+        };
+        let (resampled, injection_probability, injected) = if self.force_resample || wanted {
+            let (p, k) = self.resample_with(Some((frame, map)));
+            (true, p, k)
+        } else {
+            (false, 0.0, 0)
+        };
         Ok(StepReport {
             update,
             ess,
@@ -876,7 +794,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// # Errors
     /// [`EstimateError::UndefinedHeading`] if the headings cancel out.
     pub fn estimate(&self) -> Result<Estimate, EstimateError> {
-        let lw = &self.log_weights;
+        let lw = self.weights.log_weights();
         let p = &self.particles;
         estimate_with(
             &p.x,
@@ -897,13 +815,15 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             Some(k) => k,
             None => KldConfig::new(0.01, 1, 1).map_err(|_| EstimateError::Empty)?,
         };
-        let w: Vec<f64> = self.log_weights.iter().map(|l| l.exp()).collect();
+        self.cluster_weights.clear();
+        self.cluster_weights
+            .extend(self.weights.log_weights().iter().map(|l| l.exp()));
         let p = &self.particles;
         clusters(
             &p.x,
             &p.y,
             &p.theta,
-            &w,
+            &self.cluster_weights,
             &bins,
             self.config.covariance,
             &mut self.clusters,
@@ -923,25 +843,4 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             [heaviest, ..] => Ok((heaviest.estimate, cl.len())),
         }
     }
-}
-
-/// Lower Cholesky factor of a pose covariance, with zero rows where it is singular (a zero
-/// variance then gives a zero spread instead of NaN).
-fn cholesky_lower(g: &PoseGaussian) -> [[f64; 3]; 3] {
-    let a = |r: usize, c: usize| g.cov.col(c)[r];
-    let mut l = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..=i {
-            let mut s = a(i, j);
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            if i == j {
-                l[i][i] = s.max(0.0).sqrt();
-            } else {
-                l[i][j] = if l[j][j] > 0.0 { s / l[j][j] } else { 0.0 };
-            }
-        }
-    }
-    l
 }

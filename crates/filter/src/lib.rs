@@ -6,7 +6,6 @@ mod filter;
 mod kld;
 mod particles;
 mod recovery;
-mod resampling;
 mod streams;
 
 pub use estimate::{
@@ -14,11 +13,11 @@ pub use estimate::{
     clusters, estimate, estimate_with,
 };
 pub use filter::{
-    AugmentedConfig, Degeneracy, FilterConfig, FilterError, Initialization, Injection,
-    PARTICLE_CHUNK, ParticleFilter, ResamplePolicy, StepReport, UpdateStatus,
+    AugmentedConfig, FilterConfig, FilterError, Initialization, Injection, PARTICLE_CHUNK,
+    ParticleFilter, StepReport, UpdateStatus,
 };
 pub use kld::{BinKey, KldConfig, KldError, SingleBinPolicy};
+pub use mcl_resample::{ResamplePolicy, Scheme, WeightError};
 pub use particles::{Particles, Region, RegionError};
 pub use recovery::{RecoveryError, RecoveryEstimator};
-pub use resampling::Scheme;
 pub use streams::{Stage, stream_rng};

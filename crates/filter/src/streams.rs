@@ -1,6 +1,5 @@
 //! Deterministic random streams: one per (seed, step, stage, chunk).
 
-use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The stage of a step that draws random numbers. Each stage has its own streams, so adding
@@ -20,25 +19,18 @@ pub enum Stage {
     Kld = 4,
 }
 
-/// SplitMix64's finaliser: a bijection of u64 with full avalanche.
-#[inline]
-fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+/// Stages per step in the step coordinate of [`mcl_resample::stream_rng`].
+const STAGES: u64 = 8;
 
-/// The random stream of one chunk of one stage of one step.
-///
-/// The four coordinates are chained through SplitMix64's finaliser and the result seeds a
-/// `Xoshiro256PlusPlus` (whose `seed_from_u64` expands it with SplitMix64 again). The mapping is
-/// part of the value-stability promise: changing it is a value-breaking change.
+/// The random stream of one chunk of one stage of one step:
+/// [`mcl_resample::stream_rng`]`(seed, 8·step + stage, chunk)`, the project's one stream
+/// derivation. Part of the value-stability promise.
 pub fn stream_rng(seed: u64, step: u64, stage: Stage, chunk: u64) -> Xoshiro256PlusPlus {
-    let mut h = mix(seed ^ 0x6d63_6c5f_7374_726d); // "mcl_strm"
-    h = mix(h ^ step);
-    h = mix(h ^ stage as u64);
-    h = mix(h ^ chunk);
-    Xoshiro256PlusPlus::seed_from_u64(h)
+    mcl_resample::stream_rng(
+        seed,
+        step.wrapping_mul(STAGES).wrapping_add(stage as u64),
+        chunk,
+    )
 }
 
 #[cfg(test)]

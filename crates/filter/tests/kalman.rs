@@ -90,7 +90,7 @@ fn run(n: usize, q_filter: [f64; 2]) -> (Vec<[f64; 4]>, Vec<Kf>) {
     ];
     let prior = PoseGaussian::from_variances(Pose2::identity(), [1.0, 1.0, 0.0]).expect("prior");
     let mut config = FilterConfig::new(n, 77);
-    config.policy = ResamplePolicy::Always;
+    config.policy = ResamplePolicy::always();
     let mut pf = ParticleFilter::new(
         FreePoint2::with_state_noise(r).expect("valid R"),
         PositionSensor { q: q_filter },

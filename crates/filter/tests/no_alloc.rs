@@ -39,7 +39,7 @@ fn steps_do_not_allocate() {
     let w = world(31, 10, steps, None);
     let prior = PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("prior");
     let mut config = FilterConfig::new(5 * mcl_filter::PARTICLE_CHUNK, 3);
-    config.policy = ResamplePolicy::Always;
+    config.policy = ResamplePolicy::always();
     let mut f = filter(config, Initialization::Gaussian(prior));
     // Run inside the pool: jobs spawned from a worker go to its local deque, which stops growing
     // once warm; jobs injected from outside the pool go through a block-allocating queue.

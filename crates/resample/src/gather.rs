@@ -48,6 +48,11 @@ impl SoaGather {
         }
     }
 
+    /// Values the spare column can hold without reallocating (its share of the memory budget).
+    pub fn spare_capacity(&self) -> usize {
+        self.spare.capacity()
+    }
+
     /// Sets how the chunked passes run (speed only).
     pub fn with_execution(mut self, exec: Execution) -> Self {
         self.exec = exec;
