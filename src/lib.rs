@@ -5,3 +5,4 @@
 
 pub use mcl_geometry as geometry;
 pub use mcl_data as data;
+pub use mcl_sampling as sampling;

@@ -21,6 +21,8 @@ struct Cli {
 enum Command {
     /// Inspect datasets: `mcl data info DIR`, `mcl data info --mrclam DIR --robot R`.
     Data(cli::data::DataArgs),
+    /// Draw from the models: `mcl sample motion --model velocity|odometry|...` (CSV or JSON).
+    Sample(cli::sample::SampleArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -31,6 +33,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Data(args)) => cli::data::run(args),
+        Some(Command::Sample(args)) => cli::sample::run(args),
     }
 }
 

@@ -4,3 +4,4 @@
 #[allow(dead_code)]
 pub(crate) mod args;
 pub(crate) mod data;
+pub(crate) mod sample;

@@ -60,6 +60,25 @@ pub use point::{FreePoint2, PointControl};
 pub use velocity::{VelocityControl, VelocityModel, VelocityNoise};
 
 use mcl_geometry::{Pose2, PoseGaussian};
+use rand::SeedableRng;
+
+/// The project's portable, seedable generator (`probrob.md` §10 item 1), re-exported so that
+/// callers (the CLI, examples) need no RNG crate of their own.
+pub use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// A [`Xoshiro256PlusPlus`] seeded from `seed` (rand's `seed_from_u64`, SplitMix64 expansion).
+/// The same seed gives the same stream on every platform.
+///
+/// # Example
+/// ```
+/// use rand::RngExt;
+/// let mut a = mcl_sampling::seeded_rng(7);
+/// let mut b = mcl_sampling::seeded_rng(7);
+/// assert_eq!(a.random::<u64>(), b.random::<u64>());
+/// ```
+pub fn seeded_rng(seed: u64) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(seed)
+}
 
 /// A probabilistic motion model `p(x_t | x_{t−1}, u_t)`.
 ///

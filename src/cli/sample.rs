@@ -1,0 +1,398 @@
+//! `mcl sample …`: draw from the project's models.
+//!
+//! `mcl sample motion` samples one motion step of any of the five motion models (CSV
+//! `x,y,theta`), or with `--linearized` prints the propagated Gaussian as JSON. The group is
+//! built so that a sibling (`measurement`, `pose`) is one more variant of [`SampleCommand`], one
+//! more arm in [`run`] and its own function, like [`motion`].
+
+use crate::cli::args::FloatList;
+use anyhow::{Context, bail};
+use mcl_geometry::{DMat3, DVec3, Pose2, PoseGaussian};
+use mcl_sampling::{
+    FreePoint2, MotionModel, OdometryControl, OdometryModel, OmniControl, OmniPose, PointControl,
+    UnicycleEuler, VarianceGrowth, VelocityControl, VelocityModel,
+};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Draw samples from the project's models.
+#[derive(Debug, clap::Args)]
+pub(crate) struct SampleArgs {
+    #[command(subcommand)]
+    command: SampleCommand,
+}
+
+/// The `mcl sample` subcommands; add a sibling as one more variant here and one arm in [`run`].
+#[derive(Debug, clap::Subcommand)]
+enum SampleCommand {
+    /// Sample one motion step: CSV `x,y,theta` on stdout, or the linearised Gaussian as JSON.
+    ///
+    /// Examples:
+    ///   mcl sample motion --model velocity --alphas 0.01,0.01,0.01,0.01,0.01,0.01
+    ///       --pose 0,0,0 --control 1,0.5 --dt 1 -n 1000 --seed 1 --plot cloud.svg
+    ///   mcl sample motion --model odometry --alphas 0.01,0.01,0.01,0.01
+    ///       --odom-from 0,0,0 --odom-to 0.3,0.1,0.4 --linearized --cov 1e-4,1e-4,1e-4
+    Motion(MotionArgs),
+}
+
+/// Runs `mcl sample …`.
+pub(crate) fn run(args: SampleArgs) -> anyhow::Result<()> {
+    match args.command {
+        SampleCommand::Motion(a) => motion(a),
+    }
+}
+
+/// The five motion models.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ModelKind {
+    /// Free 2-D point, eq. 7–10: --control vx,vy; --noise state --R rx,ry or action --M mx,my.
+    Point,
+    /// Omnidirectional pose, eq. 11: --control vx,vy,omega; --R or --M with 3 values.
+    Omni,
+    /// Euler unicycle, eq. 15: --control v,omega; --M mv,mw (action) or --R rx,ry,rt (state).
+    Euler,
+    /// Velocity (arc) model, Table 5.3: --control v,omega; --alphas a1,…,a6.
+    Velocity,
+    /// Odometry model, Table 5.6: --odom-from, --odom-to; --alphas a1,…,a4.
+    Odometry,
+}
+
+/// Where additive Gaussian noise enters (point, omni, euler).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum NoiseKind {
+    /// In the state: give the diagonal of R with --R.
+    State,
+    /// In the action (control): give the diagonal of M with --M.
+    Action,
+}
+
+/// Variance growth of the odometry model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum GrowthKind {
+    /// The book's variance ∝ step² (default).
+    Quadratic,
+    /// Variance ∝ step length (update-rate invariant).
+    Linear,
+}
+
+#[derive(Debug, clap::Args)]
+struct MotionArgs {
+    /// Which motion model.
+    #[arg(long, value_enum)]
+    model: ModelKind,
+    /// Noise coefficients of variances: 6 for velocity (α1..α6), 4 for odometry (α1..α4).
+    #[arg(long, value_name = "A1,A2,...")]
+    alphas: Option<FloatList>,
+    /// Start pose (m, m, rad).
+    #[arg(
+        long,
+        value_name = "X,Y,THETA",
+        default_value = "0,0,0",
+        allow_hyphen_values = true
+    )]
+    pose: FloatList,
+    /// Control: v,omega (velocity, euler), vx,vy,omega (omni), vx,vy (point).
+    #[arg(long, value_name = "U1,U2[,U3]", allow_hyphen_values = true)]
+    control: Option<FloatList>,
+    /// Previous odometry pose (odometry model).
+    #[arg(long, value_name = "X,Y,THETA", allow_hyphen_values = true)]
+    odom_from: Option<FloatList>,
+    /// Current odometry pose (odometry model).
+    #[arg(long, value_name = "X,Y,THETA", allow_hyphen_values = true)]
+    odom_to: Option<FloatList>,
+    /// Time step (s), > 0; not used by the odometry model.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    dt: f64,
+    /// Number of samples.
+    #[arg(short = 'n', default_value_t = 1000)]
+    n: usize,
+    /// RNG seed (Xoshiro256++); the same seed gives the same samples.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Where the noise enters (point, omni, euler).
+    #[arg(long, value_enum, default_value = "action")]
+    noise: NoiseKind,
+    /// Diagonal of the state noise covariance R (variances), with --noise state.
+    #[arg(long = "R", value_name = "R1,R2[,R3]")]
+    r: Option<FloatList>,
+    /// Diagonal of the action noise covariance M (variances), with --noise action.
+    #[arg(long = "M", value_name = "M1,M2[,M3]")]
+    m: Option<FloatList>,
+    /// Odometry variance growth.
+    #[arg(long, value_enum, default_value = "quadratic")]
+    growth: GrowthKind,
+    /// Print the linearised propagation `{"mean":[x,y,theta],"cov":[[…],[…],[…]]}` instead of
+    /// samples.
+    #[arg(long)]
+    linearized: bool,
+    /// Diagonal of the start covariance for --linearized (variances; default zero).
+    #[arg(long, value_name = "VX,VY,VT", requires = "linearized")]
+    cov: Option<FloatList>,
+    /// Also draw the sample cloud over the start pose as an SVG file.
+    #[arg(long, value_name = "FILE.svg", conflicts_with = "linearized")]
+    plot: Option<PathBuf>,
+}
+
+/// `mcl sample motion`.
+fn motion(a: MotionArgs) -> anyhow::Result<()> {
+    let [x, y, t] = a.pose.exactly::<3>("--pose")?;
+    let start = Pose2::new(x, y, t).with_context(|| format!("--pose {}", a.pose))?;
+    if a.n == 0 && !a.linearized {
+        bail!("-n must be at least 1, got 0");
+    }
+    reject_unused(&a)?;
+    match a.model {
+        ModelKind::Velocity => {
+            let alpha = alphas::<6>(&a)?;
+            let model = VelocityModel::new(alpha).with_context(|| flag("--alphas", &a.alphas))?;
+            let [v, w] = control::<2>(&a, "v,omega")?;
+            let u = velocity_control(v, w, a.dt)?;
+            emit(&model, &u, start, &a)
+        }
+        ModelKind::Odometry => {
+            let alpha = alphas::<4>(&a)?;
+            let growth = match a.growth {
+                GrowthKind::Quadratic => VarianceGrowth::Quadratic,
+                GrowthKind::Linear => VarianceGrowth::Linear,
+            };
+            let model = OdometryModel::with_growth(alpha, growth)
+                .with_context(|| flag("--alphas", &a.alphas))?;
+            let from = odom_pose(&a.odom_from, "--odom-from")?;
+            let to = odom_pose(&a.odom_to, "--odom-to")?;
+            emit(&model, &OdometryControl::from_poses(&from, &to), start, &a)
+        }
+        ModelKind::Euler => {
+            let model = match a.noise {
+                NoiseKind::Action => UnicycleEuler::with_action_noise(diag::<2>(&a.m, "--M")?),
+                NoiseKind::State => UnicycleEuler::with_state_noise(diag::<3>(&a.r, "--R")?),
+            }
+            .context("noise")?;
+            let [v, w] = control::<2>(&a, "v,omega")?;
+            emit(&model, &velocity_control(v, w, a.dt)?, start, &a)
+        }
+        ModelKind::Omni => {
+            let model = match a.noise {
+                NoiseKind::Action => OmniPose::with_action_noise(diag::<3>(&a.m, "--M")?),
+                NoiseKind::State => OmniPose::with_state_noise(diag::<3>(&a.r, "--R")?),
+            }
+            .context("noise")?;
+            let [vx, vy, w] = control::<3>(&a, "vx,vy,omega")?;
+            let u = OmniControl::new(vx, vy, w, a.dt).map_err(|e| control_error(e, &a))?;
+            emit(&model, &u, start, &a)
+        }
+        ModelKind::Point => {
+            let model = match a.noise {
+                NoiseKind::Action => FreePoint2::with_action_noise(diag::<2>(&a.m, "--M")?),
+                NoiseKind::State => FreePoint2::with_state_noise(diag::<2>(&a.r, "--R")?),
+            }
+            .context("noise")?;
+            let [vx, vy] = control::<2>(&a, "vx,vy")?;
+            let u = PointControl::new(vx, vy, a.dt).map_err(|e| control_error(e, &a))?;
+            emit(&model, &u, start, &a)
+        }
+    }
+}
+
+/// Flags that do not apply to the chosen model are errors, not silently ignored.
+fn reject_unused(a: &MotionArgs) -> anyhow::Result<()> {
+    let uses_alphas = matches!(a.model, ModelKind::Velocity | ModelKind::Odometry);
+    let name = format!("{:?}", a.model).to_lowercase();
+    if uses_alphas {
+        for (given, f) in [(a.r.is_some(), "--R"), (a.m.is_some(), "--M")] {
+            if given {
+                bail!("{f} does not apply to --model {name} (it takes --alphas)");
+            }
+        }
+    } else if a.alphas.is_some() {
+        bail!("--alphas does not apply to --model {name} (it takes --noise with --R or --M)");
+    }
+    if a.model == ModelKind::Odometry {
+        if a.control.is_some() {
+            bail!(
+                "--control does not apply to --model odometry (it takes --odom-from and --odom-to)"
+            );
+        }
+    } else if a.odom_from.is_some() || a.odom_to.is_some() {
+        bail!("--odom-from/--odom-to apply only to --model odometry");
+    }
+    match a.noise {
+        NoiseKind::State if a.m.is_some() => bail!("--M needs --noise action (got --noise state)"),
+        NoiseKind::Action if a.r.is_some() => bail!("--R needs --noise state (got --noise action)"),
+        _ => Ok(()),
+    }
+}
+
+fn flag(name: &str, value: &Option<FloatList>) -> String {
+    match value {
+        Some(v) => format!("{name} {v}"),
+        None => name.to_string(),
+    }
+}
+
+fn alphas<const N: usize>(a: &MotionArgs) -> anyhow::Result<[f64; N]> {
+    let name = format!("{:?}", a.model).to_lowercase();
+    let list = a
+        .alphas
+        .as_ref()
+        .with_context(|| format!("--model {name} needs --alphas with {N} values"))?;
+    list.exactly::<N>("--alphas")
+}
+
+fn control<const N: usize>(a: &MotionArgs, names: &str) -> anyhow::Result<[f64; N]> {
+    let name = format!("{:?}", a.model).to_lowercase();
+    let list = a
+        .control
+        .as_ref()
+        .with_context(|| format!("--model {name} needs --control {names}"))?;
+    list.exactly::<N>(&format!("--control ({names})"))
+}
+
+fn diag<const N: usize>(list: &Option<FloatList>, name: &str) -> anyhow::Result<[f64; N]> {
+    let list = list
+        .as_ref()
+        .with_context(|| format!("this noise setting needs {name} with {N} variances"))?;
+    let d = list.exactly::<N>(name)?;
+    if let Some(v) = d.iter().find(|v| **v < 0.0) {
+        bail!("{name} {list}: variance {v} is negative");
+    }
+    Ok(d)
+}
+
+fn velocity_control(v: f64, w: f64, dt: f64) -> anyhow::Result<VelocityControl> {
+    VelocityControl::new(v, w, dt).map_err(|e| anyhow::anyhow!("--dt {dt} / --control: {e}"))
+}
+
+fn control_error(e: mcl_sampling::ParameterError, a: &MotionArgs) -> anyhow::Error {
+    anyhow::anyhow!(
+        "--dt {} / --control {}: {e}",
+        a.dt,
+        flag("", &a.control).trim()
+    )
+}
+
+fn odom_pose(list: &Option<FloatList>, name: &str) -> anyhow::Result<Pose2> {
+    let list = list
+        .as_ref()
+        .with_context(|| format!("--model odometry needs {name} x,y,theta"))?;
+    let [x, y, t] = list.exactly::<3>(name)?;
+    Pose2::new(x, y, t).with_context(|| format!("{name} {list}"))
+}
+
+/// Prints samples (CSV) or the linearised Gaussian (JSON) for any motion model.
+fn emit<M: MotionModel>(
+    model: &M,
+    control: &M::Control,
+    start: Pose2,
+    a: &MotionArgs,
+) -> anyhow::Result<()> {
+    if a.linearized {
+        let var = match &a.cov {
+            Some(c) => c.exactly::<3>("--cov")?,
+            None => [0.0; 3],
+        };
+        let cov = DMat3::from_diagonal(DVec3::from_array(var));
+        let prior = PoseGaussian::new(start, cov)
+            .map_err(|e| anyhow::anyhow!("--cov {}: {e}", flag("", &a.cov).trim()))?;
+        let out = model.propagate(&prior, control);
+        println!("{}", gaussian_json(&out));
+        return Ok(());
+    }
+    let (mut x, mut y, mut t) = (
+        vec![start.x(); a.n],
+        vec![start.y(); a.n],
+        vec![start.theta(); a.n],
+    );
+    let mut rng = mcl_sampling::seeded_rng(a.seed);
+    model.sample_batch(control, &mut x, &mut y, &mut t, &mut rng);
+    let mut csv = String::with_capacity(a.n * 48);
+    csv.push_str("x,y,theta\n");
+    for i in 0..a.n {
+        let _ = writeln!(csv, "{},{},{}", x[i], y[i], t[i]);
+    }
+    print!("{csv}");
+    if let Some(path) = &a.plot {
+        std::fs::write(path, cloud_svg(&x, &y, &start))
+            .with_context(|| format!("--plot {}: cannot write the file", path.display()))?;
+    }
+    Ok(())
+}
+
+/// `{"mean":[x,y,theta],"cov":[[…],[…],[…]]}`; f64 `Debug` prints round-trip numbers that are
+/// valid JSON (finite by construction).
+fn gaussian_json(g: &PoseGaussian) -> String {
+    let m = g.mean;
+    let row = |r: usize| {
+        format!(
+            "[{:?},{:?},{:?}]",
+            g.cov.col(0)[r],
+            g.cov.col(1)[r],
+            g.cov.col(2)[r]
+        )
+    };
+    format!(
+        "{{\"mean\":[{:?},{:?},{:?}],\"cov\":[{},{},{}]}}",
+        m.x(),
+        m.y(),
+        m.theta(),
+        row(0),
+        row(1),
+        row(2)
+    )
+}
+
+/// A small hand-written SVG: the sample positions as dots, the start pose as a red dot with a
+/// heading arrow, equal axis scales, the extent printed underneath.
+fn cloud_svg(x: &[f64], y: &[f64], start: &Pose2) -> String {
+    const SIZE: f64 = 600.0;
+    const MARGIN: f64 = 30.0;
+    let fold = |v: &[f64], s: f64| v.iter().fold((s, s), |(lo, hi), &q| (lo.min(q), hi.max(q)));
+    let (x0, x1) = fold(x, start.x());
+    let (y0, y1) = fold(y, start.y());
+    let span = (x1 - x0).max(y1 - y0).max(1e-9) * 1.1;
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let scale = (SIZE - 2.0 * MARGIN) / span;
+    let px = |v: f64| MARGIN + (v - cx + span / 2.0) * scale;
+    let py = |v: f64| SIZE - MARGIN - (v - cy + span / 2.0) * scale;
+    let mut s = String::with_capacity(64 * x.len() + 512);
+    let _ = writeln!(
+        s,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{SIZE}\" height=\"{}\" viewBox=\"0 0 {SIZE} {}\">",
+        SIZE + 20.0,
+        SIZE + 20.0
+    );
+    let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>");
+    let _ = writeln!(s, "<g fill=\"#1f77b4\" fill-opacity=\"0.35\">");
+    for i in 0..x.len() {
+        let _ = writeln!(
+            s,
+            "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"1.2\"/>",
+            px(x[i]),
+            py(y[i])
+        );
+    }
+    let _ = writeln!(s, "</g>");
+    let (sx, sy) = (px(start.x()), py(start.y()));
+    let len = 0.08 * (SIZE - 2.0 * MARGIN);
+    let _ = writeln!(
+        s,
+        "<line x1=\"{sx:.2}\" y1=\"{sy:.2}\" x2=\"{:.2}\" y2=\"{:.2}\" stroke=\"#d62728\" stroke-width=\"2\"/>",
+        sx + len * start.theta().cos(),
+        sy - len * start.theta().sin()
+    );
+    let _ = writeln!(
+        s,
+        "<circle cx=\"{sx:.2}\" cy=\"{sy:.2}\" r=\"4\" fill=\"#d62728\"/>"
+    );
+    let _ = writeln!(
+        s,
+        "<text x=\"{MARGIN}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"12\">x {:.4} .. {:.4} m, y {:.4} .. {:.4} m, {} samples; red: start pose</text>",
+        SIZE + 10.0,
+        cx - span / 2.0,
+        cx + span / 2.0,
+        cy - span / 2.0,
+        cy + span / 2.0,
+        x.len()
+    );
+    s.push_str("</svg>\n");
+    s
+}
