@@ -614,27 +614,30 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// KLD-sampling: a new set of adaptive size, each particle drawn ∝ w̃ and moved by the
     /// motion model (or, with Augmented MCL, replaced by an injected pose with its probability),
     /// until the KLD bound is met (Table 8.4, probrob.md §6.3). Returns `(probability, injected)`.
-    fn kld_predict(
+    fn kld_draw(
         &mut self,
-        control: &M::Control,
-        kld: KldConfig,
+        control: Option<&M::Control>,
         frame: Option<(&S::Frame, &S::Map)>,
     ) -> (f64, usize) {
+        let Some(kld) = self.config.kld else {
+            return (0.0, 0);
+        };
         self.step += 1;
         let p = self.injection_probability();
-        // Cumulative normalised weights, in place: the set is replaced below.
-        {
+        // Cumulative normalised weights, in place: the set is replaced below. The last entry
+        // becomes +∞, so that round-off can never select past the end.
+        let total = {
             let cum = self.weights.log_weights_mut();
             let mut acc = 0.0;
             for l in cum.iter_mut() {
                 acc += l.exp();
                 *l = acc;
             }
-            // Round-off must neither select past the end nor leave a gap before it.
             if let Some(last) = cum.last_mut() {
                 *last = f64::INFINITY;
             }
-        }
+            acc
+        };
         let max = kld.max_particles();
         let (seed, step) = (self.config.seed, self.step);
         let injection = self.config.augmented.map(|a| a.injection);
@@ -652,11 +655,6 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             self.kld_set.resize(start + len);
             self.ancestors.resize(start + len, 0);
             let cum = self.weights.log_weights();
-            let total = cum
-                .len()
-                .checked_sub(2)
-                .map_or(1.0, |i| cum[i])
-                .max(f64::MIN_POSITIVE);
             let src = &self.particles;
             let (motion, sensor) = (&self.motion, &self.sensor);
             let first_chunk = next_chunk;
@@ -669,7 +667,9 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                         let i = cum.partition_point(|&c| c <= u).min(cum.len() - 1);
                         (x[j], y[j], t[j]) = (src.x[i], src.y[i], src.theta[i]);
                     }
-                    motion.sample_batch(control, x, y, t, &mut rng);
+                    if let Some(control) = control {
+                        motion.sample_batch(control, x, y, t, &mut rng);
+                    }
                     for j in 0..x.len() {
                         flag[j] = 0;
                     }
@@ -749,8 +749,33 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         frame: &S::Frame,
         map: &S::Map,
     ) -> Result<StepReport, FilterError> {
-        if let Some(kld) = self.config.kld {
-            let (p, injected) = self.kld_predict(control, kld, Some((frame, map)));
+        self.step_controls(std::slice::from_ref(control), frame, map)
+    }
+
+    /// A step whose motion is several controls in sequence (e.g. the velocity commands held
+    /// between two frames), then the update and a resample by policy. With KLD-sampling the
+    /// first control goes through the adaptive draw and the rest through plain predictions;
+    /// with no control at all the set is only weighed (and, with KLD, redrawn).
+    ///
+    /// # Errors
+    /// As [`ParticleFilter::update`]; the predictions have happened by then.
+    pub fn step_controls(
+        &mut self,
+        controls: &[M::Control],
+        frame: &S::Frame,
+        map: &S::Map,
+    ) -> Result<StepReport, FilterError> {
+        if self.config.kld.is_some() {
+            let (p, injected) = match controls.split_first() {
+                Some((first, rest)) => {
+                    let r = self.kld_draw(Some(first), Some((frame, map)));
+                    for c in rest {
+                        self.predict(c);
+                    }
+                    r
+                }
+                None => self.kld_draw(None, Some((frame, map))),
+            };
             let update = self.update(frame, map)?;
             return Ok(StepReport {
                 update,
@@ -761,7 +786,18 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 particles: self.len(),
             });
         }
-        self.predict(control);
+        for c in controls {
+            self.predict(c);
+        }
+        self.correct(frame, map)
+    }
+
+    /// The second half of a step: the update, then a resample if the policy asks for one (or
+    /// Augmented MCL needs one after a degenerate update).
+    ///
+    /// # Errors
+    /// As [`ParticleFilter::update`].
+    pub fn correct(&mut self, frame: &S::Frame, map: &S::Map) -> Result<StepReport, FilterError> {
         let update = self.update(frame, map)?;
         let ess = self.ess();
         let wanted = match update {
