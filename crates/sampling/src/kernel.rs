@@ -2,15 +2,18 @@
 //!
 //! The particles are processed in chunks of [`CHUNK`] = 32. For each chunk three buffers of 32
 //! standard normals are drawn with rand_distr's ziggurat `StandardNormal` (channel by channel:
-//! 32 for the first noise, then 32 for the second, then 32 for the third), and a branch-free
-//! lane loop applies the model with `mcl_math::sin_cos` and a branch-free wrap. The scalar
-//! `sample` methods stay on `std` and draw their three normals particle by particle, so the batch
-//! and the scalar path agree **in distribution, not bit for bit**; each is deterministic for a
-//! given seed. Why: the scalar loop costs ≈ 31 ns per odometry particle here, the issue's budget
-//! is 15 ns. `mcl_math`'s Box–Muller normals were measured too and were slower than the
-//! ziggurat on this machine (`NOTES.md`), so only its `sin_cos` is used.
+//! the chunk's first-noise normals, then its second, then its third), and a branch-free lane loop
+//! applies the model with [`sin_cos_small`] (fdlibm kernels, f64 selects only) and a branch-free
+//! wrap, which LLVM vectorises. The scalar `sample` methods stay on `std` and draw their three
+//! normals particle by particle, so the batch and the scalar path agree **in distribution, not
+//! bit for bit**; each is deterministic for a given seed.
+//!
+//! Why this shape (CPU-time measurements in `NOTES.md`): the scalar loop costs ≈ 25–31 ns per
+//! odometry particle here and the issue's budget is 15 ns. `mcl_math` (issue 9) was tried first:
+//! its Box–Muller normals cost ≈ 12 ns each against ≈ 3 ns for the ziggurat, and its full-range
+//! `sin_cos` (double-double reduction, integer quadrant logic) made the lane loop ≈ 3 ns per
+//! particle slower than [`sin_cos_small`], whose arguments are already reduced to [−π, π].
 
-use mcl_math::sin_cos;
 use rand_distr::{Distribution, StandardNormal};
 use std::f64::consts::{PI, TAU};
 
@@ -18,6 +21,56 @@ use std::f64::consts::{PI, TAU};
 pub(crate) const CHUNK: usize = 32;
 
 const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2⁵²: x + M − M rounds to nearest
+
+// π/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits (fdlibm __rem_pio2), so n·PIO2_1 is
+// exact for |n| < 2²⁰.
+const PIO2_1: f64 = 1.570_796_326_734_125_6; // 0x3FF921FB_54400000
+const PIO2_1T: f64 = 6.077_100_506_506_192e-11; // 0x3DD0B461_1A626331
+// fdlibm __kernel_sin / __kernel_cos coefficients on [−π/4, π/4] (the same as mcl_math's).
+const S1: f64 = -1.666_666_666_666_663_2e-1;
+const S2: f64 = 8.333_333_333_322_49e-3;
+const S3: f64 = -1.984_126_982_985_795e-4;
+const S4: f64 = 2.755_731_370_707_007e-6;
+const S5: f64 = -2.505_076_025_340_686_3e-8;
+const S6: f64 = 1.589_690_995_211_55e-10;
+const C1: f64 = 4.166_666_666_666_66e-2;
+const C2: f64 = -1.388_888_888_887_411e-3;
+const C3: f64 = 2.480_158_728_947_673e-5;
+const C4: f64 = -2.755_731_435_139_066_3e-7;
+const C5: f64 = 2.087_572_321_298_175e-9;
+const C6: f64 = -1.135_964_755_778_819_5e-11;
+
+/// `(sin a, cos a)` for |a| ≤ 2π (the kernels only pass arguments reduced by [`reduce`]), with
+/// only `f64` arithmetic and compares, so that the lane loops vectorise on baseline x86-64
+/// (SSE2). `mcl_math::sin_cos` serves the full range with a double-double reduction and integer
+/// quadrant logic, which did not pay off here (`NOTES.md`).
+///
+/// # Algorithm
+/// n = round(a·2/π); r = (a − n·PIO2_1) − n·PIO2_1T (the first product exact); fdlibm's kernel
+/// polynomials on r ∈ [−π/4, π/4]; quadrant n mod 4 by float selects. Error within 2.3e-16
+/// absolute of `f64::sin_cos` on [−2π, 2π] (tested below).
+#[inline(always)]
+pub(crate) fn sin_cos_small(a: f64) -> (f64, f64) {
+    let n = (a * std::f64::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
+    let r = (a - n * PIO2_1) - n * PIO2_1T;
+    let z = r * r;
+    let w = z * z;
+    let sr = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let ks = r + z * r * (S1 + z * sr);
+    let cr = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let one_minus = 1.0 - hz;
+    let kc = one_minus + (((1.0 - one_minus) - hz) + z * cr);
+    // q = n mod 4 for n ∈ [−4, 4]: odd n swaps; sin < 0 in quadrants 2, 3; cos < 0 in 1, 2.
+    let q = n - 4.0 * ((n * 0.25 + ROUND_MAGIC) - ROUND_MAGIC); // n mod 4 in {−1, 0, 1, 2}
+    let q = if q < 0.0 { q + 4.0 } else { q };
+    let odd = q == 1.0 || q == 3.0;
+    let s = if odd { kc } else { ks };
+    let c = if odd { ks } else { kc };
+    let s = if q >= 2.0 { -s } else { s };
+    let c = if q == 1.0 || q == 2.0 { -c } else { c };
+    (s, c)
+}
 
 /// `a − 2π·round(a/2π)`: in [−π, π] up to rounding, for |a| < 2⁵⁰. Enough for a `sin_cos`
 /// argument (no endpoint fix-up needed there).
@@ -59,7 +112,7 @@ pub(crate) fn odometry_batch<R: rand::Rng + ?Sized>(
             let r1 = c[0] - s[0] * z[0][j];
             let tr = c[1] - s[1] * z[1][j];
             let r2 = c[2] - s[2] * z[2][j];
-            let (sn, cs) = sin_cos(reduce(t[j] + r1));
+            let (sn, cs) = sin_cos_small(reduce(t[j] + r1));
             x[j] += tr * cs;
             y[j] += tr * sn;
             t[j] = wrap_fast(t[j] + r1 + r2);
@@ -93,15 +146,15 @@ pub(crate) fn velocity_batch<R: rand::Rng + ?Sized>(
             let w = u[1] + s[1] * z[1][j];
             let g = s[2] * z[2][j];
             let h = 0.5 * w * dt;
-            // sin h = sin(wrap h); the wrap keeps any finite h inside mcl_math's sin_cos domain.
-            let (sh, _) = sin_cos(reduce(h));
+            // sin h = sin(reduce h); the reduction keeps any finite h inside sin_cos_small's domain.
+            let (sh, _) = sin_cos_small(reduce(h));
             let sinc = if h.abs() < 1e-4 {
                 1.0 - h * h / 6.0
             } else {
                 sh / h
             };
             let d = v * dt * sinc;
-            let (sn, cs) = sin_cos(reduce(t[j] + h));
+            let (sn, cs) = sin_cos_small(reduce(t[j] + h));
             x[j] += d * cs;
             y[j] += d * sn;
             t[j] = wrap_fast(t[j] + w * dt + g * dt);
@@ -150,6 +203,29 @@ fn chunked<R: rand::Rng + ?Sized>(
 mod tests {
     use super::*;
     use mcl_geometry::wrap_angle;
+
+    #[test]
+    fn sin_cos_small_matches_std() {
+        // Dense sweep of [−2π, 2π] plus the quadrant boundaries; 2.3e-16 absolute ≈ 1 ulp of 1
+        // (the fdlibm kernels are < 1 ulp; the reduction adds < 1e-25 for |n| ≤ 4).
+        let mut worst: f64 = 0.0;
+        let mut check = |a: f64| {
+            let (s, c) = sin_cos_small(a);
+            let (ws, wc) = a.sin_cos();
+            worst = worst.max((s - ws).abs()).max((c - wc).abs());
+        };
+        for i in 0..=400_000 {
+            check(-TAU + 2.0 * TAU * i as f64 / 400_000.0);
+        }
+        for k in -4..=4 {
+            let b = k as f64 * std::f64::consts::FRAC_PI_4;
+            for d in [-1e-9, -1e-15, 0.0, 1e-15, 1e-9] {
+                check(b + d);
+            }
+        }
+        assert!(worst < 2.3e-16, "max abs error {worst:e}");
+        assert_eq!(sin_cos_small(0.0), (0.0, 1.0));
+    }
 
     #[test]
     fn wrap_fast_agrees_with_wrap_angle() {

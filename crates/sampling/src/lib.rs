@@ -102,8 +102,8 @@ pub trait MotionModel: Send + Sync {
     ///
     /// The same seed gives the same bits. The result has the distribution of calling
     /// [`MotionModel::sample`] on each particle; for the simple models it is that call, bit for
-    /// bit, while [`VelocityModel`] and [`OdometryModel`] use a vectorised kernel (Box–Muller
-    /// normals and `mcl_math`'s `sin_cos`) that draws a different stream.
+    /// bit, while [`VelocityModel`] and [`OdometryModel`] use a vectorised kernel (normals drawn
+    /// per chunk, a reduced-range `sin_cos`) that draws its normals in a different order.
     ///
     /// # Panics
     /// If the three slices differ in length (a programming error, not a data error).

@@ -486,7 +486,7 @@ mod tests {
             p.abs_diff_eq(&pose(1.6771347198, -1.0125702358, -2.9831853072), 1e-9),
             "{p}"
         );
-        // The batch kernel (mcl_math's sin_cos, ≤ 1 ulp) agrees to 1e-15.
+        // The batch kernel (its own sin_cos, ≤ 1 ulp) agrees to 1e-15.
         let (mut x, mut y, mut t) = ([2.0], [-1.0], [2.9]);
         model.sample_batch(&u, &mut x, &mut y, &mut t, &mut rng);
         assert!(pose(x[0], y[0], t[0]).abs_diff_eq(&p, 1e-15));

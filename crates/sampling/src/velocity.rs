@@ -420,7 +420,7 @@ mod tests {
                 p.abs_diff_eq(&pose(want[0], want[1], want[2]), 1e-9),
                 "{v} {w}: {p}"
             );
-            // The batch kernel (mcl_math's sin_cos, ≤ 1 ulp) agrees to 1e-15.
+            // The batch kernel (its own sin_cos, ≤ 1 ulp) agrees to 1e-15.
             let (mut x, mut y, mut t) = ([1.0], [2.0], [0.3]);
             model.sample_batch(&u, &mut x, &mut y, &mut t, &mut rng);
             assert!(pose(x[0], y[0], t[0]).abs_diff_eq(&p, 1e-15));

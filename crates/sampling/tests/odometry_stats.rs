@@ -151,7 +151,7 @@ fn batch_is_deterministic_and_noise_free_equals_scalar() {
     let model = OdometryModel::new([0.02, 0.01, 0.03, 0.01]).unwrap();
     assert!(run(&model, 8) == run(&model, 8));
     assert!(run(&model, 8).0 != run(&model, 9).0);
-    // Without noise the kernel is the scalar map up to mcl_math's ≤ 1-ulp sin_cos: 1e-14
+    // Without noise the kernel is the scalar map up to the kernel's ≤ 1-ulp sin_cos: 1e-14
     // absolute on coordinates up to 20 m.
     let quiet = OdometryModel::new([0.0; 4]).unwrap();
     let (x, y, t) = run(&quiet, 1);

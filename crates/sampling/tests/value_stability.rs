@@ -1,5 +1,5 @@
 //! Value stability: the first samples for fixed seeds. A change here is a value-breaking change
-//! (CHANGELOG). Tolerance 1e-12: libm / `mcl_math::sin_cos` may differ by a few ulp across
+//! (CHANGELOG). Tolerance 1e-12: libm and the batch kernels' sin_cos may differ by a few ulp across
 //! platforms; the normal streams (rand_distr ziggurat on Xoshiro256++) are exact.
 
 use mcl_geometry::Pose2;

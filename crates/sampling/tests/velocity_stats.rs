@@ -154,7 +154,7 @@ fn batch_is_deterministic_and_noise_free_equals_scalar() {
     assert!(x1 == x2 && y1 == y2 && t1 == t2);
     let (_, x3, _, _) = batch_cloud(&model, &u, 1000, 43);
     assert!(x1 != x3);
-    // Without noise the batch kernel is the scalar map up to mcl_math's ≤ 1-ulp sin_cos:
+    // Without noise the batch kernel is the scalar map up to the kernel's ≤ 1-ulp sin_cos:
     // 1e-14 absolute on coordinates up to 5 m.
     let quiet = VelocityModel::new([0.0; 6]).unwrap();
     for w in [0.0, 1e-9, -0.3, 2.0] {
