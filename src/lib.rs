@@ -5,4 +5,5 @@
 
 pub use mcl_geometry as geometry;
 pub use mcl_data as data;
+pub use mcl_likelihood as likelihood;
 pub use mcl_sampling as sampling;

@@ -19,6 +19,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Log-likelihood of one landmark measurement: `mcl likelihood --pose 0,0,0 --landmark 3,4
+    /// --measurement 5,0.93 --sigmas 0.1,0.05` (sigmas are standard deviations).
+    Likelihood(cli::likelihood::LikelihoodArgs),
     /// Inspect datasets: `mcl data info DIR`, `mcl data info --mrclam DIR --robot R`.
     Data(cli::data::DataArgs),
     /// Draw from the models: `mcl sample motion --model velocity|odometry|...` (CSV or JSON).
@@ -27,6 +30,7 @@ enum Command {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Some(Command::Likelihood(args)) => cli::likelihood::run(&args),
         None => {
             use clap::CommandFactory;
             Cli::command().print_help()?;

@@ -4,4 +4,6 @@
 #[allow(dead_code)]
 pub(crate) mod args;
 pub(crate) mod data;
+pub(crate) mod likelihood;
 pub(crate) mod sample;
+pub(crate) mod sample_measurement;

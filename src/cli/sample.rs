@@ -33,12 +33,24 @@ enum SampleCommand {
     ///   mcl sample motion --model odometry --alphas 0.01,0.01,0.01,0.01
     ///       --odom-from 0,0,0 --odom-to 0.3,0.1,0.4 --linearized --cov 1e-4,1e-4,1e-4
     Motion(MotionArgs),
+    /// Sample range-bearing measurements of a landmark: CSV `range,bearing[,signature]`.
+    ///
+    /// Example:
+    ///   mcl sample measurement --pose 0,0,0 --landmark 3,4 --sigmas 0.1,0.05 -n 1000 --seed 1
+    Measurement(crate::cli::sample_measurement::MeasurementArgs),
+    /// Sample robot poses from one landmark measurement (Table 6.5): CSV `x,y,theta`.
+    ///
+    /// Example:
+    ///   mcl sample pose --landmark 3,4 --measurement 5,0.3 --sigmas 0.1,0.05 -n 1000 --seed 1
+    Pose(crate::cli::sample_measurement::PoseArgs),
 }
 
 /// Runs `mcl sample …`.
 pub(crate) fn run(args: SampleArgs) -> anyhow::Result<()> {
     match args.command {
         SampleCommand::Motion(a) => motion(a),
+        SampleCommand::Measurement(a) => crate::cli::sample_measurement::run_measurement(&a),
+        SampleCommand::Pose(a) => crate::cli::sample_measurement::run_pose(&a),
     }
 }
 

@@ -1,0 +1,144 @@
+//! `mcl sample measurement` and `mcl sample pose`: the landmark model's two samplers (members of
+//! the `mcl sample` group, wired in `src/cli/sample.rs`).
+
+use crate::cli::args::FloatList;
+use anyhow::{Context, bail};
+use mcl_geometry::{DVec2, Pose2};
+use mcl_likelihood::{RangeBearing, RangeBearingNoise};
+use std::fmt::Write as _;
+
+/// Sample noisy range-bearing(-signature) measurements of one landmark from one pose.
+///
+/// Prints CSV `range,bearing[,signature]` (m, rad wrapped to (−π, π], unitless).
+#[derive(Debug, clap::Args)]
+pub(crate) struct MeasurementArgs {
+    /// Robot (= sensor) pose (m, m, rad).
+    #[arg(long, value_name = "X,Y,THETA", allow_hyphen_values = true)]
+    pose: FloatList,
+    /// Landmark position (m), optionally with a signature.
+    #[arg(long, value_name = "X,Y[,S]", allow_hyphen_values = true)]
+    landmark: FloatList,
+    /// Noise STANDARD DEVIATIONS σ_r (m), σ_φ (rad)[, σ_s], each ≥ 0; σ_s only with a signature.
+    #[arg(long, value_name = "SR,SPHI[,SS]", allow_hyphen_values = true)]
+    sigmas: FloatList,
+    /// Number of samples.
+    #[arg(short = 'n', default_value_t = 1000)]
+    n: usize,
+    /// RNG seed (Xoshiro256++); the same seed gives the same samples.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// Sample robot poses consistent with one range-bearing measurement of a landmark
+/// (Table 6.5, with r̂ ≤ 0 redrawn).
+///
+/// Prints CSV `x,y,theta` (m, m, rad).
+#[derive(Debug, clap::Args)]
+pub(crate) struct PoseArgs {
+    /// Landmark position (m).
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    landmark: FloatList,
+    /// The measurement: range (m, > 0), bearing (rad).
+    #[arg(long, value_name = "R,PHI", allow_hyphen_values = true)]
+    measurement: FloatList,
+    /// Noise STANDARD DEVIATIONS σ_r (m), σ_φ (rad), each ≥ 0.
+    #[arg(long, value_name = "SR,SPHI", allow_hyphen_values = true)]
+    sigmas: FloatList,
+    /// Number of samples.
+    #[arg(short = 'n', default_value_t = 1000)]
+    n: usize,
+    /// RNG seed (Xoshiro256++); the same seed gives the same samples.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// The noise from `--sigmas`; `with_signature` says whether a third value is expected.
+pub(crate) fn noise_from(
+    sigmas: &FloatList,
+    with_signature: bool,
+) -> anyhow::Result<RangeBearingNoise> {
+    let v = if with_signature {
+        sigmas
+            .exactly::<3>("--sigmas")
+            .context("a landmark with a signature needs σ_r,σ_φ,σ_s")?
+            .to_vec()
+    } else {
+        sigmas
+            .exactly::<2>("--sigmas")
+            .context("σ_s is only given with a landmark signature")?
+            .to_vec()
+    };
+    let mut noise =
+        RangeBearingNoise::new(v[0], v[1]).with_context(|| format!("--sigmas {sigmas}"))?;
+    if with_signature {
+        noise = noise
+            .with_sigma_signature(v[2])
+            .with_context(|| format!("--sigmas {sigmas}"))?;
+    }
+    Ok(noise)
+}
+
+/// A pose from `--pose`.
+pub(crate) fn pose_from(list: &FloatList) -> anyhow::Result<Pose2> {
+    let [x, y, t] = list.exactly::<3>("--pose")?;
+    Pose2::new(x, y, t).with_context(|| format!("--pose {list}"))
+}
+
+fn check_n(n: usize) -> anyhow::Result<()> {
+    if n == 0 {
+        bail!("-n must be at least 1, got 0");
+    }
+    Ok(())
+}
+
+/// Runs `mcl sample measurement`.
+pub(crate) fn run_measurement(a: &MeasurementArgs) -> anyhow::Result<()> {
+    check_n(a.n)?;
+    let pose = pose_from(&a.pose)?;
+    let lm = a.landmark.between("--landmark", 2, 3)?;
+    let signature = lm.get(2).copied();
+    let noise = noise_from(&a.sigmas, signature.is_some())?;
+    let landmark = DVec2::new(lm[0], lm[1]);
+    let mut rng = mcl_sampling::seeded_rng(a.seed);
+    let mut csv = String::with_capacity(a.n * 48);
+    csv.push_str(if signature.is_some() {
+        "range,bearing,signature\n"
+    } else {
+        "range,bearing\n"
+    });
+    for _ in 0..a.n {
+        let z = noise.sample_measurement(&pose, landmark, signature, &mut rng);
+        match z.signature {
+            Some(s) => writeln!(csv, "{},{},{}", z.range, z.bearing, s)?,
+            None => writeln!(csv, "{},{}", z.range, z.bearing)?,
+        }
+    }
+    print!("{csv}");
+    Ok(())
+}
+
+/// Runs `mcl sample pose`.
+pub(crate) fn run_pose(a: &PoseArgs) -> anyhow::Result<()> {
+    check_n(a.n)?;
+    let [lx, ly] = a.landmark.exactly::<2>("--landmark")?;
+    let [r, phi] = a.measurement.exactly::<2>("--measurement")?;
+    if r <= 0.0 {
+        bail!(
+            "--measurement {}: the range must be > 0, got {r}",
+            a.measurement
+        );
+    }
+    let noise = noise_from(&a.sigmas, false)?;
+    let mut rng = mcl_sampling::seeded_rng(a.seed);
+    let z = RangeBearing::new(r, phi);
+    let mut csv = String::with_capacity(a.n * 48);
+    csv.push_str("x,y,theta\n");
+    for _ in 0..a.n {
+        let p = noise
+            .sample_sensor_pose(DVec2::new(lx, ly), &z, &mut rng)
+            .with_context(|| format!("--measurement {}", a.measurement))?;
+        writeln!(csv, "{},{},{}", p.x(), p.y(), p.theta())?;
+    }
+    print!("{csv}");
+    Ok(())
+}
