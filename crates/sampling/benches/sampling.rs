@@ -42,12 +42,41 @@ fn bench_model<M: MotionModel>(c: &mut Criterion, name: &str, model: &M, control
     group.finish();
 }
 
+/// The baseline the issue quotes: a plain loop of scalar `sample` calls (rand_distr normals,
+/// std `sin_cos`), for comparison in the same run.
+fn bench_scalar_loop<M: MotionModel>(
+    c: &mut Criterion,
+    name: &str,
+    model: &M,
+    control: &M::Control,
+) {
+    let mut group = c.benchmark_group("sampling");
+    for &n in &[100_000, 1_000_000] {
+        let (mut x, mut y, mut t) = particles(n);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        group.throughput(Throughput::Elements(n as u64));
+        group.sample_size(10);
+        group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+            b.iter(|| {
+                for i in 0..x.len() {
+                    let p =
+                        model.sample(&Pose2::new_unchecked(x[i], y[i], t[i]), control, &mut rng);
+                    (x[i], y[i], t[i]) = (p.x(), p.y(), p.theta());
+                }
+                black_box(&x);
+            })
+        });
+    }
+    group.finish();
+}
+
 fn sampling(c: &mut Criterion) {
     let odo = OdometryModel::new([0.01, 0.001, 0.01, 0.001]).expect("valid alphas");
     let prev = Pose2::new(0.0, 0.0, 0.1).expect("finite");
     let now = Pose2::new(0.30, 0.12, 0.5).expect("finite");
     let u = OdometryControl::from_poses(&prev, &now);
     bench_model(c, "odometry", &odo, &u);
+    bench_scalar_loop(c, "odometry_scalar_loop", &odo, &u);
     let vel = VelocityModel::new([1e-3; 6]).expect("valid alphas");
     let u = VelocityControl::new(1.0, 0.6, 0.1).expect("valid control");
     bench_model(c, "velocity", &vel, &u);
