@@ -250,7 +250,7 @@ fn sampler_matches_pose_space_density_chi2() {
     let ps = |px: f64, py: f64, pt: f64| {
         model.log_density(&start, &u, &Pose2::new_unchecked(px, py, pt))
     };
-    let (chi2, crit, cells) = chi2_pose_grid(&x, &y, &t, lo, hi, 10, ps);
+    let (chi2, crit, cells) = chi2_pose_grid(&x, &y, &t, lo, hi, 10, ps).unwrap();
     eprintln!("odometry chi2 {chi2:.1} crit {crit:.1} cells {cells}");
     assert!(
         cells > 100 && chi2 < crit,
@@ -265,8 +265,8 @@ fn sampler_matches_pose_space_density_chi2() {
             &Pose2::new_unchecked(px, py, pt),
         )
     };
-    let r = std::panic::catch_unwind(|| chi2_pose_grid(&x, &y, &t, lo, hi, 10, bl));
-    assert!(r.map(|(c2, cr, _)| c2 > cr).unwrap_or(true));
+    let r = chi2_pose_grid(&x, &y, &t, lo, hi, 10, bl);
+    assert!(r.map_or(true, |(c2, cr, _)| c2 > cr));
 }
 
 /// Normalisation of the PoseSpace density where the backward pre-image carries mass

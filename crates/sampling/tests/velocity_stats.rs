@@ -263,7 +263,17 @@ fn linearisation_check_fails_on_classic_bugs() {
 #[test]
 fn sampler_matches_pose_space_density_chi2() {
     let model = VelocityModel::new([0.01; 6]).unwrap();
-    for (k, (v, w)) in [(1.0, 0.5), (-1.0, 0.5)].into_iter().enumerate() {
+    // All four sign quadrants and a nearly straight arc (§2.3).
+    for (k, (v, w)) in [
+        (1.0, 0.5),
+        (1.0, -0.5),
+        (-1.0, 0.5),
+        (-1.0, -0.5),
+        (1.0, 1e-6),
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let u = VelocityControl::new(v, w, 1.0).unwrap();
         let start = Pose2::new(0.0, 0.0, 0.0).unwrap();
         let n = 200_000;
@@ -277,7 +287,7 @@ fn sampler_matches_pose_space_density_chi2() {
         let density = |px: f64, py: f64, pt: f64| {
             model.log_density(&start, &u, &Pose2::new_unchecked(px, py, pt))
         };
-        let (chi2, crit, cells) = chi2_pose_grid(&x, &y, &t, lo, hi, 10, density);
+        let (chi2, crit, cells) = chi2_pose_grid(&x, &y, &t, lo, hi, 10, density).unwrap();
         eprintln!("velocity ({v},{w}): chi2 {chi2:.1} crit {crit:.1} cells {cells}");
         assert!(cells > 100, "too few cells: {cells}");
         assert!(
@@ -294,8 +304,22 @@ fn sampler_matches_pose_space_density_chi2() {
                 &Pose2::new_unchecked(px, py, pt),
             )
         };
-        let r = std::panic::catch_unwind(|| chi2_pose_grid(&x, &y, &t, lo, hi, 10, noise));
+        let r = chi2_pose_grid(&x, &y, &t, lo, hi, 10, noise);
         eprintln!("NoiseSpace as pose density: {r:?}");
-        assert!(r.map(|(c2, cr, _)| c2 > cr).unwrap_or(true));
+        assert!(r.map_or(true, |(c2, cr, _)| c2 > cr));
+        // Power: the literal Table 5.1 inverse gets v̂'s sign wrong for (+, −) and (−, +), so
+        // even with the Jacobian its density misses the cloud there (§2.1).
+        if v * w < 0.0 {
+            let literal = |px: f64, py: f64, pt: f64| {
+                let to = Pose2::new_unchecked(px, py, pt);
+                let lit = model.log_density_variant(DensityVariant::BookLiteral, &start, &u, &to);
+                let n = VelocityModel::invert(&start, &to, u.dt());
+                let s = (0.5 * n.omega_hat).sin() / (0.5 * n.omega_hat);
+                lit - (n.v_hat.abs() * s * s / 2.0).ln()
+            };
+            let r = chi2_pose_grid(&x, &y, &t, lo, hi, 10, literal);
+            eprintln!("BookLiteral / |det J| ({v},{w}): {r:?}");
+            assert!(r.map_or(true, |(c2, cr, _)| c2 > cr));
+        }
     }
 }

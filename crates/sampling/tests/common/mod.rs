@@ -85,7 +85,9 @@ pub const GL3: [(f64, f64); 3] = [
 /// `k × k × k` grid over `lo..hi`. Each bin's expected count is `n ×` the density integrated
 /// with 3-point Gauss–Legendre per axis; bins with expected count < 5 are pooled with the mass
 /// outside the grid into one cell whose expected count is `n` minus the rest (so a density that
-/// does not integrate to 1 fails too). Returns `(χ², critical value at α = 1e-3, cells)`.
+/// does not integrate to 1 fails too). Returns `(χ², critical value at α = 1e-3, cells)`, or an
+/// error when the density is not a candidate at all (it puts more than `n` counts in the bins,
+/// or no bin reaches 5 expected counts).
 pub fn chi2_pose_grid(
     x: &[f64],
     y: &[f64],
@@ -94,7 +96,7 @@ pub fn chi2_pose_grid(
     hi: [f64; 3],
     k: usize,
     log_density: impl Fn(f64, f64, f64) -> f64,
-) -> (f64, f64, usize) {
+) -> Result<(f64, f64, usize), String> {
     let n = x.len();
     let w = [0, 1, 2].map(|a| (hi[a] - lo[a]) / k as f64);
     let mut observed = vec![0usize; k * k * k];
@@ -142,11 +144,13 @@ pub fn chi2_pose_grid(
     // The pooled cell: everything else.
     let rest_obs = (n - used_obs) as f64;
     let rest_exp = n as f64 - used_exp;
-    assert!(
-        rest_exp > 0.0,
-        "binned expected counts exceed n: density integrates to > 1"
-    );
+    if rest_exp <= 0.0 {
+        return Err(format!("binned expected counts {used_exp} exceed n = {n}"));
+    }
+    if cells == 0 {
+        return Err("no bin has 5 expected counts: the density misses the cloud".into());
+    }
     chi2 += (rest_obs - rest_exp).powi(2) / rest_exp;
     cells += 1;
-    (chi2, chi2_critical_1e3(cells - 1), cells)
+    Ok((chi2, chi2_critical_1e3(cells - 1), cells))
 }
