@@ -19,25 +19,32 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Localise a robot over a dataset: `mcl run [DATASET | --mrclam DIR --robot R] [--config FILE]`.
+    /// With no arguments (and with no subcommand at all) it runs the bundled default scenario.
+    Run(cli::run::RunArgs),
     /// Log-likelihood of one landmark measurement: `mcl likelihood --pose 0,0,0 --landmark 3,4
     /// --measurement 5,0.93 --sigmas 0.1,0.05` (sigmas are standard deviations).
     Likelihood(cli::likelihood::LikelihoodArgs),
+    /// Draw from the models: `mcl sample motion --model velocity|odometry|... ` (CSV or JSON).
+    Sample(cli::sample::SampleArgs),
     /// Inspect datasets: `mcl data info DIR`, `mcl data info --mrclam DIR --robot R`.
     Data(cli::data::DataArgs),
-    /// Draw from the models: `mcl sample motion --model velocity|odometry|...` (CSV or JSON).
-    Sample(cli::sample::SampleArgs),
+    /// Simulate a scenario into a dataset: `mcl simulate SCENARIO.toml --out DIR [--seed S]`.
+    Simulate(cli::simulate::SimulateArgs),
+    /// Resample a weight vector: `mcl resample --scheme systematic --weights 0.2,0.5,0.3 --trials 5`.
+    Resample(cli::resample::ResampleArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Some(Command::Likelihood(args)) => cli::likelihood::run(&args),
-        None => {
-            use clap::CommandFactory;
-            Cli::command().print_help()?;
-            Ok(())
-        }
-        Some(Command::Data(args)) => cli::data::run(args),
         Some(Command::Sample(args)) => cli::sample::run(args),
+        // `mcl` alone runs the main job on the bundled default scenario.
+        None => cli::run::run(cli::run::RunArgs::default()),
+        Some(Command::Run(args)) => cli::run::run(args),
+        Some(Command::Data(args)) => cli::data::run(args),
+        Some(Command::Simulate(args)) => cli::simulate::run(args),
+        Some(Command::Resample(args)) => cli::resample::run(args),
     }
 }
 

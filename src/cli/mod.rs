@@ -5,5 +5,8 @@
 pub(crate) mod args;
 pub(crate) mod data;
 pub(crate) mod likelihood;
+pub(crate) mod resample;
+pub(crate) mod run;
 pub(crate) mod sample;
 pub(crate) mod sample_measurement;
+pub(crate) mod simulate;

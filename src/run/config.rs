@@ -1,0 +1,427 @@
+//! The configuration of `mcl run`: one TOML document, every field with a default.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Which motion model drives the prediction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionKind {
+    /// `sample_motion_model_odometry` over odometry increments between frames (velocity
+    /// commands are integrated exactly into increments first).
+    Odometry,
+    /// `sample_motion_model_velocity`, one prediction per held command interval.
+    Velocity,
+}
+
+/// How the odometry model's variance grows with the motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Growth {
+    /// The book's variance ∝ step² (depends on the update rate).
+    Quadratic,
+    /// Variance ∝ step length: the same path gives the same spread at any update rate.
+    Linear,
+}
+
+/// The motion model section.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionConfig {
+    /// `"odometry"` or `"velocity"`.
+    pub model: MotionKind,
+    /// α1..α4 (odometry) or α1..α6 (velocity): coefficients of variances.
+    pub alphas: Vec<f64>,
+    /// Odometry variance growth (`"linear"` or `"quadratic"`).
+    pub growth: Growth,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        Self {
+            model: MotionKind::Odometry,
+            alphas: vec![0.03, 0.002, 0.002, 0.001],
+            growth: Growth::Linear,
+        }
+    }
+}
+
+/// The measurement model section.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeasurementConfig {
+    /// Range noise standard deviation (m).
+    pub sigma_range: f64,
+    /// Bearing noise standard deviation (rad).
+    pub sigma_bearing: f64,
+    /// Signature noise standard deviation (unitless), if signatures are used.
+    pub sigma_signature: Option<f64>,
+    /// Subtracted from every measured range (m): a calibrated range bias.
+    pub range_bias: f64,
+    /// Sensor latency (s): a frame stamped `t` is the scene at `t − latency`.
+    pub latency: f64,
+    /// Robust mixture weight `z_rand` of a uniform outlier density, 0 = off.
+    pub robust: f64,
+    /// Sensor maximum range (m); needed for the robust option. `inf` = unbounded.
+    pub max_range: f64,
+    /// Sensor field of view (rad, full width, ≤ 2π).
+    pub field_of_view: f64,
+    /// Sensor mounting pose on the robot `(x, y, θ)`.
+    pub robot_from_sensor: [f64; 3],
+}
+
+impl Default for MeasurementConfig {
+    fn default() -> Self {
+        Self {
+            sigma_range: 0.1,
+            sigma_bearing: 0.03,
+            sigma_signature: None,
+            range_bias: 0.0,
+            latency: 0.0,
+            robust: 0.0,
+            max_range: f64::INFINITY,
+            field_of_view: std::f64::consts::TAU,
+            robot_from_sensor: [0.0; 3],
+        }
+    }
+}
+
+/// KLD-sampling settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KldSection {
+    /// ε, the KL bound.
+    pub epsilon: f64,
+    /// 1 − δ.
+    pub confidence: f64,
+    /// Minimum particle count.
+    pub min_particles: usize,
+    /// Maximum particle count.
+    pub max_particles: usize,
+}
+
+impl Default for KldSection {
+    fn default() -> Self {
+        Self {
+            epsilon: 0.05,
+            confidence: 0.99,
+            min_particles: 200,
+            max_particles: 50_000,
+        }
+    }
+}
+
+/// Where Augmented MCL draws injected particles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InjectionKind {
+    /// Uniform over the arena.
+    Uniform,
+    /// From the current frame (sensor resetting), the arena as fallback.
+    Sensor,
+}
+
+/// Augmented MCL settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AugmentedSection {
+    /// Long-term rate.
+    pub alpha_slow: f64,
+    /// Short-term rate.
+    pub alpha_fast: f64,
+    /// Where injected particles come from.
+    pub injection: InjectionKind,
+}
+
+impl Default for AugmentedSection {
+    fn default() -> Self {
+        Self {
+            alpha_slow: 0.001,
+            alpha_fast: 0.1,
+            injection: InjectionKind::Sensor,
+        }
+    }
+}
+
+/// The filter section.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FilterSection {
+    /// Particle count (the initial count with KLD-sampling).
+    pub particles: usize,
+    /// `"multinomial"`, `"stratified"`, `"systematic"` or `"residual"`.
+    pub resampler: String,
+    /// Resample when ESS < threshold · N.
+    pub resample_threshold: f64,
+    /// KLD-sampling, if present.
+    pub kld: Option<KldSection>,
+    /// Augmented MCL, if present.
+    pub augmented: Option<AugmentedSection>,
+}
+
+impl Default for FilterSection {
+    fn default() -> Self {
+        Self {
+            particles: 2000,
+            resampler: "systematic".into(),
+            resample_threshold: 0.5,
+            kld: None,
+            augmented: None,
+        }
+    }
+}
+
+/// How the particles start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitMode {
+    /// Around a known pose (`pose`, or the first ground-truth pose).
+    Tracking,
+    /// Uniform over `region` (or the landmarks' bounding box with a margin).
+    Global,
+}
+
+/// The initialisation section.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitConfig {
+    /// `"tracking"` or `"global"`.
+    pub mode: InitMode,
+    /// Start pose `(x, y, θ)` for tracking; the ground truth at the start time if absent.
+    pub pose: Option<[f64; 3]>,
+    /// Standard deviations `(σx, σy, σθ)` of the tracking prior.
+    pub sigma: [f64; 3],
+    /// `[x_min, x_max, y_min, y_max]` for global localisation and uniform injection; the
+    /// landmarks' bounding box grown by 1 m if absent.
+    pub region: Option<[f64; 4]>,
+}
+
+impl Default for InitConfig {
+    fn default() -> Self {
+        Self {
+            mode: InitMode::Tracking,
+            pose: None,
+            sigma: [0.05, 0.05, 0.02],
+            region: None,
+        }
+    }
+}
+
+/// The whole configuration of `mcl run`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Worker threads; 0 = one per core.
+    pub threads: usize,
+    /// Motion model.
+    pub motion: MotionConfig,
+    /// Measurement model.
+    pub measurement: MeasurementConfig,
+    /// Filter.
+    pub filter: FilterSection,
+    /// Initialisation.
+    pub init: InitConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            threads: 0,
+            motion: MotionConfig::default(),
+            measurement: MeasurementConfig::default(),
+            filter: FilterSection::default(),
+            init: InitConfig::default(),
+        }
+    }
+}
+
+/// A configuration that cannot be used, naming the key and the value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConfigError {
+    /// The TOML key, e.g. `measurement.sigma_range`.
+    pub key: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "config key `{}`: {}", self.key, self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+fn bad(key: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+impl RunConfig {
+    /// Parses a TOML document; unknown keys are errors, absent keys take their defaults.
+    ///
+    /// # Errors
+    /// A [`ConfigError`] naming the key (toml's message carries the line and column).
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let config: RunConfig = toml::from_str(text).map_err(|e| {
+            let key = e
+                .span()
+                .map_or_else(String::new, |s| format!("at bytes {}..{}", s.start, s.end));
+            bad(&key, e.message().to_string())
+        })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The configuration as TOML.
+    pub fn to_toml(&self) -> String {
+        // Every field is a plain number, string, array or table: serialisation cannot fail.
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot print the config: {e}\n"))
+    }
+
+    /// Checks every value's range.
+    ///
+    /// # Errors
+    /// The first [`ConfigError`] found.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let m = &self.motion;
+        let want = match m.model {
+            MotionKind::Odometry => 4,
+            MotionKind::Velocity => 6,
+        };
+        if m.alphas.len() != want {
+            return Err(bad(
+                "motion.alphas",
+                format!(
+                    "the {:?} model takes {want} alphas, got {}",
+                    m.model,
+                    m.alphas.len()
+                ),
+            ));
+        }
+        for (i, a) in m.alphas.iter().enumerate() {
+            if !(a.is_finite() && *a >= 0.0) {
+                return Err(bad(
+                    "motion.alphas",
+                    format!("alpha{} = {a}; must be finite and ≥ 0", i + 1),
+                ));
+            }
+        }
+        let s = &self.measurement;
+        for (key, v) in [
+            ("measurement.sigma_range", s.sigma_range),
+            ("measurement.sigma_bearing", s.sigma_bearing),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(
+                    key,
+                    format!("{v}; a standard deviation must be finite and > 0"),
+                ));
+            }
+        }
+        if !s.range_bias.is_finite() {
+            return Err(bad(
+                "measurement.range_bias",
+                format!("{}; must be finite", s.range_bias),
+            ));
+        }
+        if !(s.latency.is_finite() && s.latency >= 0.0) {
+            return Err(bad(
+                "measurement.latency",
+                format!("{}; must be finite and ≥ 0", s.latency),
+            ));
+        }
+        if !(0.0..1.0).contains(&s.robust) {
+            return Err(bad(
+                "measurement.robust",
+                format!("{}; must lie in [0, 1)", s.robust),
+            ));
+        }
+        if s.robust > 0.0 && !s.max_range.is_finite() {
+            return Err(bad(
+                "measurement.max_range",
+                "the robust option needs a finite max_range",
+            ));
+        }
+        if s.robot_from_sensor.iter().any(|v| !v.is_finite()) {
+            return Err(bad(
+                "measurement.robot_from_sensor",
+                "every coordinate must be finite",
+            ));
+        }
+        let f = &self.filter;
+        if f.particles == 0 {
+            return Err(bad("filter.particles", "must be ≥ 1"));
+        }
+        if f.resampler.parse::<mcl_resample::Scheme>().is_err() {
+            return Err(bad(
+                "filter.resampler",
+                format!(
+                    "{:?}; one of multinomial, stratified, systematic, residual",
+                    f.resampler
+                ),
+            ));
+        }
+        if !(f.resample_threshold > 0.0 && f.resample_threshold <= 1.0) {
+            return Err(bad(
+                "filter.resample_threshold",
+                format!("{}; must lie in (0, 1]", f.resample_threshold),
+            ));
+        }
+        if let Some(k) = &f.kld {
+            mcl_filter::KldConfig::new(k.epsilon, k.min_particles, k.max_particles)
+                .and_then(|c| c.with_confidence(k.confidence))
+                .map_err(|e| bad("filter.kld", e.to_string()))?;
+        }
+        if let Some(a) = &f.augmented {
+            mcl_filter::RecoveryEstimator::new(a.alpha_slow, a.alpha_fast)
+                .map_err(|e| bad("filter.augmented", e.to_string()))?;
+        }
+        let i = &self.init;
+        if i.sigma.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(bad(
+                "init.sigma",
+                "standard deviations must be finite and ≥ 0",
+            ));
+        }
+        if let Some(p) = i.pose {
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(bad("init.pose", "every coordinate must be finite"));
+            }
+        }
+        if let Some([x0, x1, y0, y1]) = i.region {
+            mcl_filter::Region::new(x0, x1, y0, y1)
+                .map_err(|e| bad("init.region", e.to_string()))?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml() {
+        let c = RunConfig::default();
+        let text = c.to_toml();
+        assert_eq!(RunConfig::from_toml(&text).unwrap(), c);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_named() {
+        let e = RunConfig::from_toml("[filter]\nparticlez = 3\n").unwrap_err();
+        assert!(e.to_string().contains("particlez"), "{e}");
+        let e = RunConfig::from_toml("[measurement]\nsigma_range = -1.0\n").unwrap_err();
+        assert_eq!(e.key, "measurement.sigma_range");
+        let e = RunConfig::from_toml("[motion]\nalphas = [0.1, 0.1]\n").unwrap_err();
+        assert_eq!(e.key, "motion.alphas");
+        let e = RunConfig::from_toml("[filter]\nresampler = \"bogus\"\n").unwrap_err();
+        assert_eq!(e.key, "filter.resampler");
+    }
+}

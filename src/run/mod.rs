@@ -1,0 +1,18 @@
+//! `mcl run`'s engine as a library: a [`RunConfig`], a dataset, and [`run`] produces the
+//! estimate track, its accuracy against ground truth and a few particle clouds;
+//! [`write_track_csv`] and [`plot`] turn them into files.
+
+mod config;
+mod output;
+mod pipeline;
+mod plot;
+
+pub use config::{
+    AugmentedSection, ConfigError, FilterSection, Growth, InitConfig, InitMode, InjectionKind,
+    KldSection, MeasurementConfig, MotionConfig, MotionKind, RunConfig,
+};
+pub use output::{TRACK_HEADER, summary_json, summary_text, track_csv};
+pub use pipeline::{
+    Accuracy, CLOUD_POINTS, CLOUDS, Cloud, RunError, RunOutput, RunSummary, TrackRow, accuracy, run,
+};
+pub use plot::{PlotError, plot};
