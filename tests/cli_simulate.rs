@@ -1,0 +1,154 @@
+//! `mcl simulate SCENARIO.toml --out DIR [--seed S]`: the real binary.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let p = std::env::temp_dir().join(format!("mcl-cli-sim-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        Scratch(p)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn mcl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mcl"))
+        .args(args)
+        .output()
+        .expect("mcl runs")
+}
+
+fn scenario(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("data/scenarios")
+        .join(format!("{name}.toml"))
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn simulate_writes_the_bundled_dataset_and_honours_seed() {
+    let s = Scratch::new("ok");
+    let out = s.0.join("default");
+    let o = mcl(&[
+        "simulate",
+        &scenario("default"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("25 landmarks, 1200 velocity controls, 240 frames"),
+        "{stdout}"
+    );
+    // Byte for byte the bundled dataset.
+    let bundled = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/datasets/default");
+    for f in [
+        "manifest.toml",
+        "landmarks.csv",
+        "controls.csv",
+        "measurements.csv",
+        "ground_truth.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(out.join(f)).unwrap(),
+            std::fs::read(bundled.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // No temporary files are left.
+    assert!(
+        std::fs::read_dir(&out).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .contains(".tmp"))
+    );
+    // --seed changes the data and the info command reads it back.
+    let out2 = s.0.join("seeded");
+    let o = mcl(&[
+        "simulate",
+        &scenario("default"),
+        "--out",
+        out2.to_str().unwrap(),
+        "--seed",
+        "5",
+    ]);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(seed 5)"));
+    assert_ne!(
+        std::fs::read(out2.join("ground_truth.csv")).unwrap(),
+        std::fs::read(out.join("ground_truth.csv")).unwrap()
+    );
+    let o = mcl(&["data", "info", out2.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("ground truth: 1201 poses"));
+}
+
+#[test]
+fn simulate_errors_exit_2_and_write_nothing() {
+    let s = Scratch::new("err");
+    let bad = s.0.join("bad.toml");
+    let text = std::fs::read_to_string(scenario("default"))
+        .unwrap()
+        .replace("sigma_range = 0.1 ", "sigma_range = -0.1 ");
+    std::fs::write(&bad, text).unwrap();
+    let out = s.0.join("never");
+    let o = mcl(&[
+        "simulate",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("sigma_range") && err.contains("-0.1"), "{err}");
+    assert!(!out.exists());
+    // Malformed TOML: the message names line and column.
+    std::fs::write(&bad, "name = \"x\"\nseed = \n").unwrap();
+    let o = mcl(&[
+        "simulate",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("scenario:2:"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Missing file, missing --out, bad seed.
+    assert_eq!(
+        mcl(&["simulate", "nope.toml", "--out", "x"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(
+        mcl(&["simulate", &scenario("default")]).status.code(),
+        Some(2)
+    );
+    assert_eq!(
+        mcl(&[
+            "simulate",
+            &scenario("default"),
+            "--out",
+            "x",
+            "--seed",
+            "-1"
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    assert!(!PathBuf::from("x").exists());
+}
