@@ -258,10 +258,18 @@ impl LandmarkModel {
         Ok(self)
     }
 
-    /// The same model with the sensor mounted at `robot_from_sensor` on the robot.
-    pub fn with_robot_from_sensor(mut self, robot_from_sensor: Pose2) -> Self {
+    /// The same model with the sensor mounted at `robot_from_sensor` on the robot
+    /// (`world_from_sensor = world_from_robot ∘ robot_from_sensor`).
+    ///
+    /// # Errors
+    /// [`ModelError::NonFiniteMount`] if the pose is not finite (possible through
+    /// `Pose2::new_unchecked`).
+    pub fn with_robot_from_sensor(mut self, robot_from_sensor: Pose2) -> Result<Self, ModelError> {
+        if !robot_from_sensor.is_finite() {
+            return Err(ModelError::NonFiniteMount);
+        }
         self.robot_from_sensor = robot_from_sensor;
-        self
+        Ok(self)
     }
 
     fn rebuild(&mut self) {
@@ -764,6 +772,12 @@ mod tests {
         for p in [0.0, 1.0, f64::NAN] {
             assert!(m.clone().with_gate_probability(p).is_err());
         }
+        assert_eq!(
+            m.clone()
+                .with_robot_from_sensor(Pose2::new_unchecked(f64::NAN, 0.0, 0.0))
+                .unwrap_err(),
+            ModelError::NonFiniteMount
+        );
     }
 
     /// The gates are the χ² quantiles: χ²₂(0.99) = 9.210340371976184, χ²₃(0.99) = 11.344866730144373.
@@ -853,7 +867,8 @@ mod tests {
         let mount = Pose2::new(0.5, 0.0, PI / 2.0).unwrap();
         let m = LandmarkModel::new(0.1, 0.05)
             .unwrap()
-            .with_robot_from_sensor(mount);
+            .with_robot_from_sensor(mount)
+            .unwrap();
         let l = Landmark::new(1, 1.0, 2.0);
         let robot = Pose2::new(0.5, 0.0, 0.0).unwrap();
         let z = m.predict(&robot, &l);
@@ -865,7 +880,8 @@ mod tests {
         // sample_pose_from at zero noise inverts it.
         let exact = LandmarkModel::new(1e-300, 1e-300)
             .unwrap()
-            .with_robot_from_sensor(mount);
+            .with_robot_from_sensor(mount)
+            .unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
         for _ in 0..50 {
             let p = exact.sample_pose_from(&l, &z, &mut rng).unwrap();

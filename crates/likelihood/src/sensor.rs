@@ -62,6 +62,8 @@ pub enum ModelError {
     /// The robust option, or a false-detection rate > 0, needs a bounded sensor (finite max
     /// range) for its uniform density.
     UnboundedSensor,
+    /// The sensor mounting pose `robot_from_sensor` is not finite.
+    NonFiniteMount,
     /// The association gate probability is not in (0, 1).
     InvalidGate {
         /// The value given.
@@ -90,6 +92,7 @@ impl fmt::Display for ModelError {
                 f,
                 "the robust option and a false-detection rate > 0 need a finite sensor max_range (uniform density)"
             ),
+            Self::NonFiniteMount => write!(f, "robot_from_sensor is not a finite pose"),
             Self::InvalidGate { value } => {
                 write!(f, "gate probability is {value}; it must be in (0, 1)")
             }

@@ -100,7 +100,7 @@ fn models() -> Vec<LandmarkModel> {
             Pose2::new(0.0, 0.0, 0.3).unwrap(),
             Pose2::new(0.2, -0.1, -0.4).unwrap(),
         ] {
-            out.push(m.clone().with_robot_from_sensor(mount));
+            out.push(m.clone().with_robot_from_sensor(mount).unwrap());
         }
     }
     out

@@ -123,7 +123,7 @@ fn sampled_measurements_pass_ks() {
         .unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(77);
     for (pose, l, mount) in cases {
-        let model = model.clone().with_robot_from_sensor(mount);
+        let model = model.clone().with_robot_from_sensor(mount).unwrap();
         let z0 = model.predict(&pose, &l);
         let mut er = Vec::with_capacity(n);
         let mut eb = Vec::with_capacity(n);
