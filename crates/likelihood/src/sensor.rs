@@ -18,6 +18,11 @@ use crate::measurement::RangeBearing;
 ///   [`crate::LandmarkModel::sample_frame`] (the simulator); the likelihood's outlier weight
 ///   is a separate parameter ([`crate::LandmarkModel::with_robust`]).
 ///
+/// In the likelihood the sensor's region (range × field of view) is the support of the robust
+/// option's uniform outlier density. Association gating is by Mahalanobis distance: a
+/// candidate inside the gate predicts a feature within ≈ √gate·σ of the measured one, so it
+/// is in view up to that margin whenever the measurement is.
+///
 /// # Example
 /// ```
 /// use mcl_likelihood::{RangeBearing, SensorSpec, ModelError};

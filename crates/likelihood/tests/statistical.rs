@@ -346,3 +346,75 @@ fn robust_option_survives_a_wrong_id_per_frame() {
     assert!(max_plain < 5.0, "plain ESS up to {max_plain}");
     assert!(min_robust > 0.5, "{min_robust}");
 }
+
+/// Particle cloud against the linearised Gaussian: measurements of a landmark from poses drawn
+/// from N(μ, Σ) have covariance ≈ H Σ Hᵀ + Q (H from `jacobian`, with a sensor mount), checked
+/// with the normalised covariance error of `probrob.md` §10 item 4:
+/// |C − P|_ij / √(P_ii P_jj) < 4.5·√((1 + ρ_ij²)/N), N = 4e5. Σ = 1e-4·I keeps the
+/// linearisation bias (O(σ²/r) ≈ 2e-5 relative) far below the ≈ 0.7 % tolerance.
+/// Power: a Jacobian without the mount's lever arm misses the θ coupling and fails.
+#[test]
+fn measurement_covariance_matches_linearisation() {
+    let mount = Pose2::new(0.4, 0.2, 0.1).unwrap();
+    let (sr, sb) = (0.01, 0.005);
+    let model = LandmarkModel::new(sr, sb)
+        .unwrap()
+        .with_robot_from_sensor(mount)
+        .unwrap();
+    let mu = Pose2::new(1.0, 2.0, 0.3).unwrap();
+    let l = Landmark::new(1, 4.0, 6.0);
+    let s = 0.01; // pose standard deviation in x, y, θ
+    let n = 400_000;
+    let z0 = model.predict(&mu, &l);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(31);
+    let (mut s_r, mut s_b, mut s_rr, mut s_bb, mut s_rb) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for _ in 0..n {
+        let e: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(&mut rng));
+        let p = Pose2::new_unchecked(mu.x() + s * e[0], mu.y() + s * e[1], mu.theta() + s * e[2]);
+        let z = model.sample(&p, &l, &mut rng);
+        let (dr, db) = (z.range - z0.range, angle_diff(z.bearing, z0.bearing));
+        s_r += dr;
+        s_b += db;
+        s_rr += dr * dr;
+        s_bb += db * db;
+        s_rb += dr * db;
+    }
+    let nf = n as f64;
+    let c = [
+        [
+            s_rr / nf - (s_r / nf).powi(2),
+            s_rb / nf - s_r * s_b / (nf * nf),
+        ],
+        [0.0, s_bb / nf - (s_b / nf).powi(2)],
+    ];
+    let check = |h: &mcl_geometry::DMat3| -> bool {
+        // P = H Σ Hᵀ + Q over the (r, φ) rows.
+        let mut p = [[0.0; 2]; 2];
+        for a in 0..2 {
+            for b in 0..2 {
+                p[a][b] = (0..3)
+                    .map(|k| h.col(k)[a] * h.col(k)[b] * s * s)
+                    .sum::<f64>();
+            }
+        }
+        p[0][0] += sr * sr;
+        p[1][1] += sb * sb;
+        [(0, 0), (0, 1), (1, 1)].iter().all(|&(a, b)| {
+            let scale = (p[a][a] * p[b][b]).sqrt();
+            let rho = p[a][b] / scale;
+            (c[a][b] - p[a][b]).abs() / scale < 4.5 * ((1.0 + rho * rho) / nf).sqrt()
+        })
+    };
+    let h = model.jacobian(&mu, &l).unwrap();
+    assert!(check(&h), "C = {c:?}, H = {h:?}");
+    let no_lever = mcl_likelihood::measurement_jacobian(
+        &mu,
+        &Pose2::new(0.0, 0.0, 0.1).unwrap(),
+        l.landmark_in_world,
+    )
+    .unwrap();
+    assert!(
+        !check(&no_lever),
+        "the test has no power against a missing lever arm"
+    );
+}
