@@ -1,2 +1,171 @@
-//! Criterion benches of mcl-resample (placeholder).
-fn main() {}
+//! Criterion benches of mcl-resample, group `resample`: each scheme at N = 1e3..1e6 on 1 and 2
+//! threads, resampling normalised log-weights into `u32` ancestors plus the gather of
+//! (x, y, θ); and a breakdown of the systematic step (normalise, ancestors, gather).
+//!
+//! Short runs: `cargo bench -p mcl-resample --bench resample -- --warm-up-time 1
+//! --measurement-time 2`. For tuning, `MCL_RESAMPLE_CHUNK` and `MCL_RESAMPLE_THRESHOLD` override
+//! the chunk length and the parallel threshold (bench-only knobs).
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use mcl_resample::{Execution, LogWeights, Resampler, Scheme, SoaGather, stream_rng};
+use rand::Rng;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
+const THREADS: [usize; 2] = [1, 2];
+
+fn execution() -> Execution {
+    let mut exec = Execution::new();
+    if let Some(c) = std::env::var("MCL_RESAMPLE_CHUNK")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        exec = exec.with_chunk_len(c).expect("MCL_RESAMPLE_CHUNK in range");
+    }
+    if let Some(t) = std::env::var("MCL_RESAMPLE_THRESHOLD")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        exec = exec.with_parallel_threshold(t);
+    }
+    exec
+}
+
+/// Normalised log-weights of a Gaussian likelihood over a spread cloud, from a fixed seed.
+fn log_weights(n: usize, exec: Execution) -> LogWeights {
+    let mut rng = stream_rng(0xbe7c, 0, 0);
+    let raw = (0..n)
+        .map(|_| {
+            let z = ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 6.0;
+            -0.5 * z * z
+        })
+        .collect();
+    let mut w = LogWeights::from_log_weights(raw).with_execution(exec);
+    w.normalize().expect("finite log-weights");
+    w
+}
+
+fn columns(n: usize) -> [Vec<f64>; 3] {
+    let x = (0..n).map(|i| i as f64).collect();
+    let y = (0..n).map(|i| -(i as f64)).collect();
+    let t = (0..n).map(|i| (i as f64 * 1e-3).sin()).collect();
+    [x, y, t]
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+}
+
+fn resample(c: &mut Criterion) {
+    let exec = execution();
+    let mut g = c.benchmark_group("resample");
+    for scheme in Scheme::ALL {
+        for threads in THREADS {
+            let pool = pool(threads);
+            for n in SIZES {
+                g.throughput(Throughput::Elements(n as u64));
+                let template = log_weights(n, exec);
+                let resampler = Resampler::new(scheme).with_execution(exec);
+                let mut ancestors = vec![0u32; n];
+                let [mut x, mut y, mut t] = columns(n);
+                let mut gather = SoaGather::with_capacity(n).with_execution(exec);
+                let mut rng = stream_rng(1, 2, 3);
+                let id = BenchmarkId::new(format!("{scheme}+gather/{threads}t"), n);
+                let mut w = template.clone();
+                g.bench_function(id, |b| {
+                    b.iter_custom(|iters| {
+                        pool.install(|| {
+                            let mut total = Duration::ZERO;
+                            for _ in 0..iters {
+                                w.clone_from(&template); // restore the weights, untimed
+                                let t0 = Instant::now();
+                                resampler
+                                    .resample(&mut w, &mut ancestors, &mut rng)
+                                    .expect("valid weights");
+                                gather
+                                    .gather_columns(&ancestors, &mut [&mut x, &mut y, &mut t])
+                                    .expect("in range");
+                                black_box(&x);
+                                total += t0.elapsed();
+                            }
+                            total
+                        })
+                    })
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
+/// The systematic step at N = 1e5 and 1e6, in parts: normalise, ancestors only, gather only.
+fn breakdown(c: &mut Criterion) {
+    let exec = execution();
+    let mut g = c.benchmark_group("resample-parts");
+    for threads in THREADS {
+        let pool = pool(threads);
+        for n in [100_000, 1_000_000] {
+            g.throughput(Throughput::Elements(n as u64));
+            let template = log_weights(n, exec);
+            let raw: Vec<f64> = template.log_weights().iter().map(|l| l * 3.0).collect();
+            let resampler = Resampler::new(Scheme::Systematic).with_execution(exec);
+            let mut ancestors = vec![0u32; n];
+            let mut rng = stream_rng(1, 2, 3);
+            let mut w = template.clone();
+            let fresh = LogWeights::from_log_weights(raw).with_execution(exec);
+            g.bench_function(BenchmarkId::new(format!("normalize/{threads}t"), n), |b| {
+                b.iter_custom(|iters| {
+                    pool.install(|| {
+                        let mut total = Duration::ZERO;
+                        for _ in 0..iters {
+                            w.clone_from(&fresh);
+                            let t0 = Instant::now();
+                            black_box(w.normalize().expect("valid"));
+                            total += t0.elapsed();
+                        }
+                        total
+                    })
+                })
+            });
+            g.bench_function(BenchmarkId::new(format!("systematic/{threads}t"), n), |b| {
+                b.iter_custom(|iters| {
+                    pool.install(|| {
+                        let mut total = Duration::ZERO;
+                        for _ in 0..iters {
+                            w.clone_from(&template);
+                            let t0 = Instant::now();
+                            resampler
+                                .resample(&mut w, &mut ancestors, &mut rng)
+                                .expect("valid");
+                            total += t0.elapsed();
+                        }
+                        total
+                    })
+                })
+            });
+            let [mut x, mut y, mut t] = columns(n);
+            let mut gather = SoaGather::with_capacity(n).with_execution(exec);
+            g.bench_function(BenchmarkId::new(format!("gather3/{threads}t"), n), |b| {
+                b.iter_custom(|iters| {
+                    pool.install(|| {
+                        let t0 = Instant::now();
+                        for _ in 0..iters {
+                            gather
+                                .gather_columns(&ancestors, &mut [&mut x, &mut y, &mut t])
+                                .expect("in range");
+                        }
+                        t0.elapsed()
+                    })
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, resample, breakdown);
+criterion_main!(benches);

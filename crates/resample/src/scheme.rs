@@ -147,14 +147,9 @@ impl fmt::Display for ResampleError {
     }
 }
 
-impl std::error::Error for ResampleError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            Self::Weights(e) => Some(e),
-            _ => None,
-        }
-    }
-}
+// `Display` of `Weights` already shows the inner error, so there is no `source` (a chain
+// printer would repeat it).
+impl std::error::Error for ResampleError {}
 
 impl From<WeightError> for ResampleError {
     fn from(e: WeightError) -> Self {

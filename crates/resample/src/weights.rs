@@ -55,7 +55,7 @@ use crate::exec::{Execution, for_each_chunk_mut, map_chunks};
 ///   error only, because a debug assertion would panic on user data in debug builds.
 /// * The partial sums are per chunk and combined in chunk order (see [`Execution`]), so the
 ///   results are bit-identical at any thread count.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct LogWeights {
     log_w: Vec<f64>,
     /// The buffer sums to 1 in linear space (up to round-off).
@@ -64,6 +64,27 @@ pub struct LogWeights {
     base_normalized: bool,
     exec: Execution,
     pub(crate) scratch: Scratch,
+}
+
+impl Clone for LogWeights {
+    fn clone(&self) -> Self {
+        Self {
+            log_w: self.log_w.clone(),
+            normalized: self.normalized,
+            base_normalized: self.base_normalized,
+            exec: self.exec,
+            scratch: self.scratch.clone(),
+        }
+    }
+
+    /// Copies the weights and their state, reusing this buffer's allocation when it is large
+    /// enough (the scratch space is kept, not copied).
+    fn clone_from(&mut self, source: &Self) {
+        self.log_w.clone_from(&source.log_w);
+        self.normalized = source.normalized;
+        self.base_normalized = source.base_normalized;
+        self.exec = source.exec;
+    }
 }
 
 /// What [`LogWeights::normalize`] found.
@@ -566,6 +587,18 @@ mod tests {
             })
         );
         assert!(w.is_normalized(), "a rejected accumulate changes nothing");
+    }
+
+    #[test]
+    fn clone_from_copies_state_and_reuses_the_buffer() {
+        let src = LogWeights::from_log_weights(vec![0.0, -1.0, -2.0]);
+        let mut dst = LogWeights::uniform(8);
+        let ptr = dst.log_weights().as_ptr();
+        dst.clone_from(&src);
+        assert_eq!(dst.log_weights(), src.log_weights());
+        assert!(!dst.is_normalized());
+        assert_eq!(dst.log_weights().as_ptr(), ptr);
+        assert_eq!(dst.clone().log_weights(), src.log_weights());
     }
 
     #[test]

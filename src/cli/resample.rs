@@ -1,0 +1,130 @@
+//! `mcl resample`: offspring counts of a resampling scheme over repeated trials.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use mcl_resample::{Resampler, Scheme, offspring_counts, stream_rng};
+
+use super::args::FloatList;
+
+/// Resample a weight vector and print the offspring count of each index, one trial per line.
+///
+/// Weights need not sum to 1; they must be finite, non-negative and not all zero. Each line has
+/// one count per weight, comma-separated, in index order; the counts of a line sum to --count
+/// (default: the number of weights). The generator for --seed S is
+/// `mcl_resample::stream_rng(S, 0, 0)`; each trial draws one u64 from it.
+#[derive(Debug, clap::Args)]
+pub(crate) struct ResampleArgs {
+    /// The resampling scheme.
+    #[arg(long, value_enum)]
+    scheme: SchemeArg,
+    /// The weights, comma-separated (e.g. 0.1,0.5,0.4).
+    #[arg(
+        long,
+        value_name = "W1,W2,...",
+        allow_hyphen_values = true,
+        required_unless_present = "weights_file",
+        conflicts_with = "weights_file"
+    )]
+    weights: Option<FloatList>,
+    /// A file of weights separated by commas, spaces or newlines; `#` starts a comment.
+    #[arg(long, value_name = "F")]
+    weights_file: Option<PathBuf>,
+    /// How many trials (output lines).
+    #[arg(long, value_name = "T", default_value_t = 1)]
+    trials: u64,
+    /// The seed of the generator.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    /// Draws per trial (the new particle count); default: the number of weights.
+    #[arg(long, value_name = "M")]
+    count: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum SchemeArg {
+    Multinomial,
+    Stratified,
+    Systematic,
+    Residual,
+}
+
+impl From<SchemeArg> for Scheme {
+    fn from(s: SchemeArg) -> Self {
+        match s {
+            SchemeArg::Multinomial => Scheme::Multinomial,
+            SchemeArg::Stratified => Scheme::Stratified,
+            SchemeArg::Systematic => Scheme::Systematic,
+            SchemeArg::Residual => Scheme::Residual,
+        }
+    }
+}
+
+/// Reads weights from a file: numbers separated by commas or whitespace; `#` starts a comment.
+fn read_weights_file(path: &Path) -> anyhow::Result<Vec<f64>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--weights-file {}: cannot read", path.display()))?;
+    let mut weights = Vec::new();
+    for (line_no, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("");
+        for item in line
+            .split(|c: char| c == ',' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+        {
+            let v: f64 = item.parse().map_err(|_| {
+                anyhow::anyhow!(
+                    "--weights-file {}: line {}: {item:?} is not a number",
+                    path.display(),
+                    line_no + 1
+                )
+            })?;
+            weights.push(v);
+        }
+    }
+    if weights.is_empty() {
+        bail!("--weights-file {}: no weights found", path.display());
+    }
+    Ok(weights)
+}
+
+/// Runs `mcl resample`.
+pub(crate) fn run(args: ResampleArgs) -> anyhow::Result<()> {
+    let (weights, source) = match (&args.weights, &args.weights_file) {
+        (Some(w), _) => (w.0.clone(), "--weights".to_string()),
+        (None, Some(path)) => (
+            read_weights_file(path)?,
+            format!("--weights-file {}", path.display()),
+        ),
+        (None, None) => bail!("give the weights with --weights W1,W2,... or --weights-file F"),
+    };
+    let n = weights.len();
+    let m = args.count.unwrap_or(n);
+    if m == 0 {
+        bail!("--count must be at least 1, got 0");
+    }
+    let resampler = Resampler::new(args.scheme.into());
+    let mut rng = stream_rng(args.seed, 0, 0);
+    let mut ancestors = vec![0u32; m];
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    let mut line = String::new();
+    for _ in 0..args.trials {
+        resampler
+            .ancestors_from_weights(&weights, &mut ancestors, &mut rng)
+            .with_context(|| format!("{source}: cannot resample"))?;
+        let counts = offspring_counts(&ancestors, n)?;
+        line.clear();
+        for (i, c) in counts.iter().enumerate() {
+            if i > 0 {
+                line.push(',');
+            }
+            write!(line, "{c}")?;
+        }
+        line.push('\n');
+        out.write_all(line.as_bytes())?;
+    }
+    out.flush()?;
+    Ok(())
+}

@@ -1,0 +1,195 @@
+//! `mcl resample` through the real binary: output shape, per-scheme properties, unbiasedness,
+//! determinism, and clear errors with exit code 2.
+
+use std::process::{Command, Output};
+
+fn mcl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mcl"))
+        .args(args)
+        .output()
+        .expect("the mcl binary runs")
+}
+
+fn counts(out: &Output) -> Vec<Vec<u32>> {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout.clone())
+        .expect("utf-8")
+        .lines()
+        .map(|l| l.split(',').map(|c| c.parse().expect("a count")).collect())
+        .collect()
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = mcl(args);
+    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(needle), "{args:?}: {err}");
+    assert!(out.stdout.is_empty());
+}
+
+const SCHEMES: [&str; 4] = ["multinomial", "stratified", "systematic", "residual"];
+
+#[test]
+fn one_line_per_trial_counts_in_index_order() {
+    // Unnormalised weights (sum 8): N·w̃ = (0.5, 0, 1.5, 2).
+    for s in SCHEMES {
+        let c = counts(&mcl(&[
+            "resample",
+            "--scheme",
+            s,
+            "--weights",
+            "1,0,3,4",
+            "--trials",
+            "50",
+            "--seed",
+            "3",
+        ]));
+        assert_eq!(c.len(), 50);
+        for line in &c {
+            assert_eq!(line.len(), 4);
+            assert_eq!(line.iter().sum::<u32>(), 4, "{s}");
+            assert_eq!(line[1], 0, "{s}: zero weight chosen");
+            match s {
+                "systematic" => {
+                    assert!(line[0] <= 1 && (1..=2).contains(&line[2]) && line[3] == 2)
+                }
+                "residual" => assert!(line[2] >= 1 && line[3] >= 2),
+                _ => {}
+            }
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_output_other_seed_other_output() {
+    let args = |seed| {
+        [
+            "resample",
+            "--scheme",
+            "multinomial",
+            "--weights",
+            "1,1,1,1,1",
+            "--trials",
+            "20",
+            "--seed",
+            seed,
+        ]
+    };
+    let a = mcl(&args("7")).stdout;
+    assert_eq!(a, mcl(&args("7")).stdout);
+    assert_ne!(a, mcl(&args("8")).stdout);
+}
+
+#[test]
+fn every_scheme_is_unbiased_through_the_cli() {
+    // Weights (0.05, 0.3, 0.65) with N = M = 3, 20 000 trials. The multinomial variance
+    // N w̃(1 − w̃) bounds every scheme's per-index variance (probrob.md §5.5), so
+    // |mean − N w̃| < 4.5·sqrt(N w̃(1 − w̃)/T) holds for all four (Bonferroni over 3 indices).
+    let w = [0.05, 0.3, 0.65];
+    let t = 20_000.0;
+    for s in SCHEMES {
+        let c = counts(&mcl(&[
+            "resample",
+            "--scheme",
+            s,
+            "--weights",
+            "0.05,0.3,0.65",
+            "--trials",
+            "20000",
+            "--seed",
+            "11",
+        ]));
+        for i in 0..3 {
+            let mean = c.iter().map(|l| f64::from(l[i])).sum::<f64>() / t;
+            let sd = (3.0 * w[i] * (1.0 - w[i]) / t).sqrt();
+            assert!(
+                (mean - 3.0 * w[i]).abs() < 4.5 * sd,
+                "{s} index {i}: mean {mean}, expected {}",
+                3.0 * w[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn weights_file_and_count() {
+    // A private file in the system temp dir (the root package has no tempfile dependency).
+    let path = std::env::temp_dir().join(format!("mcl-cli-resample-{}.txt", std::process::id()));
+    std::fs::write(&path, "# weights\n1, 0\n 3\t4 # trailing\n").expect("write");
+    let p = path.to_str().expect("utf-8 path");
+    let c = counts(&mcl(&[
+        "resample",
+        "--scheme",
+        "systematic",
+        "--weights-file",
+        p,
+        "--count",
+        "16",
+    ]));
+    assert_eq!(c, vec![vec![2, 0, 6, 8]]);
+
+    std::fs::write(&path, "1, 2\n3 x\n").expect("write");
+    fails_with(
+        &["resample", "--scheme", "residual", "--weights-file", p],
+        "line 2: \"x\" is not a number",
+    );
+    std::fs::write(&path, "1, nan\n").expect("write");
+    fails_with(
+        &["resample", "--scheme", "residual", "--weights-file", p],
+        "NaN, the first at index 1",
+    );
+    fails_with(
+        &[
+            "resample",
+            "--scheme",
+            "residual",
+            "--weights-file",
+            "/nonexistent/w.txt",
+        ],
+        "--weights-file",
+    );
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn bad_weights_are_clear_errors_with_exit_code_2() {
+    fails_with(
+        &[
+            "resample",
+            "--scheme",
+            "systematic",
+            "--weights",
+            "1,-0.5,2",
+        ],
+        "negative, the first at index 1 (-0.5)",
+    );
+    fails_with(
+        &["resample", "--scheme", "systematic", "--weights", "0,0,0"],
+        "all 3 are zero",
+    );
+    fails_with(
+        &["resample", "--scheme", "systematic", "--weights", "1,nan"],
+        "not finite",
+    );
+    fails_with(
+        &["resample", "--scheme", "lowvar", "--weights", "1"],
+        "lowvar",
+    );
+    fails_with(&["resample", "--scheme", "residual"], "--weights");
+    fails_with(
+        &[
+            "resample",
+            "--scheme",
+            "residual",
+            "--weights",
+            "1",
+            "--count",
+            "0",
+        ],
+        "--count",
+    );
+}
