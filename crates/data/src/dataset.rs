@@ -10,9 +10,9 @@ use std::collections::BTreeSet;
 pub struct Landmark {
     /// Landmark id, unique within the map (MRCLAM: the subject id, 6..=20).
     pub id: u32,
-    /// x in the world frame [m].
+    /// x in the world frame (m).
     pub x: f64,
-    /// y in the world frame [m].
+    /// y in the world frame (m).
     pub y: f64,
     /// Optional signature (appearance feature), unitless.
     pub signature: Option<f64>,
@@ -21,11 +21,11 @@ pub struct Landmark {
 /// A velocity command `(v, ω)` issued at time `t` and held until the next command.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VelocityCommand {
-    /// Time [s], relative to [`Dataset::t0`].
+    /// Time (s), relative to [`Dataset::t0`].
     pub t: f64,
-    /// Forward velocity along body x [m/s].
+    /// Forward velocity along body x (m/s).
     pub v: f64,
-    /// Angular velocity about body z, counter-clockwise positive [rad/s].
+    /// Angular velocity about body z, counter-clockwise positive (rad/s).
     pub omega: f64,
 }
 
@@ -35,13 +35,13 @@ pub struct VelocityCommand {
 /// exact.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimedPose {
-    /// Time [s], relative to [`Dataset::t0`].
+    /// Time (s), relative to [`Dataset::t0`].
     pub t: f64,
-    /// x [m].
+    /// x (m).
     pub x: f64,
-    /// y [m].
+    /// y (m).
     pub y: f64,
-    /// Heading θ [rad], counter-clockwise from +x.
+    /// Heading θ (rad), counter-clockwise from +x.
     pub theta: f64,
 }
 
@@ -92,11 +92,11 @@ pub struct Detection {
     /// Id of the landmark seen (the correspondence `c^i`), an id of [`Dataset::landmarks`];
     /// `None` when the correspondence is unknown (e.g. a simulated false detection).
     pub landmark_id: Option<u32>,
-    /// Range [m]. Finite; readers of recorded data reject negative ranges, but the Gaussian
+    /// Range (m). Finite; readers of recorded data reject negative ranges, but the Gaussian
     /// sensor model of a simulator can draw one for a landmark within a few σ_r, so the
     /// dataset itself allows it.
     pub range: f64,
-    /// Bearing [rad] in the robot frame: 0 straight ahead, positive to the left.
+    /// Bearing (rad) in the robot frame: 0 straight ahead, positive to the left.
     pub bearing: f64,
     /// Optional measured signature.
     pub signature: Option<f64>,
@@ -105,7 +105,7 @@ pub struct Detection {
 /// All detections of one sensor frame, sharing one time stamp (possibly none).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeasurementFrame {
-    /// Time [s], relative to [`Dataset::t0`].
+    /// Time (s), relative to [`Dataset::t0`].
     pub t: f64,
     /// The detections, in the order the source listed them.
     pub detections: Vec<Detection>,
@@ -126,7 +126,7 @@ pub struct MeasurementFrame {
 pub struct Dataset {
     /// Free-form name, e.g. `MRCLAM_Dataset7 robot 1`.
     pub name: String,
-    /// Absolute time of `t = 0` [s] (e.g. Unix time); 0 for simulated data.
+    /// Absolute time of `t = 0` (s) (e.g. Unix time); 0 for simulated data.
     pub t0: f64,
     /// The known map.
     pub landmarks: Vec<Landmark>,
@@ -285,13 +285,13 @@ impl Dataset {
 pub struct StreamStats {
     /// Number of records.
     pub count: usize,
-    /// First time [s] (relative), if any record.
+    /// First time (s) (relative), if any record.
     pub first: Option<f64>,
-    /// Last time [s] (relative), if any record.
+    /// Last time (s) (relative), if any record.
     pub last: Option<f64>,
-    /// Median step between consecutive records [s], if at least two.
+    /// Median step between consecutive records (s), if at least two.
     pub median_step: Option<f64>,
-    /// Longest step between consecutive records [s], if at least two.
+    /// Longest step between consecutive records (s), if at least two.
     pub max_step: Option<f64>,
 }
 
@@ -309,12 +309,12 @@ impl StreamStats {
         }
     }
 
-    /// `last − first` [s], if any record.
+    /// `last − first` (s), if any record.
     pub fn span(&self) -> Option<f64> {
         Some(self.last? - self.first?)
     }
 
-    /// Mean rate `(count − 1) / span` [Hz], if the span is positive.
+    /// Mean rate `(count − 1) / span` (Hz), if the span is positive.
     pub fn mean_rate(&self) -> Option<f64> {
         let span = self.span()?;
         (span > 0.0).then(|| (self.count - 1) as f64 / span)

@@ -11,7 +11,7 @@ use std::fmt;
 /// location first, compiler style, then what was expected and what was found:
 ///
 /// ```text
-/// Robot1_Odometry.dat:17:2: expected forward velocity v [m/s] as a finite number, found "abc"
+/// Robot1_Odometry.dat:17:2: expected forward velocity v (m/s) as a finite number, found "abc"
 /// ```
 ///
 /// The same type reports dataset validation failures (file = the stream, e.g. `controls`, no line)
@@ -52,7 +52,7 @@ pub enum ErrorKind {
     },
     /// A field is not a number of the required kind (a finite float, an integer id, ...).
     BadValue {
-        /// What the field should hold, e.g. `range [m] as a finite number`.
+        /// What the field should hold, e.g. `range (m) as a finite number`.
         expected: &'static str,
         /// The text found (truncated to 40 characters).
         found: String,

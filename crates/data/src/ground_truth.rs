@@ -49,7 +49,7 @@ pub struct GroundTruthTrack {
 pub struct GroundTruthAt {
     /// The pose, θ wrapped to (−π, π].
     pub pose: Pose2,
-    /// Length of the sample interval that brackets the time [s] (0 at an exact sample time that
+    /// Length of the sample interval that brackets the time (s) (0 at an exact sample time that
     /// is the first or last sample).
     pub interval: f64,
     /// Whether `interval` exceeds the track's `max_gap`.
@@ -57,7 +57,7 @@ pub struct GroundTruthAt {
 }
 
 impl GroundTruthTrack {
-    /// Builds the track; `max_gap` [s] is the longest interval interpolated without a flag.
+    /// Builds the track; `max_gap` (s) is the longest interval interpolated without a flag.
     ///
     /// # Errors
     /// No samples, a non-finite value, times not strictly increasing, or `max_gap` not `> 0`.
@@ -115,12 +115,12 @@ impl GroundTruthTrack {
         })
     }
 
-    /// First and last sample time [s].
+    /// First and last sample time (s).
     pub fn span(&self) -> (f64, f64) {
         (self.t[0], self.t[self.t.len() - 1])
     }
 
-    /// The gap limit [s].
+    /// The gap limit (s).
     pub fn max_gap(&self) -> f64 {
         self.max_gap
     }

@@ -179,7 +179,7 @@ pub struct MrclamReport {
     pub frames_without_landmarks: usize,
     /// Rows left out, by reason.
     pub skipped: BTreeMap<SkipReason, SkipCount>,
-    /// Largest survey standard deviation of a landmark (x or y) [m].
+    /// Largest survey standard deviation of a landmark (x or y) (m).
     pub max_landmark_std: f64,
 }
 

@@ -14,7 +14,7 @@
 //! format = "mcl-dataset"
 //! version = 1
 //! name = "MRCLAM_Dataset7 robot 1"
-//! t0 = 1248446182.116          # absolute time of t = 0 [s]
+//! t0 = 1248446182.116          # absolute time of t = 0 (s)
 //! controls = "velocity"        # or "odometry"
 //! ground_truth = true
 //! ```

@@ -19,7 +19,7 @@ use std::fmt;
 /// # random = { count = 20, x = [-10.0, 10.0], y = [-10.0, 10.0], first_id = 1 }
 ///
 /// [trajectory]
-/// start = [0.0, 0.0, 0.0]       # x [m], y [m], theta [rad]
+/// start = [0.0, 0.0, 0.0]       # x (m), y (m), theta (rad)
 /// waypoints = [[5.0, 0.0], [5.0, 5.0]]   # either waypoints, followed by a steering law ...
 /// speed = 0.5                   # m/s (waypoints only)
 /// max_turn_rate = 0.6           # rad/s (waypoints only)
@@ -52,11 +52,11 @@ pub struct Scenario {
     pub name: String,
     /// Seed of every random draw (map, motion, sensor).
     pub seed: u64,
-    /// Simulated time [s].
+    /// Simulated time (s).
     pub duration: f64,
-    /// Control (and ground-truth) rate [Hz].
+    /// Control (and ground-truth) rate (Hz).
     pub control_rate: f64,
-    /// Measurement frame rate [Hz].
+    /// Measurement frame rate (Hz).
     pub measurement_rate: f64,
     /// The landmark map.
     pub map: MapSpec,
@@ -89,9 +89,9 @@ pub struct MapSpec {
 pub struct LandmarkSpec {
     /// Id.
     pub id: u32,
-    /// x [m].
+    /// x (m).
     pub x: f64,
-    /// y [m].
+    /// y (m).
     pub y: f64,
     /// Optional signature.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -104,9 +104,9 @@ pub struct LandmarkSpec {
 pub struct RandomMap {
     /// How many.
     pub count: u32,
-    /// `[x0, x1]` [m].
+    /// `[x0, x1]` (m).
     pub x: [f64; 2],
-    /// `[y0, y1]` [m].
+    /// `[y0, y1]` (m).
     pub y: [f64; 2],
     /// The first id (default 1).
     #[serde(default = "one")]
@@ -126,13 +126,13 @@ pub struct TrajectorySpec {
     /// Waypoints `[x, y]` to visit in order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub waypoints: Vec<[f64; 2]>,
-    /// Cruise speed [m/s] (waypoints).
+    /// Cruise speed (m/s) (waypoints).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed: Option<f64>,
-    /// Largest |ω| [rad/s] (waypoints).
+    /// Largest |ω| (rad/s) (waypoints).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_turn_rate: Option<f64>,
-    /// Distance [m] at which a waypoint counts as reached (default 0.25).
+    /// Distance (m) at which a waypoint counts as reached (default 0.25).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
     /// Start over after the last waypoint.
@@ -147,11 +147,11 @@ pub struct TrajectorySpec {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScriptStep {
-    /// How long [s].
+    /// How long (s).
     pub duration: f64,
-    /// Forward velocity [m/s].
+    /// Forward velocity (m/s).
     pub v: f64,
-    /// Angular velocity [rad/s].
+    /// Angular velocity (rad/s).
     pub omega: f64,
 }
 
@@ -176,13 +176,13 @@ pub enum MotionSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorParams {
-    /// Maximum range [m].
+    /// Maximum range (m).
     pub max_range: f64,
-    /// Field of view [rad], centred ahead.
+    /// Field of view (rad), centred ahead.
     pub field_of_view: f64,
-    /// Range noise, a standard deviation [m].
+    /// Range noise, a standard deviation (m).
     pub sigma_range: f64,
-    /// Bearing noise, a standard deviation [rad].
+    /// Bearing noise, a standard deviation (rad).
     pub sigma_bearing: f64,
     /// Expected false detections per frame.
     #[serde(default)]
@@ -196,7 +196,7 @@ pub struct SensorParams {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Kidnap {
-    /// Time [s].
+    /// Time (s).
     pub at: f64,
     /// New pose `[x, y, θ]`.
     pub to: [f64; 3],
@@ -473,5 +473,5 @@ impl Scenario {
     }
 }
 
-/// Default waypoint tolerance [m].
+/// Default waypoint tolerance (m).
 pub const DEFAULT_TOLERANCE: f64 = 0.25;
