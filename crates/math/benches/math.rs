@@ -1,8 +1,322 @@
-//! Criterion bench group `math`: the lane/slice functions against std, per element.
+//! Criterion bench group `math`: each function against std, per element, at N = 1e3..1e6, and
+//! two sketches of the downstream kernels (odometry sampling, landmark likelihood) built on the
+//! lane functions, to show the per-particle budget is reachable.
+//!
+//! `cargo bench -p mcl-math --bench math -- --warm-up-time 1 --measurement-time 2`
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
 
-fn bench(_c: &mut Criterion) {}
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use mcl_math::{
+    SimdLevel, atan2, dispatch, dispatch_at, exp, fill_standard_normal, ln, sin_cos, sin_cos_slice,
+};
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
-criterion_group!(benches, bench);
+/// Runs `f` compiled for the build target's baseline (SSE2 on x86-64): what the slice
+/// functions would cost without the runtime dispatch.
+#[inline(always)]
+fn baseline(f: impl FnOnce()) {
+    if dispatch_at(SimdLevel::Baseline, f).is_err() {
+        unreachable!("baseline is always supported");
+    }
+}
+
+const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
+
+fn inputs(n: usize, lo: f64, hi: f64, seed: u64) -> Vec<f64> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    (0..n).map(|_| rng.random_range(lo..hi)).collect()
+}
+
+fn bench_unary(c: &mut Criterion) {
+    let mut g = c.benchmark_group("math");
+    for &n in &SIZES {
+        g.throughput(Throughput::Elements(n as u64));
+        let ang = inputs(
+            n,
+            -2.0 * std::f64::consts::PI,
+            2.0 * std::f64::consts::PI,
+            1,
+        );
+        let pos = inputs(n, 1e-3, 1e3, 2);
+        let ex = inputs(n, -50.0, 10.0, 3);
+        let (mut o1, mut o2) = (vec![0.0; n], vec![0.0; n]);
+
+        g.bench_function(BenchmarkId::new("sin_cos/mcl", n), |b| {
+            b.iter(|| sin_cos_slice(black_box(&ang), &mut o1, &mut o2))
+        });
+        g.bench_function(BenchmarkId::new("sin_cos/mcl_baseline", n), |b| {
+            b.iter(|| {
+                baseline(|| {
+                    for ((x, s), c) in black_box(&ang).iter().zip(&mut o1).zip(&mut o2) {
+                        (*s, *c) = sin_cos(*x);
+                    }
+                })
+            })
+        });
+        g.bench_function(BenchmarkId::new("sin_cos/std", n), |b| {
+            b.iter(|| {
+                for ((x, s), c) in black_box(&ang).iter().zip(&mut o1).zip(&mut o2) {
+                    (*s, *c) = x.sin_cos();
+                }
+            })
+        });
+        g.bench_function(BenchmarkId::new("atan2/mcl", n), |b| {
+            b.iter(|| mcl_math::atan2_slice(black_box(&ang), black_box(&pos), &mut o1))
+        });
+        g.bench_function(BenchmarkId::new("atan2/mcl_baseline", n), |b| {
+            b.iter(|| {
+                baseline(|| {
+                    for ((y, x), o) in black_box(&ang).iter().zip(black_box(&pos)).zip(&mut o1) {
+                        *o = atan2(*y, *x);
+                    }
+                })
+            })
+        });
+        g.bench_function(BenchmarkId::new("atan2/std", n), |b| {
+            b.iter(|| {
+                for ((y, x), o) in black_box(&ang).iter().zip(black_box(&pos)).zip(&mut o1) {
+                    *o = y.atan2(*x);
+                }
+            })
+        });
+        g.bench_function(BenchmarkId::new("ln/mcl", n), |b| {
+            b.iter(|| mcl_math::ln_slice(black_box(&pos), &mut o1))
+        });
+        g.bench_function(BenchmarkId::new("ln/mcl_baseline", n), |b| {
+            b.iter(|| {
+                baseline(|| {
+                    for (x, o) in black_box(&pos).iter().zip(&mut o1) {
+                        *o = ln(*x);
+                    }
+                })
+            })
+        });
+        g.bench_function(BenchmarkId::new("ln/std", n), |b| {
+            b.iter(|| {
+                for (x, o) in black_box(&pos).iter().zip(&mut o1) {
+                    *o = x.ln();
+                }
+            })
+        });
+        g.bench_function(BenchmarkId::new("exp/mcl", n), |b| {
+            b.iter(|| mcl_math::exp_slice(black_box(&ex), &mut o1))
+        });
+        g.bench_function(BenchmarkId::new("exp/mcl_baseline", n), |b| {
+            b.iter(|| {
+                baseline(|| {
+                    for (x, o) in black_box(&ex).iter().zip(&mut o1) {
+                        *o = exp(*x);
+                    }
+                })
+            })
+        });
+        g.bench_function(BenchmarkId::new("exp/std", n), |b| {
+            b.iter(|| {
+                for (x, o) in black_box(&ex).iter().zip(&mut o1) {
+                    *o = x.exp();
+                }
+            })
+        });
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        g.bench_function(BenchmarkId::new("normal/mcl", n), |b| {
+            b.iter(|| fill_standard_normal(&mut rng, &mut o1))
+        });
+        g.bench_function(BenchmarkId::new("normal/rand_distr", n), |b| {
+            b.iter(|| {
+                for o in o1.iter_mut() {
+                    *o = StandardNormal.sample(&mut rng);
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+/// θ wrapped to [−π, π] without branches: θ − 2π·round(θ/2π).
+#[inline(always)]
+fn wrap(t: f64) -> f64 {
+    const M: f64 = 6_755_399_441_055_744.0;
+    let k = (t * (0.5 / std::f64::consts::PI) + M) - M;
+    t - k * std::f64::consts::TAU
+}
+
+const CHUNK: usize = 256;
+
+/// Odometry-model sampling sketch: 3 normals and one sin_cos per particle, in chunks of 256
+/// with the normals drawn into a stack buffer first.
+#[inline(always)]
+fn odometry(x: &mut [f64], y: &mut [f64], th: &mut [f64], rng: &mut Xoshiro256PlusPlus) {
+    let (rot1, trans, rot2) = (0.1, 0.5, -0.05);
+    let (s1, s2, s3) = (0.01, 0.02, 0.01);
+    let mut z = [0.0; 3 * CHUNK];
+    for ((xc, yc), tc) in x
+        .chunks_mut(CHUNK)
+        .zip(y.chunks_mut(CHUNK))
+        .zip(th.chunks_mut(CHUNK))
+    {
+        let m = xc.len();
+        // Stack buffer of 3·CHUNK normals: z1 = z[..CHUNK], z2, z3 the next two thirds.
+        fill_normals_inline(rng, &mut z[..3 * CHUNK]);
+        let (z1, rest) = z.split_at(CHUNK);
+        let (z2, z3) = rest.split_at(CHUNK);
+        for i in 0..m {
+            let r1 = rot1 + s1 * z1[i];
+            let t = trans + s2 * z2[i];
+            let r2 = rot2 + s3 * z3[i];
+            let (s, c) = sin_cos(tc[i] + r1);
+            xc[i] += t * c;
+            yc[i] += t * s;
+            tc[i] = wrap(tc[i] + r1 + r2);
+        }
+    }
+}
+
+/// `fill_standard_normal`'s body, inlined so it runs at the caller's vector level.
+#[inline(always)]
+fn fill_normals_inline(rng: &mut Xoshiro256PlusPlus, out: &mut [f64]) {
+    use mcl_math::{NORMAL_BLOCK, NORMAL_BLOCK_WORDS, box_muller};
+    for chunk in out.chunks_exact_mut(NORMAL_BLOCK) {
+        let mut w = [0u64; NORMAL_BLOCK_WORDS];
+        for v in w.iter_mut() {
+            *v = rand::Rng::next_u64(rng);
+        }
+        for i in 0..NORMAL_BLOCK / 2 {
+            let aw = w[NORMAL_BLOCK / 2 + i % (NORMAL_BLOCK / 4)];
+            let a = if i < NORMAL_BLOCK / 4 {
+                aw as u32
+            } else {
+                (aw >> 32) as u32
+            };
+            (chunk[i], chunk[NORMAL_BLOCK / 2 + i]) = box_muller(w[i], a);
+        }
+    }
+}
+
+/// The same with rand_distr's StandardNormal and std sin_cos (the scalar baseline).
+fn odometry_std(x: &mut [f64], y: &mut [f64], th: &mut [f64], rng: &mut Xoshiro256PlusPlus) {
+    let (rot1, trans, rot2) = (0.1, 0.5, -0.05);
+    let (s1, s2, s3) = (0.01, 0.02, 0.01);
+    for i in 0..x.len() {
+        let z1: f64 = StandardNormal.sample(rng);
+        let z2: f64 = StandardNormal.sample(rng);
+        let z3: f64 = StandardNormal.sample(rng);
+        let r1 = rot1 + s1 * z1;
+        let t = trans + s2 * z2;
+        let r2 = rot2 + s3 * z3;
+        let (s, c) = (th[i] + r1).sin_cos();
+        x[i] += t * c;
+        y[i] += t * s;
+        th[i] = wrap(th[i] + r1 + r2);
+    }
+}
+
+/// Landmark likelihood sketch for one landmark: range, bearing (atan2), Gaussian log terms.
+#[inline(always)]
+fn likelihood_one(
+    x: &[f64],
+    y: &[f64],
+    th: &[f64],
+    lw: &mut [f64],
+    lm: (f64, f64),
+    z: (f64, f64),
+    fast: bool,
+) {
+    let (ir2, ib2) = (-0.5 / (0.1 * 0.1), -0.5 / (0.05 * 0.05));
+    for i in 0..x.len() {
+        let dx = lm.0 - x[i];
+        let dy = lm.1 - y[i];
+        let r = (dx * dx + dy * dy).sqrt();
+        let a = if fast { atan2(dy, dx) } else { dy.atan2(dx) };
+        let b = wrap(a - th[i] - z.1);
+        let dr = r - z.0;
+        lw[i] += ir2 * dr * dr + ib2 * b * b;
+    }
+}
+
+/// K landmarks, one pass over the particles each.
+#[inline(always)]
+fn likelihood_all(
+    x: &[f64],
+    y: &[f64],
+    th: &[f64],
+    lw: &mut [f64],
+    lms: &[(f64, f64)],
+    fast: bool,
+) {
+    for &lm in lms {
+        likelihood_one(x, y, th, lw, lm, (7.0, 0.3), fast);
+    }
+}
+
+fn bench_kernels(c: &mut Criterion) {
+    let mut g = c.benchmark_group("math");
+    for &n in &SIZES {
+        let mut x = inputs(n, -10.0, 10.0, 5);
+        let mut y = inputs(n, -10.0, 10.0, 6);
+        let mut th = inputs(n, -3.1, 3.1, 7);
+        let mut lw = vec![0.0; n];
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_function(BenchmarkId::new("odometry_kernel/mcl", n), |b| {
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || odometry(&mut x, &mut y, &mut th, &mut rng),
+                )
+            })
+        });
+        g.bench_function(BenchmarkId::new("odometry_kernel/mcl_baseline", n), |b| {
+            b.iter(|| baseline(|| odometry(&mut x, &mut y, &mut th, &mut rng)))
+        });
+        g.bench_function(BenchmarkId::new("odometry_kernel/std", n), |b| {
+            b.iter(|| odometry_std(&mut x, &mut y, &mut th, &mut rng))
+        });
+        let lms = [
+            (5.0, 3.0),
+            (-4.0, 8.0),
+            (9.0, -7.0),
+            (-6.0, -2.0),
+            (0.5, 12.0),
+            (11.0, 1.0),
+        ];
+        // Throughput: particle-landmark pairs (K = 6 landmarks, one pass each).
+        g.throughput(Throughput::Elements(6 * n as u64));
+        for (name, fast, level) in [
+            ("likelihood_kernel/mcl", true, None),
+            (
+                "likelihood_kernel/mcl_baseline",
+                true,
+                Some(SimdLevel::Baseline),
+            ),
+            ("likelihood_kernel/std", false, Some(SimdLevel::Baseline)),
+        ] {
+            g.bench_function(BenchmarkId::new(name, n), |b| {
+                b.iter(|| match level {
+                    None => dispatch(
+                        #[inline(always)]
+                        || likelihood_all(&x, &y, &th, &mut lw, &lms, fast),
+                    ),
+                    Some(l) => baseline_or(
+                        l,
+                        #[inline(always)]
+                        || likelihood_all(&x, &y, &th, &mut lw, &lms, fast),
+                    ),
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+#[inline(always)]
+fn baseline_or(level: SimdLevel, f: impl FnOnce()) {
+    if let Err(f) = dispatch_at(level, f) {
+        f()
+    }
+}
+
+criterion_group!(benches, bench_unary, bench_kernels);
 criterion_main!(benches);

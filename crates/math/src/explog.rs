@@ -5,7 +5,7 @@
 //! (truncation error < 4e-18 relative) and a two-factor power-of-two scale so subnormal results
 //! round once.
 
-use crate::{MathError, ROUND_MAGIC, ROUND_MAGIC_BITS, check_len};
+use crate::{MathError, ROUND_MAGIC, ROUND_MAGIC_BITS, check_len, dispatch};
 
 const LN2_HI: f64 = 6.931_471_803_691_238e-1; // 0x3FE62E42_FEE00000 (32 significant bits)
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // 0x3DEA39EF_35793C76
@@ -64,15 +64,20 @@ pub fn ln(x: f64) -> f64 {
     if x >= 0.0 { v } else { f64::NAN }
 }
 
-/// `out[i] = ln(x[i])` ([`ln`] per element, vectorised).
+/// `out[i] = ln(x[i])` ([`ln`] per element, vectorised through [`dispatch`]).
 ///
 /// # Errors
 /// [`MathError::LengthMismatch`] if `out` is not as long as `x`.
 pub fn ln_slice(x: &[f64], out: &mut [f64]) -> Result<(), MathError> {
     check_len("out", x.len(), out.len())?;
-    for (xi, oi) in x.iter().zip(out.iter_mut()) {
-        *oi = ln(*xi);
-    }
+    dispatch(
+        #[inline(always)]
+        || {
+            for (xi, oi) in x.iter().zip(out.iter_mut()) {
+                *oi = ln(*xi);
+            }
+        },
+    );
     Ok(())
 }
 
@@ -142,15 +147,20 @@ pub fn exp(x: f64) -> f64 {
     er * s1 * s2
 }
 
-/// `out[i] = exp(x[i])` ([`exp`] per element, vectorised).
+/// `out[i] = exp(x[i])` ([`exp`] per element, vectorised through [`dispatch`]).
 ///
 /// # Errors
 /// [`MathError::LengthMismatch`] if `out` is not as long as `x`.
 pub fn exp_slice(x: &[f64], out: &mut [f64]) -> Result<(), MathError> {
     check_len("out", x.len(), out.len())?;
-    for (xi, oi) in x.iter().zip(out.iter_mut()) {
-        *oi = exp(*xi);
-    }
+    dispatch(
+        #[inline(always)]
+        || {
+            for (xi, oi) in x.iter().zip(out.iter_mut()) {
+                *oi = exp(*xi);
+            }
+        },
+    );
     Ok(())
 }
 

@@ -3,9 +3,11 @@
 //! Everything here is plain, branch-free Rust (IEEE `+ - * /`, `sqrt`, comparisons turned into
 //! selects, integer bit tricks) so that LLVM auto-vectorises it for whatever target the crate is
 //! built for (SSE2 on baseline x86-64, AVX2/AVX-512 with `-C target-cpu`, NEON on aarch64).
-//! No `unsafe`, no runtime CPU dispatch, no fused multiply-add (Rust never contracts `a * b + c`),
-//! so a given input gives the same bits on every machine of a build target, and in fact on every
-//! target whose `f64` is IEEE binary64 with round-to-nearest.
+//! No fused multiply-add (Rust never contracts `a * b + c`) and no libm calls, so a given input
+//! gives the same bits on every machine of a build target, and in fact for every instruction set
+//! width: the slice functions use [`dispatch`] to run their loops with AVX2/AVX-512 when the CPU
+//! has them (the one `unsafe` block of the crate, justified by the benchmark in `NOTES.md`),
+//! and the results are bit-identical to the baseline SSE2 build (tested).
 //!
 //! # Two layers
 //!
@@ -17,12 +19,16 @@
 //!
 //! # Accuracy (measured against Rust `std`, i.e. the platform libm; see `NOTES.md` and `tests/`)
 //!
-//! | function | domain | max error vs std |
-//! |---|---|---|
-//! | [`sin_cos`] | \|x\| ≤ [`SIN_COS_MAX`] = 2²⁰ (NaN outside; the slice form falls back to std) | see `NOTES.md` |
-//! | [`atan2`] | all of `f64 × f64` | see `NOTES.md` |
-//! | [`ln`] | all of `f64` (subnormals included) | see `NOTES.md` |
-//! | [`exp`] | all of `f64` (subnormal results included) | see `NOTES.md` |
+//! | function | domain | max error vs std (measured) | max abs error |
+//! |---|---|---|---|
+//! | [`sin_cos`] | \|x\| ≤ [`SIN_COS_MAX`] = 2²⁰ (NaN outside; the slice form uses std there) | 1 ulp | 1.1e-16 |
+//! | [`sin_cos_turns`] (2πt) | \|t\| < 2⁵⁰ | 1 ulp at the reduced angle | 1.1e-16 + 5.6e-17 |
+//! | [`atan2`] | all of `f64 × f64` | 2 ulp | 4.4e-16 |
+//! | [`ln`] | all of `f64`, subnormals included | 1 ulp | 1.1e-13 (at ln ≈ 709) |
+//! | [`exp`] | all of `f64`, subnormal results included | 1 ulp (also for subnormal results) | relative 2.2e-16 for normal results |
+//!
+//! Special values follow `f64`'s methods (documented per function); `sin_cos` returns NaN for
+//! |x| > 2²⁰ rather than a wrong value.
 //!
 //! # Example
 //!
@@ -45,6 +51,7 @@
 mod error;
 mod explog;
 mod normal;
+mod simd;
 mod trig;
 
 pub use error::MathError;
@@ -52,6 +59,7 @@ pub use explog::{exp, exp_slice, ln, ln_slice};
 pub use normal::{
     NORMAL_BLOCK, NORMAL_BLOCK_WORDS, box_muller, fill_standard_normal, standard_normal_block,
 };
+pub use simd::{SimdLevel, dispatch, dispatch_at};
 pub use trig::{SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns};
 
 /// `1.5 · 2⁵²`: adding and subtracting it rounds an `f64` with |v| < 2⁵¹ to the nearest integer

@@ -27,7 +27,7 @@
 
 use rand::Rng;
 
-use crate::{ln, sin_cos_turns};
+use crate::{dispatch, ln, sin_cos_turns};
 
 /// Normals produced per block by [`standard_normal_block`] and [`fill_standard_normal`].
 pub const NORMAL_BLOCK: usize = 32;
@@ -70,6 +70,11 @@ pub fn box_muller(radius_bits: u64, angle_bits: u32) -> (f64, f64) {
 /// from word `i` and `T_i` from the low (i < 8) or high (i ≥ 8) half of word `16 + i mod 8`.
 #[inline]
 pub fn standard_normal_block<R: Rng + ?Sized>(rng: &mut R) -> [f64; NORMAL_BLOCK] {
+    block_kernel(rng)
+}
+
+#[inline(always)]
+fn block_kernel<R: Rng + ?Sized>(rng: &mut R) -> [f64; NORMAL_BLOCK] {
     let mut words = [0u64; NORMAL_BLOCK_WORDS];
     for w in words.iter_mut() {
         *w = rng.next_u64();
@@ -77,24 +82,26 @@ pub fn standard_normal_block<R: Rng + ?Sized>(rng: &mut R) -> [f64; NORMAL_BLOCK
     normals_from_words(&words)
 }
 
-/// The deterministic map from a block of words to a block of normals (vectorised).
+/// The deterministic map from a block of words to a block of normals (vectorised: each step
+/// is a straight loop over fixed-size arrays).
 #[inline(always)]
 fn normals_from_words(words: &[u64; NORMAL_BLOCK_WORDS]) -> [f64; NORMAL_BLOCK] {
+    let mut angle = [0u32; HALF];
+    for i in 0..QUARTER {
+        let w = words[HALF + i];
+        angle[i] = w as u32;
+        angle[QUARTER + i] = (w >> 32) as u32;
+    }
     let mut out = [0.0; NORMAL_BLOCK];
     let (lo, hi) = out.split_at_mut(HALF);
     for i in 0..HALF {
-        let aw = words[HALF + (i % QUARTER)];
-        let angle = if i < QUARTER {
-            aw as u32
-        } else {
-            (aw >> 32) as u32
-        };
-        (lo[i], hi[i]) = box_muller(words[i], angle);
+        (lo[i], hi[i]) = box_muller(words[i], angle[i]);
     }
     out
 }
 
-/// Fills `out` with independent standard normals from `rng` (vectorised Box–Muller).
+/// Fills `out` with independent standard normals from `rng` (vectorised Box–Muller, through
+/// [`dispatch`]).
 ///
 /// Consumes `NORMAL_BLOCK_WORDS · ceil(out.len() / NORMAL_BLOCK)` words; the output for a
 /// prefix length is a prefix of the output for a longer length only when the shorter length is a
@@ -113,13 +120,21 @@ fn normals_from_words(words: &[u64; NORMAL_BLOCK_WORDS]) -> [f64; NORMAL_BLOCK] 
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn fill_standard_normal<R: Rng + ?Sized>(rng: &mut R, out: &mut [f64]) {
+    dispatch(
+        #[inline(always)]
+        || fill_kernel(rng, out),
+    );
+}
+
+#[inline(always)]
+fn fill_kernel<R: Rng + ?Sized>(rng: &mut R, out: &mut [f64]) {
     let mut chunks = out.chunks_exact_mut(NORMAL_BLOCK);
     for chunk in &mut chunks {
-        chunk.copy_from_slice(&standard_normal_block(rng));
+        chunk.copy_from_slice(&block_kernel(rng));
     }
     let rest = chunks.into_remainder();
     if !rest.is_empty() {
-        let block = standard_normal_block(rng);
+        let block = block_kernel(rng);
         rest.copy_from_slice(&block[..rest.len()]);
     }
 }

@@ -4,7 +4,7 @@
 //! coefficients are quoted with their hex bit patterns; the reductions are rewritten here without
 //! branches so that the lane functions vectorise.
 
-use crate::{MathError, ROUND_MAGIC, check_len};
+use crate::{MathError, ROUND_MAGIC, check_len, dispatch};
 
 /// The largest |x| for which [`sin_cos`] reduces its argument itself: 2²⁰.
 ///
@@ -134,7 +134,7 @@ pub fn sin_cos_turns(t: f64) -> (f64, f64) {
 
 /// `(sin x, cos x)` for every element, over the whole `f64` range.
 ///
-/// Runs [`sin_cos`] (vectorised) and recomputes with `f64::sin_cos` the rare elements with
+/// Runs [`sin_cos`] (vectorised, through [`dispatch`]) and recomputes with `f64::sin_cos` the rare elements with
 /// finite |x| > [`SIN_COS_MAX`], so the accuracy statement of [`sin_cos`] holds for |x| ≤ 2²⁰
 /// and std's accuracy beyond. Deterministic per build target.
 ///
@@ -143,6 +143,15 @@ pub fn sin_cos_turns(t: f64) -> (f64, f64) {
 pub fn sin_cos_slice(x: &[f64], sin: &mut [f64], cos: &mut [f64]) -> Result<(), MathError> {
     check_len("sin", x.len(), sin.len())?;
     check_len("cos", x.len(), cos.len())?;
+    dispatch(
+        #[inline(always)]
+        || sin_cos_slice_kernel(x, sin, cos),
+    );
+    Ok(())
+}
+
+#[inline(always)]
+fn sin_cos_slice_kernel(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     const CHUNK: usize = 256;
     for ((xc, sc), cc) in x
         .chunks(CHUNK)
@@ -163,7 +172,6 @@ pub fn sin_cos_slice(x: &[f64], sin: &mut [f64], cos: &mut [f64]) -> Result<(), 
             }
         }
     }
-    Ok(())
 }
 
 // fdlibm atan on |t| ≤ 7/16: atan(t) = t − t·(Σ AT[i] t^(2i+2)).
@@ -262,16 +270,21 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     mag.copysign(y)
 }
 
-/// `out[i] = atan2(y[i], x[i])` ([`atan2`] per element, vectorised).
+/// `out[i] = atan2(y[i], x[i])` ([`atan2`] per element, vectorised through [`dispatch`]).
 ///
 /// # Errors
 /// [`MathError::LengthMismatch`] if `x` or `out` is not as long as `y`.
 pub fn atan2_slice(y: &[f64], x: &[f64], out: &mut [f64]) -> Result<(), MathError> {
     check_len("x", y.len(), x.len())?;
     check_len("out", y.len(), out.len())?;
-    for ((yi, xi), oi) in y.iter().zip(x).zip(out.iter_mut()) {
-        *oi = atan2(*yi, *xi);
-    }
+    dispatch(
+        #[inline(always)]
+        || {
+            for ((yi, xi), oi) in y.iter().zip(x).zip(out.iter_mut()) {
+                *oi = atan2(*yi, *xi);
+            }
+        },
+    );
     Ok(())
 }
 

@@ -23,3 +23,37 @@ const PINNED: [u64; 4] = [
     0xbfc7_0a20_b27b_d82b,
     0x3fe4_1ae2_336c_af52,
 ];
+
+/// A 64-bit fingerprint of a sequence of f64 bit patterns (FNV-1a over the words).
+fn fingerprint(v: impl Iterator<Item = f64>) -> u64 {
+    v.fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
+        (h ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The lane functions on fixed inputs, pinned by fingerprint. The build promise is "same bits
+/// per build target"; these pins also hold across targets (x86-64 SSE2/AVX2/AVX-512, aarch64)
+/// because no libm or fused multiply-add is involved, and a failure on a new target says so.
+#[test]
+fn lane_function_fingerprints() {
+    let xs = || (0..100_000).map(|i| -700.0 + 1400.0 * (i as f64 + 0.25) / 100_000.0);
+    let got = [
+        fingerprint(xs().map(|x| mcl_math::sin_cos(x).0)),
+        fingerprint(xs().map(|x| mcl_math::sin_cos(x).1)),
+        fingerprint(xs().map(|x| mcl_math::atan2(x, 3.0 - x * 0.01))),
+        fingerprint(xs().map(|x| mcl_math::ln(x.abs()))),
+        fingerprint(xs().map(mcl_math::exp)),
+        fingerprint(xs().map(|x| mcl_math::sin_cos_turns(x * 1e-3).0)),
+    ];
+    println!("{got:#018x?}");
+    assert_eq!(got, FINGERPRINTS);
+}
+
+const FINGERPRINTS: [u64; 6] = [
+    0x437e_4f1b_bfd5_814c,
+    0x3dfe_2ec9_84d7_1b47,
+    0x872a_8b8e_0066_cba6,
+    0xd8a2_201a_7103_0680,
+    0xb1ef_e419_8b76_54c9,
+    0x0eb8_f888_6278_9c33,
+];

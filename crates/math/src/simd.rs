@@ -1,0 +1,113 @@
+//! Runtime choice of the widest x86-64 vector instruction set, bit-identical on every path.
+//!
+//! The crate's kernels use only IEEE `+ − × ÷ √`, comparisons/selects and integer bit
+//! operations, and Rust never contracts `a * b + c` into a fused multiply-add, so compiling the
+//! same loop for SSE2, AVX2 or AVX-512 changes how many lanes run at once but not a single result
+//! bit (tested in `tests/dispatch.rs`). [`dispatch`] therefore may pick the widest set the CPU
+//! has at run time without breaking "same seed, same bits" across machines.
+//!
+//! Measured on the 2-core x86-64 VM (see `NOTES.md`): AVX2/AVX-512 make the slice functions
+//! 1.5–3× faster than the baseline SSE2 build; this is the benchmark that justifies the one
+//! `unsafe` block below.
+//!
+//! On other architectures (aarch64: NEON is baseline) [`dispatch`] just calls the closure.
+
+/// A vector instruction-set level [`dispatch_at`] can compile a closure for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[non_exhaustive]
+pub enum SimdLevel {
+    /// The build target's own features (SSE2 on baseline x86-64, NEON on aarch64).
+    Baseline,
+    /// x86-64 AVX2 (4 × f64 lanes).
+    Avx2,
+    /// x86-64 AVX-512F (8 × f64 lanes).
+    Avx512,
+}
+
+impl SimdLevel {
+    /// The widest level this CPU supports (cached by std's feature detection).
+    #[inline]
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Self::Avx2;
+            }
+        }
+        Self::Baseline
+    }
+
+    /// Whether this CPU can run code compiled for `self`.
+    #[inline]
+    pub fn is_supported(self) -> bool {
+        self <= Self::detect()
+    }
+}
+
+/// Runs `f` compiled for the widest vector instruction set of this CPU ([`SimdLevel::detect`]).
+///
+/// Results are bit-identical to calling `f()` directly as long as `f` does only what this
+/// crate's kernels do (no `mul_add`, no calls into libm whose result depends on the CPU). For
+/// `f`'s loop to be widened, everything it calls per element must be inlined into it: the
+/// crate's lane functions are `#[inline(always)]`; mark your own chunk kernel the same way.
+///
+/// # Example
+/// ```
+/// let x = vec![0.5; 1000];
+/// let mut out = vec![0.0; 1000];
+/// mcl_math::dispatch(|| {
+///     for (o, v) in out.iter_mut().zip(&x) {
+///         *o = mcl_math::sin_cos(*v).0;
+///     }
+/// });
+/// assert_eq!(out[7], mcl_math::sin_cos(0.5).0);
+/// ```
+#[inline(always)]
+pub fn dispatch<R>(f: impl FnOnce() -> R) -> R {
+    let level = SimdLevel::detect();
+    match dispatch_at(level, f) {
+        Ok(r) => r,
+        // `detect` only returns supported levels; this arm is unreachable in practice.
+        Err(f) => f(),
+    }
+}
+
+/// Runs `f` compiled for `level`, or gives `f` back if this CPU does not support `level`.
+///
+/// For tests and benchmarks that compare levels; production code calls [`dispatch`].
+///
+/// # Errors
+/// Returns `Err(f)` when `level` is not supported by this CPU (or not an x86-64 level on this
+/// architecture).
+#[inline(always)]
+pub fn dispatch_at<R, F: FnOnce() -> R>(level: SimdLevel, f: F) -> Result<R, F> {
+    if !level.is_supported() {
+        return Err(f);
+    }
+    match level {
+        SimdLevel::Baseline => Ok(f()),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `is_supported` checked above that this CPU has AVX2.
+        SimdLevel::Avx2 => Ok(unsafe { run_avx2(f) }),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `is_supported` checked above that this CPU has AVX-512F.
+        SimdLevel::Avx512 => Ok(unsafe { run_avx512(f) }),
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => Err(f),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn run_avx512<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}

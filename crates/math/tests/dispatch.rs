@@ -1,0 +1,145 @@
+//! The same loop compiled for every vector level this CPU supports gives the same bits, and the
+//! slice functions (which dispatch to the widest level) agree with the baseline build's bits.
+
+use mcl_math::{
+    NORMAL_BLOCK, NORMAL_BLOCK_WORDS, SimdLevel, atan2, atan2_slice, box_muller, dispatch,
+    dispatch_at, exp, exp_slice, fill_standard_normal, ln, ln_slice, sin_cos, sin_cos_slice,
+};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+const LEVELS: [SimdLevel; 3] = [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512];
+
+/// All outputs of the five kernels on fixed inputs, computed at `level` (None if unsupported).
+fn run_all(level: SimdLevel, x: &[f64], y: &[f64], words: &[u64]) -> Option<Vec<u64>> {
+    let n = x.len();
+    let mut out = vec![0.0; 5 * n + words.len() / NORMAL_BLOCK_WORDS * NORMAL_BLOCK];
+    dispatch_at(
+        level,
+        #[inline(always)]
+        || {
+            let (a, rest) = out.split_at_mut(n);
+            let (b, rest) = rest.split_at_mut(n);
+            let (c, rest) = rest.split_at_mut(n);
+            let (d, rest) = rest.split_at_mut(n);
+            let (e, z) = rest.split_at_mut(n);
+            for i in 0..n {
+                (a[i], b[i]) = sin_cos(x[i]);
+                c[i] = atan2(y[i], x[i]);
+                d[i] = ln(x[i]);
+                e[i] = exp(y[i]);
+            }
+            for (wb, zb) in words
+                .chunks_exact(NORMAL_BLOCK_WORDS)
+                .zip(z.chunks_exact_mut(NORMAL_BLOCK))
+            {
+                for i in 0..NORMAL_BLOCK / 2 {
+                    let aw = wb[NORMAL_BLOCK / 2 + i % (NORMAL_BLOCK / 4)];
+                    let ang = if i < NORMAL_BLOCK / 4 {
+                        aw as u32
+                    } else {
+                        (aw >> 32) as u32
+                    };
+                    (zb[i], zb[NORMAL_BLOCK / 2 + i]) = box_muller(wb[i], ang);
+                }
+            }
+        },
+    )
+    .ok()?;
+    Some(out.iter().map(|v| v.to_bits()).collect())
+}
+
+fn inputs() -> (Vec<f64>, Vec<f64>, Vec<u64>) {
+    let mut r = Xoshiro256PlusPlus::seed_from_u64(17);
+    let mut x: Vec<f64> = (0..20_000).map(|_| r.random_range(-800.0..800.0)).collect();
+    x.extend((0..10_000).map(|_| f64::from_bits(r.next_u64())));
+    let y: Vec<f64> = (0..x.len()).map(|_| r.random_range(-20.0..20.0)).collect();
+    let words = (0..NORMAL_BLOCK_WORDS * 500)
+        .map(|_| r.next_u64())
+        .collect();
+    (x, y, words)
+}
+
+#[test]
+fn every_supported_level_gives_the_baseline_bits() {
+    let (x, y, words) = inputs();
+    let base = run_all(SimdLevel::Baseline, &x, &y, &words).expect("baseline always runs");
+    let mut tested = vec![];
+    for level in LEVELS {
+        if let Some(bits) = run_all(level, &x, &y, &words) {
+            let first_diff = bits.iter().zip(&base).position(|(a, b)| a != b);
+            assert_eq!(first_diff, None, "{level:?} differs from baseline");
+            tested.push(level);
+        } else {
+            assert!(!level.is_supported());
+        }
+    }
+    println!(
+        "levels compared bit for bit: {tested:?} (detected {:?})",
+        SimdLevel::detect()
+    );
+}
+
+#[test]
+fn slice_functions_match_the_baseline_loop() {
+    let (x, y, words) = inputs();
+    let n = x.len();
+    let base = run_all(SimdLevel::Baseline, &x, &y, &words).unwrap();
+    let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+    let (mut s, mut c, mut o) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    sin_cos_slice(&x, &mut s, &mut c).unwrap();
+    // sin_cos_slice differs from the lane function only where |x| > 2^20 (std fallback).
+    let small: Vec<usize> = (0..n)
+        .filter(|&i| x[i].abs() <= mcl_math::SIN_COS_MAX || x[i].is_nan())
+        .collect();
+    assert!(
+        small
+            .iter()
+            .all(|&i| s[i].to_bits() == base[i] && c[i].to_bits() == base[n + i])
+    );
+    atan2_slice(&y, &x, &mut o).unwrap();
+    assert_eq!(bits(&o), base[2 * n..3 * n]);
+    ln_slice(&x, &mut o).unwrap();
+    assert_eq!(bits(&o), base[3 * n..4 * n]);
+    exp_slice(&y, &mut o).unwrap();
+    assert_eq!(bits(&o), base[4 * n..5 * n]);
+    // fill_standard_normal reads the same words from the same seed.
+    let mut r2 = ReplayRng {
+        words: &words,
+        pos: 0,
+    };
+    let mut z = vec![0.0; 500 * NORMAL_BLOCK];
+    fill_standard_normal(&mut r2, &mut z);
+    assert_eq!(bits(&z), base[5 * n..]);
+}
+
+#[test]
+fn dispatch_returns_the_closure_value() {
+    assert_eq!(dispatch(|| 40 + 2), 42);
+    assert!(SimdLevel::Baseline.is_supported());
+    assert_eq!(dispatch_at(SimdLevel::Baseline, || 7).ok(), Some(7));
+}
+
+/// Replays a fixed list of words (so the slice function sees exactly the test's words).
+struct ReplayRng<'a> {
+    words: &'a [u64],
+    pos: usize,
+}
+
+impl rand::TryRng for ReplayRng<'_> {
+    type Error = core::convert::Infallible;
+    fn try_next_u32(&mut self) -> Result<u32, Self::Error> {
+        Ok(self.try_next_u64()? as u32)
+    }
+    fn try_next_u64(&mut self) -> Result<u64, Self::Error> {
+        let w = self.words[self.pos];
+        self.pos += 1;
+        Ok(w)
+    }
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Self::Error> {
+        for b in dst {
+            *b = self.try_next_u64()? as u8;
+        }
+        Ok(())
+    }
+}
