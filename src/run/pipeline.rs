@@ -359,7 +359,9 @@ fn sensor_model(config: &RunConfig) -> Result<LandmarkModel, RunError> {
     let [x, y, t] = m.robot_from_sensor;
     let mount =
         Pose2::new(x, y, t).map_err(|e| config_error("measurement.robot_from_sensor", e))?;
-    Ok(model.with_robot_from_sensor(mount))
+    model
+        .with_robot_from_sensor(mount)
+        .map_err(|e| config_error("measurement.robot_from_sensor", e))
 }
 
 fn row(t: f64, e: &Estimate, ess: f64, particles: usize) -> TrackRow {

@@ -1,0 +1,127 @@
+//! Golden regression of `mcl run`: the default scenario and a one-minute MRCLAM segment, with a
+//! fixed seed, reproduce the committed estimate tracks exactly (same platform), their metrics lie
+//! within stated tolerances, and 1 and 2 threads give byte-identical output.
+//!
+//! Regenerate the golden files after a deliberate, value-breaking change with
+//! `MCL_BLESS=1 cargo test --test run_golden` and say so in CHANGELOG.md.
+
+use mcl::data::{Controls, Dataset};
+use mcl::run::{RunConfig, RunOutput, run, track_csv};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run_at(dataset: &Dataset, config: &RunConfig, threads: usize) -> RunOutput {
+    let mut c = config.clone();
+    c.threads = threads;
+    run(dataset, &c, &mut |_, _| {}).expect("the run succeeds")
+}
+
+/// Golden files are exact only on the platform that wrote them: libm's sin/cos/atan2 may differ
+/// in the last bit elsewhere.
+const GOLDEN_PLATFORM: bool = cfg!(all(target_arch = "x86_64", target_os = "linux"));
+
+fn check_golden(name: &str, csv: &str) {
+    let path = root().join("data/golden").join(name);
+    if std::env::var_os("MCL_BLESS").is_some() {
+        std::fs::write(&path, csv).expect("write the golden file");
+        eprintln!("blessed {}", path.display());
+        return;
+    }
+    if !GOLDEN_PLATFORM {
+        eprintln!("SKIPPED: golden comparison of {name} (not the platform that wrote it)");
+        return;
+    }
+    let golden = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (bless with MCL_BLESS=1)", path.display()));
+    if golden != csv {
+        let first = golden.lines().zip(csv.lines()).position(|(a, b)| a != b);
+        panic!(
+            "{name} differs from the golden file (first differing line {first:?}; {} vs {} lines)",
+            golden.lines().count(),
+            csv.lines().count()
+        );
+    }
+}
+
+#[test]
+fn default_scenario_golden_and_thread_invariant() {
+    let dataset =
+        mcl::data::read_native(&root().join("data/datasets/default")).expect("bundled dataset");
+    let config = RunConfig::default();
+    let one = run_at(&dataset, &config, 1);
+    let two = run_at(&dataset, &config, 2);
+    let csv = track_csv(&one.track);
+    assert_eq!(csv, track_csv(&two.track), "1 and 2 threads differ");
+    check_golden("default_track.csv", &csv);
+    let a = one.summary.accuracy.expect("the scenario has ground truth");
+    eprintln!("default scenario: {a:?}");
+    // Tolerances: the simulated robot follows the filter's own models (σ_r 0.1 m, σ_φ 0.05 rad,
+    // 25 landmarks), where the filter tracks to a few centimetres; these bounds are about twice
+    // what it achieves, so a regression that doubles the error fails.
+    assert!(a.position_rmse < 0.08, "position RMSE {}", a.position_rmse);
+    assert!(a.heading_rmse < 0.05, "heading RMSE {}", a.heading_rmse);
+    assert!(
+        a.max_position_error < 0.3,
+        "max error {}",
+        a.max_position_error
+    );
+    assert!(a.inside_95 > 0.8, "95 % ellipse coverage {}", a.inside_95);
+    assert_eq!(one.track.len(), dataset.frames.len());
+}
+
+/// The first `seconds` of a dataset (controls, frames and ground truth by time).
+fn segment(d: &Dataset, seconds: f64) -> Dataset {
+    let t_start = d.controls.time(0).unwrap_or(0.0);
+    let end = t_start + seconds;
+    let mut s = d.clone();
+    s.controls = match &d.controls {
+        Controls::Velocity(c) => {
+            Controls::Velocity(c.iter().copied().filter(|r| r.t <= end).collect())
+        }
+        Controls::Odometry(c) => {
+            Controls::Odometry(c.iter().copied().filter(|r| r.t <= end).collect())
+        }
+        other => other.clone(),
+    };
+    s.frames.retain(|f| f.t <= end);
+    if let Some(gt) = &mut s.ground_truth {
+        gt.retain(|p| p.t <= end + 1.0);
+    }
+    s
+}
+
+fn mrclam_dir() -> Option<PathBuf> {
+    let base = std::env::var_os("MCL_DATA_DIR")?;
+    let dir = Path::new(&base).join("utias-mrclam/MRCLAM_Dataset7");
+    dir.is_dir().then_some(dir)
+}
+
+#[test]
+fn mrclam_minute_golden_and_thread_invariant() {
+    let Some(dir) = mrclam_dir() else {
+        eprintln!("SKIPPED: MCL_DATA_DIR not set (or it lacks utias-mrclam/MRCLAM_Dataset7)");
+        return;
+    };
+    let (full, _) = mcl::data::read_mrclam(&dir, 1).expect("MRCLAM Dataset 7 robot 1");
+    let dataset = segment(&full, 60.0);
+    let config = RunConfig::default();
+    let one = run_at(&dataset, &config, 1);
+    let two = run_at(&dataset, &config, 2);
+    let csv = track_csv(&one.track);
+    assert_eq!(csv, track_csv(&two.track), "1 and 2 threads differ");
+    check_golden("mrclam7_robot1_60s_track.csv", &csv);
+    let a = one.summary.accuracy.expect("MRCLAM has ground truth");
+    eprintln!("MRCLAM minute: {a:?}");
+    // Over the first minute the filter tracks within a few decimetres; these bounds leave room
+    // for the commands' drift (0.4 m per minute uncorrected, data README) but catch a filter
+    // that stops using the measurements.
+    assert!(a.position_rmse < 0.3, "position RMSE {}", a.position_rmse);
+    assert!(
+        a.max_position_error < 0.8,
+        "max error {}",
+        a.max_position_error
+    );
+}
