@@ -134,6 +134,68 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
     }
 }
 
+impl<W: Fn(usize) -> f64> Cdf<'_, W> {
+    /// The same merge driven from the input side, for points whose count is known in closed
+    /// form: `count_upto(c)` is the number of points `≤ c` (a non-decreasing function, so the
+    /// inclusive rule "first `i` with `C_i ≥ p`" gives point `m` to the first `i` with
+    /// `count_upto(C_i) > m`). Fills `out` with the ancestors of points `m0..m0 + out.len()`.
+    ///
+    /// Each input costs a few branch-free instructions: the loop writes each input's first
+    /// output position (`count_upto(C_{i−1})`; a zero weight writes the same position as its
+    /// successor, which overwrites it), then a running maximum fills the copies in between.
+    /// Inputs past the last positive one are never visited, so trailing outputs (round-off at
+    /// the end) go to the last positive input, as in [`Cursor::seek`].
+    pub(crate) fn fill_by_counts(
+        &self,
+        count_upto: &impl Fn(f64) -> usize,
+        m0: usize,
+        out: &mut [u32],
+    ) {
+        let m1 = m0 + out.len();
+        let b = self.chunk_len;
+        let last = self.last_positive;
+        let last_chunk = last / b;
+        // The owner of m0: the first chunk whose end count exceeds m0, then a scan.
+        let mut c = self.offsets[1..=last_chunk + 1]
+            .partition_point(|&end| count_upto(end) <= m0)
+            .min(last_chunk);
+        let mut i = c * b;
+        let mut chunk_end = (i + b).min(self.n);
+        let mut acc = 0.0 + (self.w)(i);
+        let mut k = count_upto(self.offsets[c] + acc);
+        while k <= m0 && i < last {
+            i += 1;
+            if i == chunk_end {
+                c += 1;
+                chunk_end = (chunk_end + b).min(self.n);
+                acc = 0.0;
+            }
+            acc += (self.w)(i);
+            k = count_upto(self.offsets[c] + acc);
+        }
+        out.fill(0);
+        out[0] = i as u32;
+        // Scatter each following input's first output position.
+        while k < m1 && i < last {
+            i += 1;
+            if i == chunk_end {
+                c += 1;
+                chunk_end = (chunk_end + b).min(self.n);
+                acc = 0.0;
+            }
+            acc += (self.w)(i);
+            out[k - m0] = i as u32;
+            k = count_upto(self.offsets[c] + acc);
+        }
+        // Fill the copies: ancestors are non-decreasing, each run starts where it was written.
+        let mut run = 0;
+        for a in out.iter_mut() {
+            run = run.max(*a);
+            *a = run;
+        }
+    }
+}
+
 /// Whether cumulative weight `c` has not yet reached point `p` under the selection rule.
 #[inline(always)]
 fn below<const INCLUSIVE: bool>(c: f64, p: f64) -> bool {

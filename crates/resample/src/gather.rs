@@ -107,17 +107,32 @@ impl SoaGather {
 /// The first ancestor `≥ len`, if any.
 fn check_ancestors(par: bool, ancestors: &[u32], len: usize) -> Result<(), AncestorError> {
     let bad = |&a: &u32| a as usize >= len;
+    // Per chunk of 8192 ancestors, the first bad position; the minimum over chunks is exact
+    // and order-free, and the parallel reduction allocates nothing.
+    const CHECK_CHUNK: usize = 8192;
+    let first_bad =
+        |(c, chunk): (usize, &[u32])| chunk.iter().position(bad).map(|j| c * CHECK_CHUNK + j);
     #[cfg(feature = "parallel")]
     let found = if par {
         use rayon::prelude::*;
-        ancestors.par_iter().position_first(bad)
+        ancestors
+            .par_chunks(CHECK_CHUNK)
+            .enumerate()
+            .filter_map(first_bad)
+            .min()
     } else {
-        ancestors.iter().position(bad)
+        ancestors
+            .chunks(CHECK_CHUNK)
+            .enumerate()
+            .find_map(first_bad)
     };
     #[cfg(not(feature = "parallel"))]
     let found = {
         let _ = par;
-        ancestors.iter().position(bad)
+        ancestors
+            .chunks(CHECK_CHUNK)
+            .enumerate()
+            .find_map(first_bad)
     };
     match found {
         Some(position) => Err(AncestorError {

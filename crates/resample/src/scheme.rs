@@ -41,6 +41,10 @@ use crate::weights::{Bad, LogWeights, WeightError};
 /// the deterministic copies in index order, then the remainder draws in index order.
 ///
 /// # Notes
+/// * The systematic points are evenly spaced, so the number of them at or below a cumulative
+///   weight `C` has a closed form, `⌊x⌋ + [frac(x) ≥ s]` with `x = C·M/T`. The systematic
+///   merge uses it from the input side (one branch-free step per input instead of a
+///   data-dependent loop per point): the same cumulative sums and the same inclusive rule.
 /// * Residual floor guard: `⌊M·w̃_i + 1e-10⌋` (as nimbleSMC) keeps an exactly integer `M·w̃_i`
 ///   that round-off puts just below the integer deterministic; the remainders are then clamped
 ///   at 0. With at most 2³² inputs and chunks of at most 2²⁰ the guard and the round-off of
@@ -429,12 +433,10 @@ impl Resampler {
             Scheme::Systematic => {
                 // s ∈ (0, 1]: the book's offset r = s/M is drawn from (0, 1/M] (§5.1).
                 let s = 1.0 - unit_f64(key);
-                let step = total / n_out as f64;
+                let per_weight = n_out as f64 / total;
+                let count_upto = |c: f64| systematic_count(c * per_weight, s);
                 for_each_chunk_mut(&exec, par, ancestors, |_, m0, out| {
-                    let mut cur = cdf.cursor::<true>();
-                    for (j, a) in out.iter_mut().enumerate() {
-                        *a = cur.seek(stratum_point_inclusive((m0 + j) as f64, s) * step) as u32;
-                    }
+                    cdf.fill_by_counts(&count_upto, m0, out);
                 });
             }
             Scheme::Stratified => stratified(&exec, par, &cdf, total, ancestors, key),
@@ -566,19 +568,20 @@ fn stratum_point(m: f64, u: f64) -> f64 {
     }
 }
 
-/// `m + s` for `s ∈ (0, 1]`, kept above `m` when round-off would return `m` itself (for a tiny
-/// `s`), so that the point stays in (m, m + 1] and the inclusive rule cannot pick an input whose
-/// interval ends exactly at `m` (`probrob.md` §5.1: with `w̃ = [0, .5, .5]`, `M = 4` and
-/// `s = 2⁻⁵³`, the unguarded sum gives counts [0, 3, 1]).
-#[inline]
-fn stratum_point_inclusive(m: f64, s: f64) -> f64 {
-    let x = m + s;
-    if x > m {
-        x
-    } else {
-        // m ≥ 1 here (x > 0 = m otherwise), so the next float up is m + ulp(m).
-        f64::from_bits(m.to_bits() + 1)
-    }
+/// The number of systematic points `m + s ≤ x` (`m = 0, 1, …`; `s ∈ (0, 1]`), for
+/// `x = C·M/T` a cumulative weight in units of the point spacing.
+///
+/// `m + s ≤ x ⇔ m ≤ ⌊x⌋ − 1 + [frac(x) ≥ s]`, so the count is `⌊x⌋ + [frac(x) ≥ s]`, with
+/// `frac(x) = x − ⌊x⌋` exact in floating point. Evaluating `(m + s)·T/M` instead would round
+/// `m + s` to `m` for a tiny `s` and break the (0, 1/M] offset rule (`probrob.md` §5.1: with
+/// `w̃ = [0, .5, .5]`, `M = 4`, `s = 2⁻⁵³` that gives counts [0, 3, 1]).
+#[inline(always)]
+fn systematic_count(x: f64, s: f64) -> usize {
+    // x ≥ 0, so truncation is the floor; through i64 it is one instruction each way on
+    // baseline x86-64 (`f64::floor` is a libm call there, and u64 conversions are branchy).
+    // x < 2⁶³ since it is at most about M.
+    let k = x as i64;
+    (k + i64::from(x - k as f64 >= s)) as usize
 }
 
 /// An Exp(1) variate `−ln(1 − U)`, `U ∈ [0, 1)`.
