@@ -12,3 +12,8 @@ pub use mcl_sim as sim;
 pub use mcl_filter as filter;
 
 pub mod run;
+
+/// The README's code blocks, compiled and run as doctests so that the example stays true.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
