@@ -9,6 +9,7 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mcl_math::{
     SimdLevel, atan2, dispatch, dispatch_at, exp, fill_standard_normal, ln, sin_cos, sin_cos_slice,
+    wrap_angle,
 };
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -135,14 +136,6 @@ fn bench_unary(c: &mut Criterion) {
     g.finish();
 }
 
-/// θ wrapped to [−π, π] without branches: θ − 2π·round(θ/2π).
-#[inline(always)]
-fn wrap(t: f64) -> f64 {
-    const M: f64 = 6_755_399_441_055_744.0;
-    let k = (t * (0.5 / std::f64::consts::PI) + M) - M;
-    t - k * std::f64::consts::TAU
-}
-
 const CHUNK: usize = 256;
 
 /// Odometry-model sampling sketch: 3 normals and one sin_cos per particle, in chunks of 256
@@ -169,7 +162,7 @@ fn odometry(x: &mut [f64], y: &mut [f64], th: &mut [f64], rng: &mut Xoshiro256Pl
             let (s, c) = sin_cos(tc[i] + r1);
             xc[i] += t * c;
             yc[i] += t * s;
-            tc[i] = wrap(tc[i] + r1 + r2);
+            tc[i] = wrap_angle(tc[i] + r1 + r2);
         }
     }
 }
@@ -209,7 +202,7 @@ fn odometry_std(x: &mut [f64], y: &mut [f64], th: &mut [f64], rng: &mut Xoshiro2
         let (s, c) = (th[i] + r1).sin_cos();
         x[i] += t * c;
         y[i] += t * s;
-        th[i] = wrap(th[i] + r1 + r2);
+        th[i] = wrap_angle(th[i] + r1 + r2);
     }
 }
 
@@ -230,7 +223,7 @@ fn likelihood_one(
         let dy = lm.1 - y[i];
         let r = (dx * dx + dy * dy).sqrt();
         let a = if fast { atan2(dy, dx) } else { dy.atan2(dx) };
-        let b = wrap(a - th[i] - z.1);
+        let b = wrap_angle(a - th[i] - z.1);
         let dr = r - z.0;
         lw[i] += ir2 * dr * dr + ib2 * b * b;
     }

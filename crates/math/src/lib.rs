@@ -60,7 +60,9 @@ pub use normal::{
     NORMAL_BLOCK, NORMAL_BLOCK_WORDS, box_muller, fill_standard_normal, standard_normal_block,
 };
 pub use simd::{SimdLevel, dispatch, dispatch_at};
-pub use trig::{SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns};
+pub use trig::{
+    SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns, wrap_angle,
+};
 
 /// `1.5 · 2⁵²`: adding and subtracting it rounds an `f64` with |v| < 2⁵¹ to the nearest integer
 /// (ties to even), and the low mantissa bits of the sum hold that integer in two's complement.

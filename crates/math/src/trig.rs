@@ -174,6 +174,28 @@ fn sin_cos_slice_kernel(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// An angle wrapped to (−π, π], branch-free: bit-identical to `mcl_geometry::wrap_angle`.
+///
+/// Same formula as geometry's (a − 2π·⌊(a + π)/2π⌋, then one ±2π correction), with `floor`
+/// done by the 2⁵² rounding trick plus a compare so that it vectorises on SSE2; angles already
+/// in (−π, π] are returned unchanged; non-finite input gives NaN. Tested bit for bit against
+/// geometry's version in `tests/accuracy.rs`.
+#[inline(always)]
+pub fn wrap_angle(a: f64) -> f64 {
+    use core::f64::consts::{PI, TAU};
+    let v = (a + PI) / TAU;
+    const TWO52: f64 = 4_503_599_627_370_496.0;
+    // Round |v| to an integer with 2^52 (valid for |v| < 2^52; above it v is integral anyway).
+    let rn = ((v.abs() + TWO52) - TWO52).copysign(v);
+    let rn = if v.abs() < TWO52 { rn } else { v };
+    let fl = if rn > v { rn - 1.0 } else { rn };
+    let r = a - TAU * fl;
+    let r = if r <= -PI { r + TAU } else { r };
+    let r = if r > PI { r - TAU } else { r };
+    let r = if a.is_finite() { r } else { f64::NAN };
+    if a > -PI && a <= PI { a } else { r }
+}
+
 // fdlibm atan on |t| ≤ 7/16: atan(t) = t − t·(Σ AT[i] t^(2i+2)).
 const AT: [f64; 11] = [
     3.333_333_333_333_293e-1,    // 0x3FD55555_5555550D

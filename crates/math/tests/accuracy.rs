@@ -486,3 +486,44 @@ fn slices_equal_lane_functions_bitwise() {
         );
     }
 }
+
+#[test]
+fn wrap_angle_is_bit_identical_to_geometry() {
+    use mcl_math::wrap_angle;
+    let mut r = rng(9);
+    let check = |a: f64| {
+        let (got, want) = (wrap_angle(a), mcl_geometry::wrap_angle(a));
+        assert!(
+            got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+            "{a}: {got} vs {want}"
+        );
+    };
+    for _ in 0..500_000 {
+        check(r.random_range(-20.0..20.0));
+        check(r.random_range(-1e6..1e6));
+        check(random_finite(&mut r));
+    }
+    // The boundaries ±π, ±3π, odd multiples, and their neighbours.
+    for k in -50i64..=50 {
+        let b = (2 * k + 1) as f64 * PI;
+        for d in -4i64..=4 {
+            check(f64::from_bits((b.to_bits() as i64 + d) as u64));
+        }
+    }
+    for a in [
+        0.0,
+        -0.0,
+        PI,
+        -PI,
+        f64::MAX,
+        -f64::MAX,
+        2f64.powi(52),
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ] {
+        check(a);
+    }
+    assert_eq!(wrap_angle(-PI), PI);
+    assert_eq!(wrap_angle(PI), PI);
+}
