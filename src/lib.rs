@@ -4,12 +4,12 @@
 //! one concept. See the README for the crate map.
 
 pub use mcl_data as data;
-pub use mcl_likelihood as likelihood;
+pub use mcl_filter as filter;
 pub use mcl_geometry as geometry;
+pub use mcl_likelihood as likelihood;
 pub use mcl_resample as resample;
 pub use mcl_sampling as sampling;
 pub use mcl_sim as sim;
-pub use mcl_filter as filter;
 
 pub mod run;
 
