@@ -478,7 +478,9 @@ impl Resampler {
             }
             Scheme::Residual => {
                 let to_copies = n_out as f64 / total;
-                let floor_of = |i: usize| (w(i) * to_copies + FLOOR_GUARD).floor();
+                // Truncation is the floor here (the argument is ≥ 0 and about M at most) and, unlike
+                // `f64::floor` on baseline x86-64, not a libm call.
+                let floor_of = |i: usize| (w(i) * to_copies + FLOOR_GUARD) as i64 as f64;
                 let remainder_of = |i: usize| (w(i) * to_copies - floor_of(i)).max(0.0);
                 let res = &mut scratch.residual;
                 res.clear();
@@ -500,12 +502,12 @@ impl Resampler {
                         offsets: &scratch.off_a,
                         last_positive: last_floor,
                     };
-                    // Point m selects the input whose copy interval (F_{i−1}, F_i] holds m + 1.
+                    // Copy m goes to the first input with F_i > m (F: the cumulative copy
+                    // counts, exact integers): the count form of the strict rule with the
+                    // points 0, 1, …, branch-free like the systematic merge.
+                    let count_upto = |c: f64| c as usize;
                     for_each_chunk_mut(&exec, par, det, |_, m0, out| {
-                        let mut cur = floors.cursor::<false>();
-                        for (j, a) in out.iter_mut().enumerate() {
-                            *a = cur.seek((m0 + j) as f64) as u32;
-                        }
+                        floors.fill_by_counts(&count_upto, m0, out);
                     });
                 }
                 if rest.is_empty() {
