@@ -27,8 +27,12 @@ use rayon::prelude::*;
 /// * `serial`: run serially whatever the size. It changes speed only; the tests use it to
 ///   compare the serial and parallel paths in one binary.
 ///
-/// Both defaults were picked by criterion benchmark on a 2-core x86-64 VM (see the crate's
-/// `NOTES.md`).
+/// The defaults come from criterion runs on a 2-core x86-64 VM (the figures and their caveats
+/// are in the crate's `NOTES.md`): 8192 was the fastest chunk length at N = 1e5 on 2 threads,
+/// and a chunk of 8192 `f64` (64 KiB) stays in L2 between the passes that touch it. The
+/// threshold (4 chunks) keeps the serial path where rayon's fork-join overhead, a few
+/// microseconds, would dominate; on the shared, heavily loaded machine the runs could not
+/// separate the two paths below 1e5, so it is a reasoned value, to be re-measured.
 ///
 /// # Example
 /// ```
