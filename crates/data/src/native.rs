@@ -830,5 +830,12 @@ mod tests {
         let out2 = dir.path().join("bad");
         assert!(write_native(&bad, &out2).is_err());
         assert!(!out2.exists());
+        // A target that cannot be a folder: the error names it, nothing is left behind.
+        let file = dir.path().join("plain-file");
+        std::fs::write(&file, b"x").unwrap();
+        let e = write_native(&d, &file).unwrap_err();
+        assert!(matches!(e.kind(), ErrorKind::Io { .. }), "{e}");
+        assert!(e.file().unwrap().contains("plain-file"), "{e}");
+        assert_eq!(std::fs::read(&file).unwrap(), b"x");
     }
 }
