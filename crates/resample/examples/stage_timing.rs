@@ -2,7 +2,7 @@
 //! is robust to other processes sharing the cores, wall time is not).
 //!
 //! `cargo run --release -p mcl-resample --example stage_timing -- STAGE N ITERS`, STAGE one of
-//! `normalize`, `systematic`, `gather3`, `step` (systematic + gather), `copy` (restore only).
+//! `normalize`, `systematic`, `linear` (from linear weights), `gather3`, `step` (systematic + gather), `copy` (restore only).
 
 use mcl_resample::{Execution, LogWeights, Resampler, Scheme, SoaGather, stream_rng};
 use rand::Rng;
@@ -44,8 +44,12 @@ fn main() {
     let mut gather = SoaGather::with_capacity(n).with_execution(exec);
     let r = Resampler::new(scheme).with_execution(exec);
     let fresh = LogWeights::from_log_weights(raw).with_execution(exec);
+    let linear: Vec<f64> = template.log_weights().iter().map(|l| l.exp()).collect();
     for _ in 0..iters {
         match stage {
+            "linear" => r
+                .ancestors_from_weights(&linear, &mut ancestors, &mut rng)
+                .expect("valid"),
             "copy" => w.clone_from(&template),
             "normalize" => {
                 w.clone_from(&fresh);

@@ -140,9 +140,10 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
     /// inclusive rule "first `i` with `C_i ≥ p`" gives point `m` to the first `i` with
     /// `count_upto(C_i) > m`). Fills `out` with the ancestors of points `m0..m0 + out.len()`.
     ///
-    /// Each input costs a few branch-free instructions: the loop writes each input's first
-    /// output position (`count_upto(C_{i−1})`; a zero weight writes the same position as its
-    /// successor, which overwrites it), then a running maximum fills the copies in between.
+    /// Each input costs a few branch-free instructions: the loop writes each input's run of
+    /// outputs `[count_upto(C_{i−1}), count_upto(C_i))` with a fixed number of stores (a longer
+    /// run takes a short extra loop); a zero weight has an empty run, and whatever its fixed
+    /// stores put past it is overwritten by the next input, which starts there.
     /// Inputs past the last positive one are never visited, so trailing outputs (round-off at
     /// the end) go to the last positive input, as in [`Cursor::seek`].
     pub(crate) fn fill_by_counts(
@@ -173,10 +174,28 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
             acc += (self.w)(i);
             k = count_upto(self.offsets[c] + acc);
         }
-        out.fill(0);
-        out[0] = i as u32;
-        // Scatter each following input's first output position.
-        while k < m1 && i < last {
+        // If even the last positive input's count does not pass m0 (points past the total, by
+        // round-off), every output of the chunk is that input's.
+        k = k.max(m0);
+        // Input i owns the outputs [count_upto(C_{i−1}), count_upto(C_i)), clipped to the chunk.
+        let len = out.len();
+        let mut write_run = |owner: usize, start: usize, end: usize, out: &mut [u32]| {
+            let v = owner as u32;
+            if start + RUN <= len {
+                // RUN unconditional stores cover most runs without a data-dependent branch; a
+                // longer run continues below, and stores past the run's end are overwritten by
+                // the next input (which starts there), or filled at the end of the loop.
+                out[start..start + RUN].fill(v);
+                if end > start + RUN {
+                    out[start + RUN..end].fill(v);
+                }
+            } else if start < end {
+                out[start..end].fill(v);
+            }
+        };
+        write_run(i, 0, k.min(m1) - m0, out);
+        let mut prev = k;
+        while prev < m1 && i < last {
             i += 1;
             if i == chunk_end {
                 c += 1;
@@ -184,17 +203,20 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
                 acc = 0.0;
             }
             acc += (self.w)(i);
-            out[k - m0] = i as u32;
             k = count_upto(self.offsets[c] + acc);
+            write_run(i, prev - m0, k.min(m1) - m0, out);
+            prev = k;
         }
-        // Fill the copies: ancestors are non-decreasing, each run starts where it was written.
-        let mut run = 0;
-        for a in out.iter_mut() {
-            run = run.max(*a);
-            *a = run;
+        if prev < m1 {
+            // Stopped at the last positive input before the chunk's end (round-off at the end
+            // of the cumulative weights): the rest is its, as in `Cursor::seek`.
+            out[prev - m0..].fill(i as u32);
         }
     }
 }
+
+/// Outputs written unconditionally per input by [`Cdf::fill_by_counts`].
+const RUN: usize = 4;
 
 /// Whether cumulative weight `c` has not yet reached point `p` under the selection rule.
 #[inline(always)]
@@ -317,6 +339,35 @@ mod tests {
                 .map(|&p| cur.seek(p))
                 .collect();
             assert_eq!(picks, vec![1, 1, 3, 3, 4, 4, 4]);
+        }
+    }
+
+    #[test]
+    fn fill_by_counts_by_hand_and_past_the_total() {
+        // Weights (1, 0, 2, 0) → C = (1, 1, 3, 3); points m = 0, 1, 2, … go to the first i with
+        // C_i > m (count form: count_upto(c) = ⌊c⌋).
+        let w = [1.0, 0.0, 2.0, 0.0];
+        let count = |c: f64| c as usize;
+        for chunk_len in [1, 2, 4] {
+            let mut off = Vec::new();
+            let cdf = cdf_of(&w, chunk_len, &mut off);
+            let mut out = [9u32; 3];
+            cdf.fill_by_counts(&count, 0, &mut out);
+            assert_eq!(out, [0, 2, 2], "chunk_len {chunk_len}");
+            // Outputs past the total (3) go to the last positive input, never the trailing 0.
+            let mut out = [9u32; 7];
+            cdf.fill_by_counts(&count, 1, &mut out);
+            assert_eq!(out, [2, 2, 2, 2, 2, 2, 2]);
+            let mut out = [9u32; 2];
+            cdf.fill_by_counts(&count, 5, &mut out);
+            assert_eq!(out, [2, 2]);
+            // Runs longer than the fixed stores.
+            let w = [0.0, 7.0, 0.0, 1.0];
+            let mut off = Vec::new();
+            let cdf = cdf_of(&w, chunk_len, &mut off);
+            let mut out = [9u32; 8];
+            cdf.fill_by_counts(&count, 0, &mut out);
+            assert_eq!(out, [1, 1, 1, 1, 1, 1, 1, 3]);
         }
     }
 
