@@ -179,7 +179,7 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
         k = k.max(m0);
         // Input i owns the outputs [count_upto(C_{i−1}), count_upto(C_i)), clipped to the chunk.
         let len = out.len();
-        let mut write_run = |owner: usize, start: usize, end: usize, out: &mut [u32]| {
+        let write_run = |owner: usize, start: usize, end: usize, out: &mut [u32]| {
             let v = owner as u32;
             if start + RUN <= len {
                 // RUN unconditional stores cover most runs without a data-dependent branch; a
