@@ -267,7 +267,8 @@ impl Resampler {
         {
             let (buf, scratch) = weights.parts_mut();
             // Normalised log-weights are ≤ 0 up to round-off, so exp cannot overflow, and the
-            // largest is ≥ −ln N, so the total cannot underflow.
+            // largest is ≥ −ln N, so the total cannot underflow. (A vectorised degree-13
+            // polynomial exp was tried here and measured no faster than libm's on this VM.)
             let mut totals = std::mem::take(&mut scratch.totals);
             totals.clear();
             totals.resize(exec.chunks(n), Totals::default());
