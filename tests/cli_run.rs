@@ -156,7 +156,11 @@ fn bad_input_exits_2_naming_it_and_leaves_no_output() {
         &d,
         "filter.resampler",
     );
-    assert_fails(&["run", "--plot", "x.png", "--out", out_s], &d, ".svg");
+    assert_fails(
+        &["run", "--plot", "x.gif", "--out", out_s],
+        &d,
+        ".svg or .png",
+    );
     assert!(!out.exists(), "a failed run left {} behind", out.display());
     let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
         .expect("list")

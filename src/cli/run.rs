@@ -56,7 +56,7 @@ pub(crate) struct RunArgs {
     /// Also write the summary as JSON.
     #[arg(long, value_name = "FILE")]
     summary_json: Option<PathBuf>,
-    /// Draw landmarks, ground truth, the estimate and particle clouds (.svg).
+    /// Draw landmarks, ground truth, the estimate and particle clouds (.svg or .png).
     #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
     /// No progress bar.
@@ -128,14 +128,10 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
     }
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_OUT));
     check_parent("--out", &out)?;
-    if let Some(p) = &a.plot {
-        if p.extension().and_then(|e| e.to_str()) != Some("svg") {
-            anyhow::bail!(
-                "--plot {}: the plot is written as SVG; give a .svg file name",
-                p.display()
-            );
-        }
-    }
+    let plot_format = match &a.plot {
+        Some(p) => Some(mcl::run::PlotFormat::from_path(p).context("--plot")?),
+        None => None,
+    };
     let dataset = match (&a.mrclam, &a.dataset) {
         (Some(dir), _) => {
             let robot = a.robot.context("--mrclam needs --robot R (1 to 5)")?;
@@ -186,18 +182,10 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
         mcl_data::write_atomically(p, mcl::run::summary_json(&output.summary).as_bytes())
             .with_context(|| format!("--summary-json {}", p.display()))?;
     }
-    if let Some(p) = &a.plot {
-        // Draw to a temporary name and rename, so no half-drawn file is left behind.
-        let tmp = p.with_extension("svg.tmp.svg");
-        let drawn = mcl::run::plot(&dataset, &output, &tmp)
-            .with_context(|| format!("--plot {}", p.display()))
-            .and_then(|()| {
-                std::fs::rename(&tmp, p).with_context(|| format!("--plot {}", p.display()))
-            });
-        if drawn.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        drawn?;
+    if let (Some(p), Some(format)) = (&a.plot, plot_format) {
+        let bytes = mcl::run::plot(&dataset, &output, format)
+            .with_context(|| format!("--plot {}", p.display()))?;
+        mcl_data::write_atomically(p, &bytes).with_context(|| format!("--plot {}", p.display()))?;
     }
     print!("{}", mcl::run::summary_text(&output.summary));
     println!("track             {}", out.display());

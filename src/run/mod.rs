@@ -15,4 +15,4 @@ pub use output::{TRACK_HEADER, summary_json, summary_text, track_csv};
 pub use pipeline::{
     Accuracy, CLOUD_POINTS, CLOUDS, Cloud, RunError, RunOutput, RunSummary, TrackRow, accuracy, run,
 };
-pub use plot::{PlotError, plot};
+pub use plot::{PlotError, PlotFormat, plot};

@@ -27,23 +27,83 @@ fn err(e: impl fmt::Display) -> PlotError {
     }
 }
 
-/// Draws the run as SVG into `path` (the extension must be `.svg`).
-///
-/// # Errors
-/// [`PlotError`] for another extension or a drawing failure.
-pub fn plot(dataset: &Dataset, output: &RunOutput, path: &Path) -> Result<(), PlotError> {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("svg") => {}
-        other => {
-            return Err(err(format!(
-                "{}: unsupported extension {:?}; use .svg",
+/// The image formats [`plot`] writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlotFormat {
+    /// Scalable vector graphics.
+    Svg,
+    /// A 1000 × 800 raster, rendered from the SVG by resvg; text needs a system font (without
+    /// one the labels are left out).
+    Png,
+}
+
+impl PlotFormat {
+    /// The format a file name asks for, by its extension (`.svg` or `.png`).
+    ///
+    /// # Errors
+    /// [`PlotError`] naming the path for any other extension.
+    pub fn from_path(path: &Path) -> Result<Self, PlotError> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("svg") => Ok(Self::Svg),
+            Some("png") => Ok(Self::Png),
+            other => Err(err(format!(
+                "{}: unsupported extension {:?}; use .svg or .png",
                 path.display(),
                 other.unwrap_or("")
-            )));
+            ))),
         }
     }
-    let root = SVGBackend::new(path, (1000, 800)).into_drawing_area();
-    draw(dataset, output, root)
+}
+
+/// Draws the run: landmarks, ground truth, the estimate and a few particle clouds. Returns the
+/// file's bytes (the caller writes them, e.g. atomically).
+///
+/// # Errors
+/// [`PlotError`] for a drawing or encoding failure.
+pub fn plot(
+    dataset: &Dataset,
+    output: &RunOutput,
+    format: PlotFormat,
+) -> Result<Vec<u8>, PlotError> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 800)).into_drawing_area();
+        draw(dataset, output, root)?;
+    }
+    match format {
+        PlotFormat::Svg => Ok(svg.into_bytes()),
+        PlotFormat::Png => {
+            use resvg::{tiny_skia, usvg};
+            let mut opt = usvg::Options::default();
+            let db = opt.fontdb_mut();
+            db.load_system_fonts();
+            // plotters asks for "sans-serif"; point the generic family at an installed face
+            // (fontdb's default, Arial, is rarely present on Linux).
+            let family = db
+                .faces()
+                .flat_map(|f| f.families.iter().map(|(name, _)| name.clone()))
+                .find(|n| n.contains("Sans") && !n.contains("Mono"))
+                .or_else(|| {
+                    db.faces()
+                        .flat_map(|f| f.families.first().map(|(n, _)| n.clone()))
+                        .next()
+                });
+            if let Some(family) = family {
+                db.set_sans_serif_family(family);
+            }
+            let tree = usvg::Tree::from_str(&svg, &opt).map_err(err)?;
+            let size = tree.size().to_int_size();
+            let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
+                .ok_or_else(|| err("cannot allocate the image"))?;
+            resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
+            pixmap.encode_png().map_err(err)
+        }
+    }
 }
 
 fn draw<DB: DrawingBackend>(
@@ -76,7 +136,7 @@ where
         .y_desc("y [m]")
         .draw()
         .map_err(err)?;
-    let cloud_style = RGBColor(120, 170, 230).mix(0.35).filled();
+    let cloud_style = RGBColor(70, 130, 220).mix(0.5).filled();
     for (k, c) in output.clouds.iter().enumerate() {
         let series = chart
             .draw_series(
