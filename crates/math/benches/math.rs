@@ -152,9 +152,13 @@ fn odometry(x: &mut [f64], y: &mut [f64], th: &mut [f64], rng: &mut Xoshiro256Pl
     {
         let m = xc.len();
         // Stack buffer of 3·CHUNK normals: z1 = z[..CHUNK], z2, z3 the next two thirds.
-        fill_normals_inline(rng, &mut z[..3 * CHUNK]);
+        fill_standard_normal(rng, &mut z);
         let (z1, rest) = z.split_at(CHUNK);
         let (z2, z3) = rest.split_at(CHUNK);
+        // Re-slice everything to length m so the indexing below has no bounds checks (which
+        // would stop vectorisation).
+        let (z1, z2, z3) = (&z1[..m], &z2[..m], &z3[..m]);
+        let (yc, tc) = (&mut yc[..m], &mut tc[..m]);
         for i in 0..m {
             let r1 = rot1 + s1 * z1[i];
             let t = trans + s2 * z2[i];
@@ -163,27 +167,6 @@ fn odometry(x: &mut [f64], y: &mut [f64], th: &mut [f64], rng: &mut Xoshiro256Pl
             xc[i] += t * c;
             yc[i] += t * s;
             tc[i] = wrap_angle(tc[i] + r1 + r2);
-        }
-    }
-}
-
-/// `fill_standard_normal`'s body, inlined so it runs at the caller's vector level.
-#[inline(always)]
-fn fill_normals_inline(rng: &mut Xoshiro256PlusPlus, out: &mut [f64]) {
-    use mcl_math::{NORMAL_BLOCK, NORMAL_BLOCK_WORDS, box_muller};
-    for chunk in out.chunks_exact_mut(NORMAL_BLOCK) {
-        let mut w = [0u64; NORMAL_BLOCK_WORDS];
-        for v in w.iter_mut() {
-            *v = rand::Rng::next_u64(rng);
-        }
-        for i in 0..NORMAL_BLOCK / 2 {
-            let aw = w[NORMAL_BLOCK / 2 + i % (NORMAL_BLOCK / 4)];
-            let a = if i < NORMAL_BLOCK / 4 {
-                aw as u32
-            } else {
-                (aw >> 32) as u32
-            };
-            (chunk[i], chunk[NORMAL_BLOCK / 2 + i]) = box_muller(w[i], a);
         }
     }
 }
@@ -208,21 +191,23 @@ fn odometry_std(x: &mut [f64], y: &mut [f64], th: &mut [f64], rng: &mut Xoshiro2
 
 /// Landmark likelihood sketch for one landmark: range, bearing (atan2), Gaussian log terms.
 #[inline(always)]
-fn likelihood_one(
+fn likelihood_one<const FAST: bool>(
     x: &[f64],
     y: &[f64],
     th: &[f64],
     lw: &mut [f64],
     lm: (f64, f64),
     z: (f64, f64),
-    fast: bool,
 ) {
     let (ir2, ib2) = (-0.5 / (0.1 * 0.1), -0.5 / (0.05 * 0.05));
-    for i in 0..x.len() {
+    let n = x.len();
+    // Same length for every slice: no bounds checks in the loop, so it vectorises.
+    let (y, th, lw) = (&y[..n], &th[..n], &mut lw[..n]);
+    for i in 0..n {
         let dx = lm.0 - x[i];
         let dy = lm.1 - y[i];
         let r = (dx * dx + dy * dy).sqrt();
-        let a = if fast { atan2(dy, dx) } else { dy.atan2(dx) };
+        let a = if FAST { atan2(dy, dx) } else { dy.atan2(dx) };
         let b = wrap_angle(a - th[i] - z.1);
         let dr = r - z.0;
         lw[i] += ir2 * dr * dr + ib2 * b * b;
@@ -240,7 +225,11 @@ fn likelihood_all(
     fast: bool,
 ) {
     for &lm in lms {
-        likelihood_one(x, y, th, lw, lm, (7.0, 0.3), fast);
+        if fast {
+            likelihood_one::<true>(x, y, th, lw, lm, (7.0, 0.3));
+        } else {
+            likelihood_one::<false>(x, y, th, lw, lm, (7.0, 0.3));
+        }
     }
 }
 

@@ -118,7 +118,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 ///
 /// The reduction is exact (t − round(t), then 4t − round(4t): no π involved), so the error is
 /// that of the kernels plus one rounding of the reduced angle (measured in `NOTES.md`). Domain
-/// |t| < 2⁵⁰; NaN outside it and for non-finite t. This is the angle step of [`box_muller`].
+/// |t| < 2⁵⁰; NaN outside it and for non-finite t. This is the angle step of [`crate::box_muller`].
 #[inline(always)]
 pub fn sin_cos_turns(t: f64) -> (f64, f64) {
     let tr = t - ((t + ROUND_MAGIC) - ROUND_MAGIC); // exact, in [-0.5, 0.5]
