@@ -1,7 +1,8 @@
 //! `mcl run`'s engine as a library: a [`RunConfig`], a dataset, and [`run`] produces the
 //! estimate track, its accuracy against ground truth and a few particle clouds;
-//! [`write_track_csv`] and [`plot`] turn them into files.
+//! [`track_csv`] and [`plot`] turn them into files.
 
+pub mod calibrate;
 mod config;
 mod output;
 mod pipeline;
