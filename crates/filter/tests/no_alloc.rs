@@ -47,6 +47,10 @@ fn steps_do_not_allocate() {
         .num_threads(2)
         .build()
         .expect("pool");
+    // Worker threads start asynchronously, and a thread's start allocates (its name, its
+    // thread-local state): on a loaded machine a worker may first run inside the counted steps.
+    // Wait until every worker has run something.
+    pool.broadcast(|_| ());
     let during = pool.install(|| {
         // The first steps may grow buffers (rayon's deques, the partial-sum vectors).
         for t in 0..3 {
