@@ -33,6 +33,8 @@ enum Command {
     Simulate(cli::simulate::SimulateArgs),
     /// Resample a weight vector: `mcl resample --scheme systematic --weights 0.2,0.5,0.3 --trials 5`.
     Resample(cli::resample::ResampleArgs),
+    /// Fit a run config to a dataset with ground truth: `mcl calibrate --mrclam DIR --robot R`.
+    Calibrate(cli::calibrate::CalibrateArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -45,6 +47,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Data(args)) => cli::data::run(args),
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Resample(args)) => cli::resample::run(args),
+        Some(Command::Calibrate(args)) => cli::calibrate::run(args),
     }
 }
 

@@ -34,6 +34,10 @@ pub struct MotionConfig {
     pub alphas: Vec<f64>,
     /// Odometry variance growth (`"linear"` or `"quadratic"`).
     pub growth: Growth,
+    /// `[k_v, k_ω]`: the velocity commands (or the odometry increments' translation and
+    /// rotations) are multiplied by these before the motion model sees them: a calibrated
+    /// odometry scale (`mcl calibrate` fits it). `[1, 1]` = use the commands as given.
+    pub scale: [f64; 2],
 }
 
 impl Default for MotionConfig {
@@ -42,6 +46,7 @@ impl Default for MotionConfig {
             model: MotionKind::Odometry,
             alphas: vec![0.03, 0.002, 0.002, 0.001],
             growth: Growth::Linear,
+            scale: [1.0, 1.0],
         }
     }
 }
@@ -312,6 +317,12 @@ impl RunConfig {
                 ));
             }
         }
+        if m.scale.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
+            return Err(bad(
+                "motion.scale",
+                format!("{:?}; both factors must be finite and > 0", m.scale),
+            ));
+        }
         let s = &self.measurement;
         for (key, v) in [
             ("measurement.sigma_range", s.sigma_range),
@@ -423,5 +434,9 @@ mod tests {
         assert_eq!(e.key, "motion.alphas");
         let e = RunConfig::from_toml("[filter]\nresampler = \"bogus\"\n").unwrap_err();
         assert_eq!(e.key, "filter.resampler");
+        let e = RunConfig::from_toml("[motion]\nscale = [0.0, 1.0]\n").unwrap_err();
+        assert_eq!(e.key, "motion.scale");
+        let c = RunConfig::from_toml("[motion]\nscale = [0.95, 0.86]\n").unwrap();
+        assert_eq!(c.motion.scale, [0.95, 0.86]);
     }
 }

@@ -200,6 +200,8 @@ enum OdometrySource<'a> {
 
 struct OdometryMotion<'a> {
     source: OdometrySource<'a>,
+    /// `motion.scale` for odometry poses (commands are scaled before integration).
+    scale: [f64; 2],
 }
 
 impl Motion for OdometryMotion<'_> {
@@ -213,7 +215,11 @@ impl Motion for OdometryMotion<'_> {
         let inc = match &self.source {
             OdometrySource::Commands(c) => c.increment(t_a, t_b).map_err(RunError::Data)?,
             OdometrySource::Poses(track) => match (track.at(t_a), track.at(t_b)) {
-                (Some(a), Some(b)) => a.pose.between(&b.pose),
+                (Some(a), Some(b)) => {
+                    let inc = a.pose.between(&b.pose);
+                    let [k_v, k_w] = self.scale;
+                    Pose2::new_unchecked(k_v * inc.x(), k_v * inc.y(), k_w * inc.theta())
+                }
                 // Outside the odometry's span the robot is taken to be at rest.
                 _ => Pose2::identity(),
             },
@@ -275,7 +281,26 @@ pub fn run(
         }
         b.build().map_err(|e| config_error("threads", e))?
     };
-    pool.install(|| match (config.motion.model, &dataset.controls) {
+    // `motion.scale`: velocity commands are scaled before they are integrated (odometry poses
+    // are scaled per increment by `OdometryMotion`). [1, 1] leaves the dataset's own stream.
+    let scaled;
+    let controls = match &dataset.controls {
+        Controls::Velocity(c) if config.motion.scale != [1.0, 1.0] => {
+            let [k_v, k_w] = config.motion.scale;
+            scaled = Controls::Velocity(
+                c.iter()
+                    .map(|r| mcl_data::VelocityCommand {
+                        t: r.t,
+                        v: k_v * r.v,
+                        omega: k_w * r.omega,
+                    })
+                    .collect(),
+            );
+            &scaled
+        }
+        other => other,
+    };
+    pool.install(|| match (config.motion.model, controls) {
         (MotionKind::Odometry, Controls::Velocity(commands)) => {
             let integ = CommandIntegrator::new(commands).map_err(RunError::Data)?;
             run_with(
@@ -283,6 +308,7 @@ pub fn run(
                 config,
                 OdometryMotion {
                     source: OdometrySource::Commands(integ),
+                    scale: [1.0, 1.0],
                 },
                 progress,
             )
@@ -294,6 +320,7 @@ pub fn run(
                 config,
                 OdometryMotion {
                     source: OdometrySource::Poses(track),
+                    scale: config.motion.scale,
                 },
                 progress,
             )

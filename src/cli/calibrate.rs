@@ -1,0 +1,127 @@
+//! `mcl calibrate`: fit the noise, range bias, latency, sensor mount and odometry scale to a
+//! dataset with ground truth and print a config to start from.
+
+use anyhow::Context;
+use mcl::run::RunConfig;
+use mcl::run::calibrate::{CalibrateOptions, calibrate};
+use std::path::PathBuf;
+
+/// Fit a `mcl run` configuration to a dataset with ground truth (maximum likelihood of the
+/// residuals) and print it as TOML.
+#[derive(Debug, clap::Args)]
+pub(crate) struct CalibrateArgs {
+    /// A native dataset folder (manifest.toml + CSV files) with ground truth.
+    #[arg(
+        value_name = "DATASET",
+        conflicts_with = "mrclam",
+        required_unless_present = "mrclam"
+    )]
+    dataset: Option<PathBuf>,
+    /// An MRCLAM dataset folder (e.g. .../MRCLAM_Dataset7); needs --robot.
+    #[arg(long, value_name = "DIR", requires = "robot")]
+    mrclam: Option<PathBuf>,
+    /// Which robot of the MRCLAM folder (1 to 5).
+    #[arg(long, value_name = "R", requires = "mrclam", value_parser = clap::value_parser!(u8).range(1..=5))]
+    robot: Option<u8>,
+    /// A base TOML configuration: its unfitted keys (particles, growth law, ...) are kept.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Merge consecutive frame intervals to at least this many seconds for the motion fit.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    window: f64,
+    /// Keep the base config's latency instead of fitting it.
+    #[arg(long)]
+    no_latency: bool,
+    /// Keep the base config's robot_from_sensor instead of fitting it.
+    #[arg(long)]
+    no_mount: bool,
+    /// Keep the base config's motion.scale instead of fitting it.
+    #[arg(long)]
+    no_scale: bool,
+    /// Write the config here (atomically) instead of stdout.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+/// Runs `mcl calibrate`.
+pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
+    let base = match &a.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("--config {}: cannot read the file", path.display()))?;
+            RunConfig::from_toml(&text).with_context(|| format!("--config {}", path.display()))?
+        }
+        None => RunConfig::default(),
+    };
+    if !(a.window.is_finite() && a.window >= 0.0) {
+        anyhow::bail!(
+            "--window {}: must be a finite number of seconds ≥ 0",
+            a.window
+        );
+    }
+    let (dataset, source) = match (&a.mrclam, &a.dataset) {
+        (Some(dir), _) => {
+            let robot = a.robot.context("--mrclam needs --robot R (1 to 5)")?;
+            let (d, _report) = mcl_data::read_mrclam(dir, robot).with_context(|| {
+                format!("--mrclam {}: cannot read robot {robot}", dir.display())
+            })?;
+            (d, format!("--mrclam DIR --robot {robot}"))
+        }
+        (None, Some(dir)) => (
+            mcl_data::read_native(dir)
+                .with_context(|| format!("DATASET {}: cannot read the dataset", dir.display()))?,
+            "DATASET".to_string(),
+        ),
+        (None, None) => anyhow::bail!("give a DATASET folder or --mrclam DIR --robot R"),
+    };
+    let options = CalibrateOptions {
+        fit_latency: !a.no_latency,
+        fit_mount: !a.no_mount,
+        fit_scale: !a.no_scale,
+        window: a.window,
+    };
+    let c = calibrate(&dataset, &base, &options)
+        .with_context(|| format!("mcl calibrate on {}", dataset.name))?;
+    let m = &c.measurement;
+    let mo = &c.motion;
+    let mut text = String::new();
+    let mut line = |s: String| {
+        text.push_str("# ");
+        text.push_str(&s);
+        text.push('\n');
+    };
+    line(format!(
+        "Fitted by `mcl calibrate {source} --window {}` on {}",
+        a.window, dataset.name
+    ));
+    line(format!(
+        "measurement: {} detections, mean log-likelihood {:.4}",
+        m.detections, m.mean_log_likelihood
+    ));
+    line(format!(
+        "  range residual quantiles 5/25/50/75/95 % (m): {}",
+        fmt5(&m.range_residual_quantiles)
+    ));
+    line(format!(
+        "  bearing residual quantiles 5/25/50/75/95 % (rad): {}",
+        fmt5(&m.bearing_residual_quantiles)
+    ));
+    line(format!(
+        "motion: {} intervals, mean log-likelihood {:.4}",
+        mo.intervals, mo.mean_log_likelihood
+    ));
+    text.push_str(&c.config.to_toml());
+    match &a.out {
+        Some(p) => mcl_data::write_atomically(p, text.as_bytes())
+            .with_context(|| format!("--out {}", p.display()))?,
+        None => print!("{text}"),
+    }
+    Ok(())
+}
+
+fn fmt5(q: &[f64; 5]) -> String {
+    q.iter()
+        .map(|v| format!("{v:+.4}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}

@@ -1,0 +1,749 @@
+//! `mcl calibrate`: fit the motion and measurement noise, a range bias, the sensor latency and
+//! its mounting pose to a dataset with ground truth, by maximum likelihood of the residuals.
+//!
+//! # Method
+//! * **Measurement.** For every detection of a known landmark, the truth pose at the frame time
+//!   minus the latency `L` (interpolated), composed with the mount `robot_from_sensor = (m_x,
+//!   m_y, m_θ)`, predicts `(r̂, φ̂)`. The model is the one `mcl run` uses: `r − b = r̂ + ε_r`,
+//!   `φ = φ̂ + ε_φ`, `ε_r ~ N(0, σ_r²)`, `ε_φ ~ N(0, σ_φ²)`, independent. The seven parameters
+//!   `(L, m_x, m_y, m_θ, b, σ_r, σ_φ)` maximise the joint log-likelihood (Nelder–Mead on
+//!   `(L, m, b, ln σ_r, ln σ_φ)`, `L ≥ 0` enforced by a penalty). For fixed geometry the ML `b`
+//!   is the mean range residual and `σ²` the mean squared residual, so the optimiser only has
+//!   to find the geometry.
+//! * **Motion.** Over the intervals the filter uses (consecutive frame times minus the latency,
+//!   optionally merged to at least `window` seconds) the commanded increment — the velocity
+//!   commands scaled by `(k_v, k_ω)` and integrated exactly, or the odometry poses' increment
+//!   scaled the same way — is decomposed into `(δrot1, δtrans, δrot2)` and compared with the
+//!   true increment. The residuals of the two components the truth determines well, the
+//!   translation `e_t = δ̂trans − δtrans` and the heading change `e_θ = Δθ̂ − Δθ`, are Gaussian
+//!   under the odometry model with variances (growth `g(x) = |x|` linear, `x²` quadratic)
+//!   ```text
+//!   var e_t = α3 g(δtrans) + α4 (g(δrot1) + g(δrot2))
+//!   var e_θ = σ1² + σ2² = α1 (g(δrot1) + g(δrot2)) + 2 α2 g(δtrans)
+//!   ```
+//!   and `(k_v, k_ω, ln α1..ln α4)` maximise their joint likelihood. The split of a heading
+//!   error between δrot1 and δrot2 is not used: for the millimetre increments of a 4 Hz camera
+//!   the direction of the true displacement, hence the true δrot1, is dominated by the ground
+//!   truth's own jitter.
+//!
+//! # Why the window
+//! The odometry model treats the noise of successive intervals as independent. Real command
+//! errors are correlated over seconds (a wheel slips for a while); fitted over one-frame
+//! intervals the α then predict too little spread over the seconds between informative
+//! detections. Merging intervals to `window` seconds fits the α to the spread over that horizon
+//! (the linear law makes α comparable across interval lengths).
+
+use super::config::{Growth, RunConfig};
+use mcl_data::{CommandIntegrator, Controls, Dataset, GroundTruthTrack, VelocityCommand};
+use mcl_geometry::{Pose2, angle_diff};
+use mcl_sampling::OdometryControl;
+use serde::Serialize;
+use std::fmt;
+
+/// Ground-truth gaps longer than this (s) are not interpolated over for a residual.
+const TRUTH_MAX_GAP: f64 = 0.5;
+
+/// Options of a calibration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrateOptions {
+    /// Fit the sensor latency (else keep the base config's).
+    pub fit_latency: bool,
+    /// Fit the sensor mounting pose (else keep the base config's).
+    pub fit_mount: bool,
+    /// Fit the odometry scale `(k_v, k_ω)` (else keep the base config's).
+    pub fit_scale: bool,
+    /// Shortest motion interval (s): consecutive frame intervals are merged until at least
+    /// this long. 0 = one interval per frame.
+    pub window: f64,
+}
+
+impl Default for CalibrateOptions {
+    fn default() -> Self {
+        Self {
+            fit_latency: true,
+            fit_mount: true,
+            fit_scale: true,
+            window: 0.0,
+        }
+    }
+}
+
+/// The fitted measurement model.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MeasurementFit {
+    /// Detections used.
+    pub detections: usize,
+    /// σ_r (m).
+    pub sigma_range: f64,
+    /// σ_φ (rad).
+    pub sigma_bearing: f64,
+    /// Range bias b (m), subtracted from measured ranges.
+    pub range_bias: f64,
+    /// Latency L (s).
+    pub latency: f64,
+    /// `robot_from_sensor` `(x, y, θ)`.
+    pub robot_from_sensor: [f64; 3],
+    /// Mean log-likelihood per detection at the optimum.
+    pub mean_log_likelihood: f64,
+    /// Quantiles 5, 25, 50, 75, 95 % of the range residual `r − b − r̂` (m) at the optimum.
+    pub range_residual_quantiles: [f64; 5],
+    /// The same for the bearing residual (rad).
+    pub bearing_residual_quantiles: [f64; 5],
+}
+
+/// The fitted motion model.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MotionFit {
+    /// Intervals used.
+    pub intervals: usize,
+    /// α1..α4 for the growth law of the base config.
+    pub alphas: [f64; 4],
+    /// `(k_v, k_ω)`.
+    pub scale: [f64; 2],
+    /// Mean log-likelihood per interval at the optimum.
+    pub mean_log_likelihood: f64,
+}
+
+/// A calibration: the fits and the config built from them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Calibration {
+    /// The measurement fit.
+    pub measurement: MeasurementFit,
+    /// The motion fit.
+    pub motion: MotionFit,
+    /// The base config with the fitted values in place.
+    pub config: RunConfig,
+}
+
+/// Why a calibration failed.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum CalibrateError {
+    /// The dataset has no ground truth.
+    NoGroundTruth,
+    /// Too few residuals of a kind to fit (`what`: "detections" or "intervals").
+    TooFew {
+        /// What was counted.
+        what: &'static str,
+        /// How many there were.
+        found: usize,
+        /// How many are needed.
+        needed: usize,
+    },
+    /// The options or base config are unusable.
+    Config {
+        /// The option or config key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The dataset is invalid.
+    Data(mcl_data::Error),
+}
+
+impl fmt::Display for CalibrateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NoGroundTruth => write!(
+                f,
+                "the dataset has no ground truth: calibration fits residuals against it"
+            ),
+            Self::TooFew {
+                what,
+                found,
+                needed,
+            } => write!(
+                f,
+                "only {found} {what} with ground truth; at least {needed} are needed"
+            ),
+            Self::Config { key, message } => write!(f, "{key}: {message}"),
+            Self::Data(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for CalibrateError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Data(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+/// Fewest detections for the measurement fit (7 parameters).
+pub const MIN_DETECTIONS: usize = 30;
+/// Fewest motion intervals for the motion fit (6 parameters).
+pub const MIN_INTERVALS: usize = 30;
+
+/// Calibrates `dataset` (which must have ground truth), starting from `base`.
+///
+/// # Errors
+/// [`CalibrateError`]: no ground truth, too few residuals, an invalid dataset or option.
+pub fn calibrate(
+    dataset: &Dataset,
+    base: &RunConfig,
+    options: &CalibrateOptions,
+) -> Result<Calibration, CalibrateError> {
+    base.validate().map_err(|e| CalibrateError::Config {
+        key: e.key,
+        message: e.message,
+    })?;
+    if !(options.window.is_finite() && options.window >= 0.0) {
+        return Err(CalibrateError::Config {
+            key: "--window".into(),
+            message: format!("{}; must be finite and ≥ 0 (s)", options.window),
+        });
+    }
+    dataset.validate().map_err(CalibrateError::Data)?;
+    let truth = match &dataset.ground_truth {
+        Some(gt) if !gt.is_empty() => {
+            GroundTruthTrack::new(gt, TRUTH_MAX_GAP).map_err(CalibrateError::Data)?
+        }
+        _ => return Err(CalibrateError::NoGroundTruth),
+    };
+    let measurement = fit_measurement(dataset, &truth, base, options)?;
+    let motion = fit_motion(dataset, &truth, base, options, measurement.latency)?;
+    let mut config = base.clone();
+    config.measurement.sigma_range = measurement.sigma_range;
+    config.measurement.sigma_bearing = measurement.sigma_bearing;
+    config.measurement.range_bias = measurement.range_bias;
+    config.measurement.latency = measurement.latency;
+    config.measurement.robot_from_sensor = measurement.robot_from_sensor;
+    config.motion.model = super::config::MotionKind::Odometry;
+    config.motion.alphas = motion.alphas.to_vec();
+    config.motion.scale = motion.scale;
+    config.validate().map_err(|e| CalibrateError::Config {
+        key: e.key,
+        message: format!("the fitted value is unusable: {}", e.message),
+    })?;
+    Ok(Calibration {
+        measurement,
+        motion,
+        config,
+    })
+}
+
+/// One detection of a known landmark: frame time, landmark position, measurement.
+struct Obs {
+    t: f64,
+    lx: f64,
+    ly: f64,
+    r: f64,
+    phi: f64,
+}
+
+/// Residuals `(r − r̂, φ − φ̂)` (no bias) for latency `lat` and mount `m`; `None` where the
+/// truth is unknown at the time.
+fn residuals(obs: &[Obs], truth: &GroundTruthTrack, lat: f64, m: &Pose2, out: &mut Vec<[f64; 2]>) {
+    out.clear();
+    for o in obs {
+        let Some(g) = truth.at(o.t - lat) else {
+            continue;
+        };
+        if g.flagged {
+            continue;
+        }
+        let s = g.pose.compose(m);
+        let (dx, dy) = (o.lx - s.x(), o.ly - s.y());
+        let r_hat = dx.hypot(dy);
+        out.push([
+            o.r - r_hat,
+            angle_diff(o.phi, angle_diff(dy.atan2(dx), s.theta())),
+        ]);
+    }
+}
+
+/// `(mean, variance)` of a slice.
+fn mean_var(v: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let (mut n, mut s) = (0usize, 0.0);
+    for x in v.clone() {
+        n += 1;
+        s += x;
+    }
+    let mean = s / n.max(1) as f64;
+    let var = v.map(|x| (x - mean) * (x - mean)).sum::<f64>() / n.max(1) as f64;
+    (mean, var)
+}
+
+fn quantiles(mut v: Vec<f64>) -> [f64; 5] {
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v[((v.len() - 1) as f64 * p).round() as usize]
+        }
+    };
+    [q(0.05), q(0.25), q(0.5), q(0.75), q(0.95)]
+}
+
+/// −ln N per residual pair for the profile (ML bias and σ for this geometry): with
+/// σ² = mean squared deviation, the mean −ln L is ln(2π σ_r σ_φ) + 1.
+fn profile_nll(res: &[[f64; 2]]) -> (f64, f64, f64, f64) {
+    let (b, vr) = mean_var(res.iter().map(|p| p[0]));
+    // The bearing residual has no bias term in the model (a yaw offset is the mount's θ).
+    let vb = res.iter().map(|p| p[1] * p[1]).sum::<f64>() / res.len().max(1) as f64;
+    let (sr, sb) = (vr.sqrt().max(1e-9), vb.sqrt().max(1e-9));
+    ((std::f64::consts::TAU * sr * sb).ln() + 1.0, b, sr, sb)
+}
+
+fn fit_measurement(
+    dataset: &Dataset,
+    truth: &GroundTruthTrack,
+    base: &RunConfig,
+    options: &CalibrateOptions,
+) -> Result<MeasurementFit, CalibrateError> {
+    let mut obs = Vec::new();
+    for f in &dataset.frames {
+        for d in &f.detections {
+            let Some(id) = d.landmark_id else { continue };
+            let Some(l) = dataset.landmarks.iter().find(|l| l.id == id) else {
+                continue;
+            };
+            obs.push(Obs {
+                t: f.t,
+                lx: l.x,
+                ly: l.y,
+                r: d.range,
+                phi: d.bearing,
+            });
+        }
+    }
+    let m0 = base.measurement.robot_from_sensor;
+    let lat0 = base.measurement.latency;
+    let mut res = Vec::with_capacity(obs.len());
+    // Parameters: [latency, m_x, m_y, m_θ]; the bias and σ are profiled out in closed form.
+    let unpack = |p: &[f64]| -> (f64, Pose2) {
+        let lat = if options.fit_latency { p[0] } else { lat0 };
+        let m = if options.fit_mount {
+            [p[1], p[2], p[3]]
+        } else {
+            m0
+        };
+        (lat, Pose2::new_unchecked(m[0], m[1], m[2]))
+    };
+    let n_all = obs.len();
+    let mut objective = |p: &[f64]| -> f64 {
+        let (lat, m) = unpack(p);
+        let penalty = if lat < 0.0 { 1e3 * lat * lat } else { 0.0 };
+        residuals(&obs, truth, lat.max(0.0), &m, &mut res);
+        // Fewer usable residuals at a larger latency must not look better: require most.
+        if res.len() < MIN_DETECTIONS || res.len() * 10 < n_all * 9 {
+            return f64::INFINITY;
+        }
+        profile_nll(&res).0 + penalty
+    };
+    let start = [lat0.max(0.02), m0[0], m0[1], m0[2]];
+    let step = [0.03, 0.05, 0.05, 0.02];
+    let best = if options.fit_latency || options.fit_mount {
+        nelder_mead(&mut objective, &start, &step, 1e-10, 2000)
+    } else {
+        start.to_vec()
+    };
+    let (lat, m) = unpack(&best);
+    let lat = lat.max(0.0);
+    residuals(&obs, truth, lat, &m, &mut res);
+    if res.len() < MIN_DETECTIONS {
+        return Err(CalibrateError::TooFew {
+            what: "detections of known landmarks",
+            found: res.len(),
+            needed: MIN_DETECTIONS,
+        });
+    }
+    let (nll, b, sr, sb) = profile_nll(&res);
+    Ok(MeasurementFit {
+        detections: res.len(),
+        sigma_range: sr,
+        sigma_bearing: sb,
+        range_bias: b,
+        latency: lat,
+        robot_from_sensor: [m.x(), m.y(), m.theta()],
+        mean_log_likelihood: -nll,
+        range_residual_quantiles: quantiles(res.iter().map(|p| p[0] - b).collect()),
+        bearing_residual_quantiles: quantiles(res.iter().map(|p| p[1]).collect()),
+    })
+}
+
+/// One motion interval: the true increment's `(δtrans, Δθ)` and the commanded increment.
+struct Interval {
+    t_a: f64,
+    t_b: f64,
+    true_trans: f64,
+    true_dtheta: f64,
+}
+
+/// Where the commanded increments come from.
+enum Source {
+    Commands,
+    Poses(GroundTruthTrack),
+}
+
+fn growth(g: Growth, x: f64) -> f64 {
+    match g {
+        Growth::Linear => x.abs(),
+        Growth::Quadratic => x * x,
+    }
+}
+
+/// `−ln N(e; 0, v)`.
+fn nll_normal(e: f64, v: f64) -> f64 {
+    0.5 * ((std::f64::consts::TAU * v).ln() + e * e / v)
+}
+
+fn fit_motion(
+    dataset: &Dataset,
+    truth: &GroundTruthTrack,
+    base: &RunConfig,
+    options: &CalibrateOptions,
+    latency: f64,
+) -> Result<MotionFit, CalibrateError> {
+    let source = match &dataset.controls {
+        Controls::Velocity(_) => Source::Commands,
+        Controls::Odometry(p) => {
+            Source::Poses(GroundTruthTrack::new(p, f64::INFINITY).map_err(CalibrateError::Data)?)
+        }
+        other => {
+            return Err(CalibrateError::Config {
+                key: "controls".into(),
+                message: format!("unsupported control stream {}", other.kind_name()),
+            });
+        }
+    };
+    let t_start = dataset.controls.time(0).unwrap_or(0.0);
+    let mut times = vec![t_start];
+    for f in &dataset.frames {
+        let t = f.t - latency;
+        if t > times[times.len() - 1] + options.window.max(0.0) {
+            times.push(t);
+        }
+    }
+    let mut intervals = Vec::new();
+    for w in times.windows(2) {
+        let (Some(a), Some(b)) = (truth.at(w[0]), truth.at(w[1])) else {
+            continue;
+        };
+        if a.flagged || b.flagged {
+            continue;
+        }
+        let inc = a.pose.between(&b.pose);
+        intervals.push(Interval {
+            t_a: w[0],
+            t_b: w[1],
+            true_trans: inc.x().hypot(inc.y()),
+            true_dtheta: inc.theta(),
+        });
+    }
+    if intervals.len() < MIN_INTERVALS {
+        return Err(CalibrateError::TooFew {
+            what: "motion intervals",
+            found: intervals.len(),
+            needed: MIN_INTERVALS,
+        });
+    }
+    let g = base.motion.growth;
+    let commands: &[VelocityCommand] = match &dataset.controls {
+        Controls::Velocity(c) => c,
+        _ => &[],
+    };
+    let mut scaled: Vec<VelocityCommand> = commands.to_vec();
+    // Commanded decompositions for a scale: (trans, Δθ, g(rot1) + g(rot2), g(trans)).
+    let mut decompose = |k: [f64; 2], out: &mut Vec<[f64; 4]>| {
+        for (s, c) in scaled.iter_mut().zip(commands) {
+            s.v = k[0] * c.v;
+            s.omega = k[1] * c.omega;
+        }
+        out.clear();
+        // `scaled` was checked by the dataset's validation (finite, increasing).
+        let integ = match &source {
+            Source::Commands => CommandIntegrator::new(&scaled).ok(),
+            Source::Poses(_) => None,
+        };
+        for iv in &intervals {
+            let inc = match (&source, &integ) {
+                (Source::Commands, Some(i)) => i.increment(iv.t_a, iv.t_b).unwrap_or_default(),
+                (Source::Poses(track), _) => match (track.at(iv.t_a), track.at(iv.t_b)) {
+                    (Some(pa), Some(pb)) => {
+                        let inc = pa.pose.between(&pb.pose);
+                        Pose2::new_unchecked(k[0] * inc.x(), k[0] * inc.y(), k[1] * inc.theta())
+                    }
+                    _ => Pose2::identity(),
+                },
+                _ => Pose2::identity(),
+            };
+            let u = OdometryControl::from_poses(&Pose2::identity(), &inc);
+            let (r1, r2) = u.noise_rotations();
+            out.push([
+                u.trans(),
+                inc.theta(),
+                growth(g, r1) + growth(g, r2),
+                growth(g, u.trans()),
+            ]);
+        }
+    };
+    let nll_alphas = |d: &[[f64; 4]], a: [f64; 4]| -> f64 {
+        let mut s = 0.0;
+        for (iv, u) in intervals.iter().zip(d) {
+            // Floors: a zero commanded motion still has the truth's own jitter (1e-8 = 0.1 mm²,
+            // 1e-4 rad)².
+            let vt = (a[2] * u[3] + a[3] * u[2]).max(1e-8);
+            let vr = (a[0] * u[2] + 2.0 * a[1] * u[3]).max(1e-8);
+            s += nll_normal(iv.true_trans - u[0], vt)
+                + nll_normal(angle_diff(iv.true_dtheta, u[1]), vr);
+        }
+        s / intervals.len() as f64
+    };
+    let k0 = base.motion.scale;
+    let mut d = Vec::with_capacity(intervals.len());
+    // Outer: the scale (2-D, each evaluation integrates the commands); inner: the α.
+    let a_start: Vec<f64> = [1e-2, 1e-3, 1e-3, 1e-3]
+        .iter()
+        .map(|v: &f64| v.ln())
+        .collect();
+    let a_step = [1.0; 4];
+    let fit_alphas = |d: &[[f64; 4]]| -> (Vec<f64>, f64) {
+        let mut f = |p: &[f64]| nll_alphas(d, [p[0].exp(), p[1].exp(), p[2].exp(), p[3].exp()]);
+        let best = nelder_mead(&mut f, &a_start, &a_step, 1e-12, 3000);
+        let v = f(&best);
+        (best, v)
+    };
+    let k = if options.fit_scale {
+        let mut outer = |p: &[f64]| -> f64 {
+            if p.iter().any(|k| !(*k > 0.05 && *k < 20.0)) {
+                return f64::INFINITY;
+            }
+            decompose([p[0], p[1]], &mut d);
+            fit_alphas(&d).1
+        };
+        let best = nelder_mead(&mut outer, &k0, &[0.05, 0.05], 1e-9, 200);
+        [best[0], best[1]]
+    } else {
+        k0
+    };
+    decompose(k, &mut d);
+    let (p, nll) = fit_alphas(&d);
+    Ok(MotionFit {
+        intervals: intervals.len(),
+        alphas: [p[0].exp(), p[1].exp(), p[2].exp(), p[3].exp()],
+        scale: k,
+        mean_log_likelihood: -nll,
+    })
+}
+
+/// Nelder–Mead simplex minimisation (standard coefficients 1, 2, ½, ½) from `start` with
+/// initial steps `step`, until the spread of the simplex values is below `tol` or `max_iter`.
+fn nelder_mead(
+    f: &mut dyn FnMut(&[f64]) -> f64,
+    start: &[f64],
+    step: &[f64],
+    tol: f64,
+    max_iter: usize,
+) -> Vec<f64> {
+    let n = start.len();
+    let mut pts: Vec<Vec<f64>> = vec![start.to_vec()];
+    for i in 0..n {
+        let mut p = start.to_vec();
+        p[i] += step[i];
+        pts.push(p);
+    }
+    let mut vals: Vec<f64> = pts.iter().map(|p| f(p)).collect();
+    for _ in 0..max_iter {
+        let mut idx: Vec<usize> = (0..=n).collect();
+        idx.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]));
+        pts = idx.iter().map(|&i| pts[i].clone()).collect();
+        vals = idx.iter().map(|&i| vals[i]).collect();
+        if (vals[n] - vals[0]).abs() <= tol * (1.0 + vals[0].abs()) {
+            break;
+        }
+        let centroid: Vec<f64> = (0..n)
+            .map(|j| pts[..n].iter().map(|p| p[j]).sum::<f64>() / n as f64)
+            .collect();
+        let along = |t: f64| -> Vec<f64> {
+            (0..n)
+                .map(|j| centroid[j] + t * (pts[n][j] - centroid[j]))
+                .collect()
+        };
+        let xr = along(-1.0);
+        let fr = f(&xr);
+        if fr < vals[0] {
+            let xe = along(-2.0);
+            let fe = f(&xe);
+            if fe < fr {
+                (pts[n], vals[n]) = (xe, fe);
+            } else {
+                (pts[n], vals[n]) = (xr, fr);
+            }
+        } else if fr < vals[n - 1] {
+            (pts[n], vals[n]) = (xr, fr);
+        } else {
+            let xc = if fr < vals[n] {
+                along(-0.5)
+            } else {
+                along(0.5)
+            };
+            let fc = f(&xc);
+            if fc < vals[n].min(fr) {
+                (pts[n], vals[n]) = (xc, fc);
+            } else {
+                for i in 1..=n {
+                    let p: Vec<f64> = (0..n)
+                        .map(|j| pts[0][j] + 0.5 * (pts[i][j] - pts[0][j]))
+                        .collect();
+                    vals[i] = f(&p);
+                    pts[i] = p;
+                }
+            }
+        }
+    }
+    let best = (0..=n)
+        .min_by(|&a, &b| vals[a].total_cmp(&vals[b]))
+        .unwrap_or(0);
+    pts.swap_remove(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Nelder–Mead finds the minimum of a shifted, scaled quadratic (Rosenbrock-free sanity).
+    #[test]
+    fn nelder_mead_finds_a_quadratic_minimum() {
+        let mut f = |p: &[f64]| (p[0] - 1.5).powi(2) + 10.0 * (p[1] + 0.25).powi(2);
+        let x = nelder_mead(&mut f, &[0.0, 0.0], &[0.5, 0.5], 1e-14, 5000);
+        assert!(
+            (x[0] - 1.5).abs() < 1e-4 && (x[1] + 0.25).abs() < 1e-4,
+            "{x:?}"
+        );
+    }
+
+    /// The profile: bias = mean range residual, σ = RMS deviations, by hand.
+    #[test]
+    fn profile_is_the_closed_form_ml() {
+        let res = [[0.1, 0.02], [0.3, -0.02]];
+        let (nll, b, sr, sb) = profile_nll(&res);
+        assert!((b - 0.2).abs() < 1e-15);
+        assert!((sr - 0.1).abs() < 1e-15);
+        assert!((sb - 0.02).abs() < 1e-15);
+        let direct = res
+            .iter()
+            .map(|p| nll_normal(p[0] - b, sr * sr) + nll_normal(p[1], sb * sb))
+            .sum::<f64>()
+            / 2.0;
+        assert!((nll - direct).abs() < 1e-12, "{nll} vs {direct}");
+    }
+}
+
+#[cfg(test)]
+mod sim_tests {
+    use super::*;
+    use mcl_data::TimedPose;
+
+    /// The default scenario with odometry motion (quadratic growth, α known), frames at the
+    /// control rate (so the filter's frame intervals are the simulator's steps), no clutter.
+    fn simulated() -> Dataset {
+        let text = r#"
+name = "calib"
+seed = 7
+duration = 240.0
+control_rate = 5.0
+measurement_rate = 5.0
+[map]
+random = { count = 25, x = [-10.0, 10.0], y = [-10.0, 10.0], first_id = 1 }
+[trajectory]
+start = [-6.0, -6.0, 0.0]
+waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, 6.0], [-6.0, -6.0]]
+speed = 0.5
+max_turn_rate = 0.8
+tolerance = 0.25
+repeat = true
+[motion]
+model = "odometry"
+alpha = [0.02, 0.01, 0.01, 0.002]
+[sensor]
+max_range = 8.0
+field_of_view = 3.141592653589793
+sigma_range = 0.1
+sigma_bearing = 0.05
+"#;
+        let scenario = mcl_sim::Scenario::from_toml_str(text).unwrap();
+        mcl_sim::simulate(&scenario).unwrap()
+    }
+
+    /// Known truth: mount (0.12, −0.04, 0.03), range bias +0.07 m, latency 0.05 s, applied to
+    /// the simulated data (ground truth re-expressed as the robot whose sensor the simulator
+    /// moved; ranges shifted; frame stamps delayed).
+    #[test]
+    fn recovers_simulated_parameters() {
+        let mut d = simulated();
+        let mount = Pose2::new(0.12, -0.04, 0.03).unwrap();
+        let inv = mount.inverse();
+        for g in d.ground_truth.as_mut().unwrap() {
+            let p = Pose2::new_unchecked(g.x, g.y, g.theta).compose(&inv);
+            *g = TimedPose {
+                t: g.t,
+                x: p.x(),
+                y: p.y(),
+                theta: p.theta(),
+            };
+        }
+        for f in &mut d.frames {
+            f.t += 0.05;
+            for det in &mut f.detections {
+                det.range += 0.07;
+            }
+        }
+        let mut base = RunConfig::default();
+        base.motion.growth = Growth::Quadratic;
+        // Fit the measurement on the modified data, the motion on the unmodified (the
+        // simulator's odometry is in the sensor frame, which the mount change would distort).
+        let c = calibrate(&d, &base, &CalibrateOptions::default()).unwrap();
+        let m = &c.measurement;
+        let n = m.detections as f64;
+        // σ̂ of n Gaussian residuals has sd σ/√(2n); 5 sd (alpha ≈ 6e-7 per check) plus the
+        // geometry's own estimation error, taken as another 2 % (measured: see docs/accuracy.md).
+        let tol_rel = 5.0 / (2.0 * n).sqrt() + 0.02;
+        assert!((m.sigma_range / 0.1 - 1.0).abs() < tol_rel, "{m:?}");
+        assert!((m.sigma_bearing / 0.05 - 1.0).abs() < tol_rel, "{m:?}");
+        // The bias and mount x are correlated (both shift the range of landmarks ahead): the
+        // standard error of b is σ_r/√n inflated; 1 cm and 1.5 cm are ≥ 5 of those here.
+        assert!((m.range_bias - 0.07).abs() < 0.01, "{m:?}");
+        assert!((m.robot_from_sensor[0] - 0.12).abs() < 0.015, "{m:?}");
+        assert!((m.robot_from_sensor[1] + 0.04).abs() < 0.015, "{m:?}");
+        assert!((m.robot_from_sensor[2] - 0.03).abs() < 0.005, "{m:?}");
+        // At 0.5 m/s a 10 ms latency error moves the truth 5 mm: well resolved.
+        assert!((m.latency - 0.05).abs() < 0.01, "{m:?}");
+
+        let d0 = simulated();
+        let opts = CalibrateOptions {
+            fit_latency: false,
+            fit_mount: false,
+            ..CalibrateOptions::default()
+        };
+        let c0 = calibrate(&d0, &base, &opts).unwrap();
+        let mo = &c0.motion;
+        // The simulator's odometry is unscaled. Per interval the translation error has relative
+        // sd √α3 = 0.1, over ~1200 intervals sd(k̂_v) ≈ 0.003: 0.015 is 5 sd. The rotation error
+        // has relative sd √α1 ≈ 0.14 on the ~20 % of intervals that turn: sd(k̂_ω) ≈ 0.009,
+        // 0.05 is > 5 sd.
+        assert!((mo.scale[0] - 1.0).abs() < 0.015, "{mo:?}");
+        assert!((mo.scale[1] - 1.0).abs() < 0.05, "{mo:?}");
+        // α3 (translation from translation) dominates e_t over ~1200 residuals: relative sd ≈
+        // √(2/n) ≈ 4 %, 20 % = 5 sd. α1 dominates e_θ only on the ~240 turning intervals:
+        // relative sd ≈ 9 %, 45 % = 5 sd. α2 and α4 ride on the others' terms and are only
+        // resolved to a factor of 2. Power: α = σ (e.g. α3 = 0.1) fails all of these.
+        let a = mo.alphas;
+        assert!((a[0] / 0.02 - 1.0).abs() < 0.45, "{a:?}");
+        assert!((a[2] / 0.01 - 1.0).abs() < 0.2, "{a:?}");
+        assert!(a[1] > 0.005 && a[1] < 0.02, "{a:?}");
+        assert!(a[3] > 0.001 && a[3] < 0.004, "{a:?}");
+    }
+
+    #[test]
+    fn no_ground_truth_is_a_clear_error() {
+        let mut d = simulated();
+        d.ground_truth = None;
+        let e = calibrate(&d, &RunConfig::default(), &CalibrateOptions::default()).unwrap_err();
+        assert!(matches!(e, CalibrateError::NoGroundTruth));
+        assert!(e.to_string().contains("no ground truth"), "{e}");
+    }
+}

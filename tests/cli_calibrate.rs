@@ -1,0 +1,105 @@
+//! `mcl calibrate`: the real binary on the bundled simulated dataset.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn mcl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mcl"))
+        .args(args)
+        .output()
+        .expect("mcl runs")
+}
+
+fn bundled() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/datasets/default")
+}
+
+/// The printed config parses as a `RunConfig` and carries the simulator's sensor noise
+/// (σ_r = 0.1 m, σ_φ = 0.05 rad in data/scenarios/default.toml). The default dataset has
+/// about 900 detections of known landmarks: sd(σ̂)/σ ≈ 1/√1800 ≈ 2.4 %; 15 % allows the
+/// unmodelled 0.2/frame clutter being skipped and the geometry fit, and still fails a
+/// variance printed where a standard deviation belongs (0.01 for 0.1).
+#[test]
+fn prints_a_config_that_parses_and_fits_the_simulated_sensor() {
+    let dir = bundled();
+    let out = mcl(&["calibrate", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("# Fitted by `mcl calibrate"), "{text}");
+    let c = mcl::run::RunConfig::from_toml(&text).unwrap();
+    assert!(
+        (c.measurement.sigma_range / 0.1 - 1.0).abs() < 0.15,
+        "{text}"
+    );
+    assert!(
+        (c.measurement.sigma_bearing / 0.05 - 1.0).abs() < 0.15,
+        "{text}"
+    );
+    // No bias, no mount, no latency in the simulation: 2 cm, 3 cm, 0.03 rad, 50 ms are
+    // several standard errors at this sample size.
+    assert!(c.measurement.range_bias.abs() < 0.02, "{text}");
+    let m = c.measurement.robot_from_sensor;
+    assert!(
+        m[0].abs() < 0.03 && m[1].abs() < 0.03 && m[2].abs() < 0.03,
+        "{text}"
+    );
+    assert!(c.measurement.latency < 0.05, "{text}");
+}
+
+#[test]
+fn writes_the_config_to_out() {
+    let dir = bundled();
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("c.toml");
+    let out = mcl(&[
+        "calibrate",
+        dir.to_str().unwrap(),
+        "--window",
+        "1",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    mcl::run::RunConfig::from_toml(&text).unwrap();
+}
+
+#[test]
+fn a_dataset_without_ground_truth_is_refused_with_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = bundled();
+    for f in ["controls.csv", "landmarks.csv", "measurements.csv"] {
+        std::fs::copy(src.join(f), tmp.path().join(f)).unwrap();
+    }
+    let manifest = std::fs::read_to_string(src.join("manifest.toml")).unwrap();
+    std::fs::write(
+        tmp.path().join("manifest.toml"),
+        manifest.replace("ground_truth = true", "ground_truth = false"),
+    )
+    .unwrap();
+    let out = mcl(&["calibrate", tmp.path().to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no ground truth"), "{err}");
+}
+
+#[test]
+fn bad_flags_exit_2_naming_them() {
+    let dir = bundled();
+    let out = mcl(&["calibrate", dir.to_str().unwrap(), "--window=-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--window"));
+    let out = mcl(&["calibrate"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = mcl(&["calibrate", "/nonexistent/folder"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/folder"));
+}
