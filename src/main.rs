@@ -35,6 +35,9 @@ enum Command {
     Resample(cli::resample::ResampleArgs),
     /// Fit a run config to a dataset with ground truth: `mcl calibrate --mrclam DIR --robot R`.
     Calibrate(cli::calibrate::CalibrateArgs),
+    /// Time the full MCL step on synthetic data: `mcl bench [--particles 1000,1000000]
+    /// [--landmarks 6] [--threads 1,2] [--steps 20] [--json]`.
+    Bench(cli::bench::BenchArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -48,6 +51,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Simulate(args)) => cli::simulate::run(args),
         Some(Command::Resample(args)) => cli::resample::run(args),
         Some(Command::Calibrate(args)) => cli::calibrate::run(args),
+        Some(Command::Bench(args)) => cli::bench::run(args),
     }
 }
 

@@ -4,6 +4,7 @@
 #[allow(dead_code)]
 pub(crate) mod args;
 pub(crate) mod calibrate;
+pub(crate) mod bench;
 pub(crate) mod data;
 pub(crate) mod likelihood;
 pub(crate) mod resample;

@@ -25,6 +25,27 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// predict + update pass.
 pub const PARTICLE_CHUNK: usize = 2048;
 
+/// Particle count from which the per-chunk stages run on rayon's pool; below it they run
+/// serially on the calling thread. Speed only: the chunks, their streams and the order their
+/// sums are combined in are the same either way, so the bits are too. Chosen by measurement
+/// (`docs/performance.md`): handing a step's passes to the pool costs a few microseconds each,
+/// more than the second core saves on fewer than this many particles.
+const PARALLEL_MIN_PARTICLES: usize = 4 * PARTICLE_CHUNK;
+
+/// The log-weights' default execution chunk length, to size the ESS partials once; a longer
+/// custom one only needs fewer.
+const ESS_CHUNK_HINT: usize = mcl_resample::Execution::DEFAULT_CHUNK_LEN;
+
+/// Whether a pass over `n` particles goes to rayon's pool.
+#[cfg(feature = "parallel")]
+#[inline]
+fn parallel_for(n: usize) -> bool {
+    n >= PARALLEL_MIN_PARTICLES
+}
+
+// A single chunk never goes to the pool.
+const _: () = assert!(PARALLEL_MIN_PARTICLES > PARTICLE_CHUNK);
+
 /// Where Augmented MCL's injected particles come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Injection {
@@ -237,6 +258,48 @@ pub struct ParticleFilter<M: MotionModel, S: MeasurementModel> {
     force_resample: bool,
     clusters: ClusterWorkspace,
     cluster_weights: Vec<f64>,
+    /// Per-chunk partials of [`ParticleFilter::chunked_ess`], allocated once.
+    ess_parts: Vec<EssPart>,
+}
+
+/// One chunk's share of the ESS: its maximum log-weight (the first of equals, as
+/// `LogWeights::ess` scans), whether it holds a NaN or +∞, and `(Σ e, Σ e²)`.
+#[derive(Clone, Copy, Debug)]
+struct EssPart {
+    max: f64,
+    bad: bool,
+    sum: f64,
+    sq: f64,
+}
+
+impl Default for EssPart {
+    fn default() -> Self {
+        Self {
+            max: f64::NEG_INFINITY,
+            bad: false,
+            sum: 0.0,
+            sq: 0.0,
+        }
+    }
+}
+
+/// Runs `f(log_weights_chunk, part)` over chunks of `chunk_len` log-weights, in parallel when
+/// the `parallel` feature is on and the set is large enough.
+fn for_each_weight_chunk<F>(lw: &[f64], chunk_len: usize, parts: &mut [EssPart], f: F)
+where
+    F: Fn(&[f64], &mut EssPart) + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    if parallel_for(lw.len()) {
+        use rayon::prelude::*;
+        lw.par_chunks(chunk_len)
+            .zip(parts.par_iter_mut())
+            .for_each(|(w, p)| f(w, p));
+        return;
+    }
+    for (w, p) in lw.chunks(chunk_len).zip(parts.iter_mut()) {
+        f(w, p);
+    }
 }
 
 /// Runs `f(chunk_index, x, y, theta, log_weights)` over the fixed chunks, in parallel when the
@@ -247,7 +310,7 @@ where
 {
     let c = PARTICLE_CHUNK;
     #[cfg(feature = "parallel")]
-    if x.len() > c {
+    if parallel_for(x.len()) {
         use rayon::prelude::*;
         x.par_chunks_mut(c)
             .zip(y.par_chunks_mut(c))
@@ -275,7 +338,7 @@ where
 {
     let c = PARTICLE_CHUNK;
     #[cfg(feature = "parallel")]
-    if p.x.len() > c {
+    if parallel_for(p.x.len()) {
         use rayon::prelude::*;
         p.x.par_chunks_mut(c)
             .zip(p.y.par_chunks_mut(c))
@@ -292,6 +355,48 @@ where
     {
         f(i, x, y, t);
     }
+}
+
+/// The body of [`ParticleFilter::chunked_ess`]; `None` for a NaN, a +∞ or all −∞.
+fn chunked_ess(lw: &[f64], chunk_len: usize, parts: &mut Vec<EssPart>) -> Option<f64> {
+    parts.clear();
+    parts.resize(lw.len().div_ceil(chunk_len), EssPart::default());
+    for_each_weight_chunk(lw, chunk_len, parts, |w, p| {
+        for &l in w {
+            if l.is_nan() || l == f64::INFINITY {
+                p.bad = true;
+            } else if l > p.max {
+                p.max = l;
+            }
+        }
+    });
+    let mut max = f64::NEG_INFINITY;
+    for p in parts.iter() {
+        if p.bad {
+            return None;
+        }
+        if p.max > max {
+            max = p.max;
+        }
+    }
+    if max == f64::NEG_INFINITY {
+        return None;
+    }
+    for_each_weight_chunk(lw, chunk_len, parts, |w, p| {
+        let (mut s, mut q) = (0.0, 0.0);
+        for &l in w {
+            let e = (l - max).exp();
+            s += e;
+            q += e * e;
+        }
+        (p.sum, p.sq) = (s, q);
+    });
+    let (mut sum, mut sq) = (0.0, 0.0);
+    for p in parts.iter() {
+        sum += p.sum;
+        sq += p.sq;
+    }
+    Some(sum * sum / sq)
 }
 
 /// Lower Cholesky factor of a pose covariance, with zero rows where it is singular (a zero
@@ -423,6 +528,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             force_resample: false,
             clusters: ClusterWorkspace::default(),
             cluster_weights: Vec::new(),
+            ess_parts: Vec::with_capacity(capacity.div_ceil(ESS_CHUNK_HINT).max(1)),
         })
     }
 
@@ -485,6 +591,18 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         self.weights.ess().unwrap_or(self.len() as f64)
     }
 
+    /// [`ess`](Self::ess) bit for bit, with its two passes (maximum, then `Σ e` and `Σ e²` with
+    /// `e = exp(ℓ − max)`, one libm `exp` per particle) run per chunk in parallel. Both passes
+    /// use `LogWeights::ess`'s chunks (the weights' execution chunk length), its
+    /// first-of-equals maximum, its summation order inside a chunk, and combine the chunks in
+    /// order, so the value is the same bits as the serial one; a unit test checks it. A NaN,
+    /// +∞ or all −∞ falls back to the serial call (and so to N).
+    fn chunked_ess(&mut self) -> f64 {
+        let chunk_len = self.weights.execution().chunk_len();
+        chunked_ess(self.weights.log_weights(), chunk_len, &mut self.ess_parts)
+            .unwrap_or_else(|| self.ess())
+    }
+
     /// Moves every particle by the motion model. Weights are untouched.
     pub fn predict(&mut self, control: &M::Control) {
         self.step += 1;
@@ -519,6 +637,53 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 }
             },
         );
+        self.finish_update(first_error)
+    }
+
+    /// The fused hot path of a step: [`predict`](Self::predict) then
+    /// [`update`](Self::update) chunk by chunk, so that a chunk's x, y, θ and log-weights
+    /// (64 KiB) are still in L2 when the likelihood reads what the motion model wrote, instead
+    /// of two passes over the whole set. Each chunk draws from the same stream
+    /// (`Stage::Predict`, this step, its index) and the likelihood is deterministic, so the
+    /// result is bit-identical to `predict` followed by `update`.
+    ///
+    /// # Errors
+    /// As [`ParticleFilter::update`]; the prediction has happened by then.
+    pub fn predict_update(
+        &mut self,
+        control: &M::Control,
+        frame: &S::Frame,
+        map: &S::Map,
+    ) -> Result<UpdateStatus, FilterError> {
+        self.step += 1;
+        let (seed, step) = (self.config.seed, self.step);
+        let (motion, sensor) = (&self.motion, &self.sensor);
+        let first_error = Mutex::new(None);
+        let p = &mut self.particles;
+        for_each_chunk(
+            &mut p.x,
+            &mut p.y,
+            &mut p.theta,
+            self.weights.log_weights_mut(),
+            |c, x, y, t, w| {
+                let mut rng = stream_rng(seed, step, Stage::Predict, c as u64);
+                motion.sample_batch(control, x, y, t, &mut rng);
+                if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w) {
+                    if let Ok(mut slot) = first_error.lock() {
+                        slot.get_or_insert(e);
+                    }
+                }
+            },
+        );
+        self.finish_update(first_error)
+    }
+
+    /// The rest of an update once the log-likelihoods are in: the error, if any chunk had one;
+    /// else normalisation and Augmented MCL's averages.
+    fn finish_update(
+        &mut self,
+        first_error: Mutex<Option<S::Error>>,
+    ) -> Result<UpdateStatus, FilterError> {
         if let Some(e) = first_error.into_inner().ok().flatten() {
             return Err(FilterError::Measurement(Box::new(e)));
         }
@@ -779,17 +944,22 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             let update = self.update(frame, map)?;
             return Ok(StepReport {
                 update,
-                ess: self.ess(),
+                ess: self.chunked_ess(),
                 resampled: true,
                 injection_probability: p,
                 injected,
                 particles: self.len(),
             });
         }
-        for c in controls {
+        let Some((last, first)) = controls.split_last() else {
+            return self.correct(frame, map);
+        };
+        for c in first {
             self.predict(c);
         }
-        self.correct(frame, map)
+        // The last prediction fused with the update (bit-identical to predict then update).
+        let update = self.predict_update(last, frame, map)?;
+        self.resample_by_policy(update, frame, map)
     }
 
     /// The second half of a step: the update, then a resample if the policy asks for one (or
@@ -799,7 +969,18 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// As [`ParticleFilter::update`].
     pub fn correct(&mut self, frame: &S::Frame, map: &S::Map) -> Result<StepReport, FilterError> {
         let update = self.update(frame, map)?;
-        let ess = self.ess();
+        self.resample_by_policy(update, frame, map)
+    }
+
+    /// After an update: the ESS, and a resample if the policy asks for one (or Augmented MCL
+    /// needs one after a degenerate update).
+    fn resample_by_policy(
+        &mut self,
+        update: UpdateStatus,
+        frame: &S::Frame,
+        map: &S::Map,
+    ) -> Result<StepReport, FilterError> {
+        let ess = self.chunked_ess();
         let wanted = match update {
             UpdateStatus::Normal { .. } => {
                 self.config
@@ -878,5 +1059,46 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             [_] => Ok((self.estimate()?, 1)),
             [heaviest, ..] => Ok((heaviest.estimate, cl.len())),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// `chunked_ess` is `LogWeights::ess` bit for bit: several chunks (serial and, above the
+    /// threshold, parallel), −∞ entries, ties at the maximum including ±0, and the fallbacks.
+    #[test]
+    fn chunked_ess_is_the_serial_ess_bit_for_bit() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut parts = Vec::new();
+        for n in [1, 7, 8192, 8193, 3 * 8192 + 5, 100_000] {
+            let mut v: Vec<f64> = (0..n)
+                .map(|_| -30.0 * rng.random::<f64>() - 1000.0)
+                .collect();
+            v[n / 2] = f64::NEG_INFINITY;
+            v[n - 1] = -1000.0;
+            v[0] = -1000.0;
+            let w = LogWeights::from_log_weights(v.clone());
+            let serial = w.ess().expect("valid weights");
+            let chunked = chunked_ess(&v, w.execution().chunk_len(), &mut parts);
+            assert_eq!(chunked.map(f64::to_bits), Some(serial.to_bits()), "n = {n}");
+            // Power: the comparison sees summation order (other chunks give other bits).
+            if n == 100_000 {
+                let other = chunked_ess(&v, 7, &mut parts).expect("valid weights");
+                assert_ne!(other.to_bits(), serial.to_bits());
+                assert!((other - serial).abs() < 1e-9 * serial);
+            }
+        }
+        let zeros = [0.0, -0.0, -1.0];
+        let w = LogWeights::from_log_weights(zeros.to_vec());
+        assert_eq!(
+            chunked_ess(&zeros, 2, &mut parts).map(f64::to_bits),
+            w.ess().ok().map(f64::to_bits)
+        );
+        assert_eq!(chunked_ess(&[0.0, f64::NAN], 8192, &mut parts), None);
+        assert_eq!(chunked_ess(&[0.0, f64::INFINITY], 8192, &mut parts), None);
+        assert_eq!(chunked_ess(&[f64::NEG_INFINITY; 3], 8192, &mut parts), None);
     }
 }

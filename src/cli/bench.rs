@@ -1,0 +1,314 @@
+//! `mcl bench`: the "step" workload of issue 9 on synthetic data, timed through the real
+//! `ParticleFilter` API.
+//!
+//! Workload per step: odometry predict (alphas 0.05, 0.001, 0.05, 0.01), K range-bearing
+//! updates with known correspondence (σ_r 0.1 m, σ_φ 0.05 rad), log-sum-exp normalisation,
+//! systematic resampling every step. Each configuration (N particles, T threads) runs in its own
+//! rayon pool of T threads:
+//!
+//! * **total**: `ParticleFilter::step` (the fused predict + update pass, ESS, resample) over S
+//!   steps, after 2 untimed warm-up steps; this gives `ns_per_particle_step` and steps per
+//!   second;
+//! * **stages**: S more steps with the stages called one by one (`predict`, `update`, which
+//!   includes the normalisation, and `resample`), each timed on its own. They add up to a little
+//!   more than the total: the fused pass saves one trip through memory, and the stage loop skips
+//!   the ESS that `step` reports.
+//!
+//! `bytes_per_particle` is `ParticleFilter::buffer_bytes() / N` (every per-particle buffer the
+//! filter holds, by capacity); the text output also prints the process's peak RSS.
+
+use std::fmt::Write as _;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use mcl_filter::{FilterConfig, Initialization, ParticleFilter, ResamplePolicy, Scheme};
+use mcl_geometry::{Pose2, PoseGaussian};
+use mcl_likelihood::{Detection, Landmark, LandmarkMap, LandmarkModel};
+use mcl_sampling::{MotionModel, OdometryControl, OdometryModel};
+
+/// Time the full MCL step (predict, K landmark updates, normalise, systematic resample).
+///
+/// Prints, per configuration, ns per particle-step for each stage and in total, steps per
+/// second and bytes per particle, then the largest N that keeps 10, 50 and 100 Hz. Timings are
+/// wall-clock on whatever else the machine is running: quote them with the load (`uptime`).
+#[derive(Debug, clap::Args)]
+pub(crate) struct BenchArgs {
+    /// Particle counts, comma-separated.
+    #[arg(
+        long,
+        value_name = "N,...",
+        value_delimiter = ',',
+        default_value = "1000,10000,100000,1000000"
+    )]
+    particles: Vec<usize>,
+    /// Landmarks seen in every frame (known correspondence).
+    #[arg(long, value_name = "K", default_value_t = 6)]
+    landmarks: usize,
+    /// Thread counts, comma-separated (one rayon pool of that size per configuration).
+    #[arg(
+        long,
+        value_name = "T,...",
+        value_delimiter = ',',
+        default_value = "1,2"
+    )]
+    threads: Vec<usize>,
+    /// Timed steps per configuration (for the total, and again for the stages).
+    #[arg(long, value_name = "S", default_value_t = 20)]
+    steps: usize,
+    /// Print one JSON object `{"runs":[...]}` instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// The seed of the synthetic world and of the filter.
+    #[arg(long, value_name = "SEED", default_value_t = 1)]
+    seed: u64,
+}
+
+/// Untimed steps before each measurement (buffers, pools and caches warm up).
+const WARM_UP: usize = 2;
+/// The most particles a configuration may ask for (the filter's `u32` ancestors allow more;
+/// this keeps a typo from asking for terabytes).
+const MAX_PARTICLES: usize = 100_000_000;
+
+/// One configuration's figures.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+struct Run {
+    particles: usize,
+    threads: usize,
+    landmarks: usize,
+    ns_per_particle_step: f64,
+    predict_ns: f64,
+    update_ns: f64,
+    resample_ns: f64,
+    bytes_per_particle: f64,
+    #[serde(skip)]
+    steps_per_second: f64,
+}
+
+#[derive(serde::Serialize)]
+struct Report<'a> {
+    runs: &'a [Run],
+}
+
+/// The synthetic world: K landmarks on a circle of radius 8 m, a robot driving a slow loop
+/// inside it, one frame of K detections per step sampled from the sensor model.
+struct World {
+    motion: OdometryModel,
+    sensor: LandmarkModel,
+    map: LandmarkMap,
+    start: Pose2,
+    controls: Vec<OdometryControl>,
+    frames: Vec<Vec<Detection>>,
+}
+
+fn world(landmarks: usize, steps: usize, seed: u64) -> anyhow::Result<World> {
+    let motion = OdometryModel::new([0.05, 0.001, 0.05, 0.01]).context("odometry alphas")?;
+    let sensor = LandmarkModel::new(0.1, 0.05).context("sensor sigmas")?;
+    let lms = (0..landmarks)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / landmarks as f64;
+            Landmark::new(i as u32 + 1, 8.0 * a.cos(), 8.0 * a.sin())
+        })
+        .collect();
+    let map = LandmarkMap::new(lms).context("landmark map")?;
+    let start = Pose2::new(0.0, -3.0, 0.0).context("start pose")?;
+    let control = OdometryControl::from_increments(0.02, 0.1, 0.02).context("control")?;
+    let mut rng = mcl_resample::stream_rng(seed, 0, 0);
+    let mut pose = start;
+    let (mut controls, mut frames) = (Vec::new(), Vec::new());
+    for _ in 0..steps {
+        pose = motion.sample(&pose, &control, &mut rng);
+        let mut frame = Vec::with_capacity(landmarks);
+        sensor.sample_frame(&pose, &map, &mut rng, &mut frame);
+        controls.push(control);
+        frames.push(frame);
+    }
+    Ok(World {
+        motion,
+        sensor,
+        map,
+        start,
+        controls,
+        frames,
+    })
+}
+
+fn per_particle_step(d: Duration, particles: usize, steps: usize) -> f64 {
+    d.as_secs_f64() * 1e9 / (particles as f64 * steps as f64)
+}
+
+/// Runs one configuration on the current thread pool.
+fn measure(w: &World, particles: usize, steps: usize, seed: u64) -> anyhow::Result<Run> {
+    let mut config = FilterConfig::new(particles, seed);
+    config.scheme = Scheme::Systematic;
+    config.policy = ResamplePolicy::always();
+    let prior = PoseGaussian::from_variances(w.start, [0.01, 0.01, 0.0025]).context("prior")?;
+    let mut f = ParticleFilter::new(
+        w.motion,
+        w.sensor.clone(),
+        config,
+        Initialization::Gaussian(prior),
+    )
+    .context("building the filter")?;
+    let mut t = 0;
+    let mut next = || {
+        let i = t;
+        t += 1;
+        (&w.controls[i], w.frames[i].as_slice())
+    };
+    for _ in 0..WARM_UP {
+        let (c, z) = next();
+        f.step(c, z, &w.map).context("warm-up step")?;
+    }
+    let start = Instant::now();
+    for _ in 0..steps {
+        let (c, z) = next();
+        f.step(c, z, &w.map).context("step")?;
+    }
+    let total = start.elapsed();
+    let (mut predict, mut update, mut resample) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
+    for _ in 0..steps {
+        let (c, z) = next();
+        let t0 = Instant::now();
+        f.predict(c);
+        let t1 = Instant::now();
+        f.update(z, &w.map).context("update")?;
+        let t2 = Instant::now();
+        f.resample();
+        let t3 = Instant::now();
+        predict += t1 - t0;
+        update += t2 - t1;
+        resample += t3 - t2;
+    }
+    Ok(Run {
+        particles,
+        threads: rayon::current_num_threads(),
+        landmarks: w.map.landmarks().len(),
+        ns_per_particle_step: per_particle_step(total, particles, steps),
+        predict_ns: per_particle_step(predict, particles, steps),
+        update_ns: per_particle_step(update, particles, steps),
+        resample_ns: per_particle_step(resample, particles, steps),
+        bytes_per_particle: f.buffer_bytes() as f64 / particles as f64,
+        steps_per_second: steps as f64 / total.as_secs_f64(),
+    })
+}
+
+/// Peak resident set size of this process (`VmHWM` of `/proc/self/status`), in bytes.
+fn peak_rss() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// The largest N that keeps `rate` Hz at the per-particle cost of the largest measured N.
+fn max_particles_at(rate: f64, ns_per_particle_step: f64) -> u64 {
+    (1e9 / rate / ns_per_particle_step).floor() as u64
+}
+
+fn table(runs: &[Run], steps: usize) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "step workload: odometry predict + {} range-bearing updates (known ids) + log-sum-exp \
+         normalise + systematic resample every step; {steps} timed steps per configuration",
+        runs.first().map_or(0, |r| r.landmarks)
+    );
+    let _ = writeln!(
+        s,
+        "{:>10} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>11} {:>9}",
+        "particles", "threads", "predict", "update", "resample", "total", "steps/s", "bytes/N"
+    );
+    let _ = writeln!(
+        s,
+        "{:>10} {:>7} | {:>29} | {:>9} {:>11} {:>9}",
+        "", "", "ns per particle-step (stages)", "ns/p-step", "", ""
+    );
+    for r in runs {
+        let _ = writeln!(
+            s,
+            "{:>10} {:>7} | {:>9.2} {:>9.2} {:>9.2} | {:>9.2} {:>11.1} {:>9.1}",
+            r.particles,
+            r.threads,
+            r.predict_ns,
+            r.update_ns,
+            r.resample_ns,
+            r.ns_per_particle_step,
+            r.steps_per_second,
+            r.bytes_per_particle
+        );
+    }
+    let mut threads: Vec<usize> = runs.iter().map(|r| r.threads).collect();
+    threads.sort_unstable();
+    threads.dedup();
+    for t in threads {
+        let Some(big) = runs
+            .iter()
+            .filter(|r| r.threads == t)
+            .max_by_key(|r| r.particles)
+        else {
+            continue;
+        };
+        let [a, b, c] =
+            [10.0, 50.0, 100.0].map(|hz| max_particles_at(hz, big.ns_per_particle_step));
+        let _ = writeln!(
+            s,
+            "largest N at 10 / 50 / 100 Hz, {t} thread(s): {a} / {b} / {c} (from the cost per \
+             particle-step at N = {})",
+            big.particles
+        );
+    }
+    let _ = writeln!(
+        s,
+        "bytes/N = ParticleFilter::buffer_bytes() / N (every per-particle buffer, by capacity)"
+    );
+    if let Some(rss) = peak_rss() {
+        let _ = writeln!(
+            s,
+            "peak RSS of the process: {:.1} MiB (all configurations, the synthetic world included)",
+            rss as f64 / (1024.0 * 1024.0)
+        );
+    }
+    s
+}
+
+pub(crate) fn run(args: BenchArgs) -> anyhow::Result<()> {
+    if args.particles.is_empty() {
+        bail!("--particles needs at least one count");
+    }
+    if let Some(&n) = args
+        .particles
+        .iter()
+        .find(|&&n| n == 0 || n > MAX_PARTICLES)
+    {
+        bail!("--particles {n}: each count must be in 1..={MAX_PARTICLES}");
+    }
+    if args.threads.is_empty() {
+        bail!("--threads needs at least one count");
+    }
+    if let Some(&t) = args.threads.iter().find(|&&t| t == 0 || t > 1024) {
+        bail!("--threads {t}: each count must be in 1..=1024");
+    }
+    if args.landmarks == 0 || args.landmarks > 10_000 {
+        bail!("--landmarks {}: must be in 1..=10000", args.landmarks);
+    }
+    if args.steps == 0 || args.steps > 1_000_000 {
+        bail!("--steps {}: must be in 1..=1000000", args.steps);
+    }
+    let w = world(args.landmarks, WARM_UP + 2 * args.steps, args.seed)?;
+    let mut runs = Vec::new();
+    for &t in &args.threads {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build()
+            .with_context(|| format!("--threads {t}: building the thread pool"))?;
+        for &n in &args.particles {
+            runs.push(pool.install(|| measure(&w, n, args.steps, args.seed))?);
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&Report { runs: &runs })?);
+    } else {
+        print!("{}", table(&runs, args.steps));
+    }
+    Ok(())
+}

@@ -1,0 +1,118 @@
+//! `mcl bench` through the real binary, at tiny sizes: the JSON object has the issue's shape
+//! and keys, the table has a row per configuration, and bad flags exit with code 2. Timings
+//! are never asserted (the machine is shared).
+
+use std::process::{Command, Output};
+
+fn mcl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mcl"))
+        .args(args)
+        .output()
+        .expect("the mcl binary runs")
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = mcl(args);
+    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(needle), "{args:?}: {err}");
+    assert!(out.stdout.is_empty(), "{args:?}");
+}
+
+const KEYS: [&str; 8] = [
+    "particles",
+    "threads",
+    "landmarks",
+    "ns_per_particle_step",
+    "predict_ns",
+    "update_ns",
+    "resample_ns",
+    "bytes_per_particle",
+];
+
+#[test]
+fn json_has_one_run_per_configuration_with_the_issue_keys() {
+    let out = mcl(&[
+        "bench",
+        "--particles",
+        "100,5000",
+        "--threads",
+        "1,2",
+        "--landmarks",
+        "3",
+        "--steps",
+        "2",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    let obj = v.as_object().expect("an object");
+    assert_eq!(obj.keys().collect::<Vec<_>>(), ["runs"], "exactly one key");
+    let runs = v["runs"].as_array().expect("runs is an array");
+    assert_eq!(runs.len(), 4);
+    let mut configs = Vec::new();
+    for r in runs {
+        let r = r.as_object().expect("a run is an object");
+        let mut keys: Vec<&str> = r.keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        let mut want = KEYS.to_vec();
+        want.sort_unstable();
+        assert_eq!(keys, want);
+        for k in KEYS {
+            let x = r[k].as_f64().expect("a number");
+            assert!(x.is_finite() && x > 0.0, "{k} = {x}");
+        }
+        assert_eq!(r["landmarks"].as_u64(), Some(3));
+        // The filter's buffers: x, y, θ, log-weight, gather column (8 bytes each), ancestor (4).
+        assert_eq!(r["bytes_per_particle"].as_f64(), Some(44.0));
+        configs.push((r["particles"].as_u64(), r["threads"].as_u64()));
+    }
+    assert_eq!(
+        configs,
+        [
+            (Some(100), Some(1)),
+            (Some(5000), Some(1)),
+            (Some(100), Some(2)),
+            (Some(5000), Some(2)),
+        ]
+    );
+}
+
+#[test]
+fn table_has_a_row_per_configuration_and_the_rates() {
+    let out = mcl(&[
+        "bench",
+        "--particles",
+        "200",
+        "--threads",
+        "1",
+        "--steps",
+        "1",
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).expect("utf-8");
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.split_whitespace().next() == Some("200"))
+        .collect();
+    assert_eq!(rows.len(), 1, "{text}");
+    assert!(text.contains("10 / 50 / 100 Hz, 1 thread(s)"), "{text}");
+    assert!(text.contains("buffer_bytes"), "{text}");
+}
+
+#[test]
+fn bad_flags_are_named_and_exit_2() {
+    fails_with(&["bench", "--particles", "0"], "--particles 0");
+    fails_with(&["bench", "--particles", "10,x"], "--particles");
+    fails_with(&["bench", "--threads", "0"], "--threads 0");
+    fails_with(&["bench", "--steps", "0"], "--steps 0");
+    fails_with(&["bench", "--landmarks", "0"], "--landmarks 0");
+}
