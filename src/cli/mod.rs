@@ -3,8 +3,8 @@
 // Shared argument types; the first subcommands to land use them.
 #[allow(dead_code)]
 pub(crate) mod args;
-pub(crate) mod calibrate;
 pub(crate) mod bench;
+pub(crate) mod calibrate;
 pub(crate) mod data;
 pub(crate) mod likelihood;
 pub(crate) mod resample;
