@@ -38,6 +38,9 @@ pub(crate) struct CalibrateArgs {
     /// Keep the base config's motion.scale instead of fitting it.
     #[arg(long)]
     no_scale: bool,
+    /// Also fit a separate turn-rate scale for right turns (motion.scale_right_turn).
+    #[arg(long)]
+    turn_asymmetry: bool,
     /// Write the config here (atomically) instead of stdout.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -78,6 +81,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         fit_latency: !a.no_latency,
         fit_mount: !a.no_mount,
         fit_scale: !a.no_scale,
+        fit_turn_asymmetry: a.turn_asymmetry,
         window: a.window,
     };
     let c = calibrate(&dataset, &base, &options)

@@ -52,6 +52,8 @@ pub struct CalibrateOptions {
     pub fit_mount: bool,
     /// Fit the odometry scale `(k_v, k_ω)` (else keep the base config's).
     pub fit_scale: bool,
+    /// Fit a separate `k_ω` for right turns (`motion.scale_right_turn`); needs `fit_scale`.
+    pub fit_turn_asymmetry: bool,
     /// Shortest motion interval (s): consecutive frame intervals are merged until at least
     /// this long. 0 = one interval per frame.
     pub window: f64,
@@ -63,6 +65,7 @@ impl Default for CalibrateOptions {
             fit_latency: true,
             fit_mount: true,
             fit_scale: true,
+            fit_turn_asymmetry: false,
             window: 0.0,
         }
     }
@@ -100,6 +103,8 @@ pub struct MotionFit {
     pub alphas: [f64; 4],
     /// `(k_v, k_ω)`.
     pub scale: [f64; 2],
+    /// `k_ω` for right turns, if fitted separately.
+    pub scale_right_turn: Option<f64>,
     /// Mean log-likelihood per interval at the optimum.
     pub mean_log_likelihood: f64,
 }
@@ -213,6 +218,7 @@ pub fn calibrate(
     config.motion.model = super::config::MotionKind::Odometry;
     config.motion.alphas = motion.alphas.to_vec();
     config.motion.scale = motion.scale;
+    config.motion.scale_right_turn = motion.scale_right_turn;
     config.validate().map_err(|e| CalibrateError::Config {
         key: e.key,
         message: format!("the fitted value is unusable: {}", e.message),
@@ -448,10 +454,12 @@ fn fit_motion(
     };
     let mut scaled: Vec<VelocityCommand> = commands.to_vec();
     // Commanded decompositions for a scale: (trans, Δθ, g(rot1) + g(rot2), g(trans)).
-    let mut decompose = |k: [f64; 2], out: &mut Vec<[f64; 4]>| {
+    // k = [k_v, k_ω (left turns, ω ≥ 0), k_ω for right turns].
+    let mut decompose = |k: [f64; 3], out: &mut Vec<[f64; 4]>| {
+        let k_w = |w: f64| if w < 0.0 { k[2] } else { k[1] };
         for (s, c) in scaled.iter_mut().zip(commands) {
             s.v = k[0] * c.v;
-            s.omega = k[1] * c.omega;
+            s.omega = k_w(c.omega) * c.omega;
         }
         out.clear();
         // `scaled` was checked by the dataset's validation (finite, increasing).
@@ -465,7 +473,11 @@ fn fit_motion(
                 (Source::Poses(track), _) => match (track.at(iv.t_a), track.at(iv.t_b)) {
                     (Some(pa), Some(pb)) => {
                         let inc = pa.pose.between(&pb.pose);
-                        Pose2::new_unchecked(k[0] * inc.x(), k[0] * inc.y(), k[1] * inc.theta())
+                        Pose2::new_unchecked(
+                            k[0] * inc.x(),
+                            k[0] * inc.y(),
+                            k_w(inc.theta()) * inc.theta(),
+                        )
                     }
                     _ => Pose2::identity(),
                 },
@@ -493,7 +505,11 @@ fn fit_motion(
         }
         s / intervals.len() as f64
     };
-    let k0 = base.motion.scale;
+    let k0 = [
+        base.motion.scale[0],
+        base.motion.scale[1],
+        base.motion.scale_right_turn.unwrap_or(base.motion.scale[1]),
+    ];
     let mut d = Vec::with_capacity(intervals.len());
     // Outer: the scale (2-D, each evaluation integrates the commands); inner: the α.
     let a_start: Vec<f64> = [1e-2, 1e-3, 1e-3, 1e-3]
@@ -512,11 +528,22 @@ fn fit_motion(
             if p.iter().any(|k| !(*k > 0.05 && *k < 20.0)) {
                 return f64::INFINITY;
             }
-            decompose([p[0], p[1]], &mut d);
+            let right = if options.fit_turn_asymmetry {
+                p[2]
+            } else {
+                p[1]
+            };
+            decompose([p[0], p[1], right], &mut d);
             fit_alphas(&d).1
         };
-        let best = nelder_mead(&mut outer, &k0, &[0.05, 0.05], 1e-9, 200);
-        [best[0], best[1]]
+        let dims = if options.fit_turn_asymmetry { 3 } else { 2 };
+        let best = nelder_mead(&mut outer, &k0[..dims], &[0.05; 3][..dims], 1e-9, 300);
+        let right = if options.fit_turn_asymmetry {
+            best[2]
+        } else {
+            best[1]
+        };
+        [best[0], best[1], right]
     } else {
         k0
     };
@@ -525,7 +552,9 @@ fn fit_motion(
     Ok(MotionFit {
         intervals: intervals.len(),
         alphas: [p[0].exp(), p[1].exp(), p[2].exp(), p[3].exp()],
-        scale: k,
+        scale: [k[0], k[1]],
+        scale_right_turn: (options.fit_turn_asymmetry || base.motion.scale_right_turn.is_some())
+            .then_some(k[2]),
         mean_log_likelihood: -nll,
     })
 }
@@ -736,6 +765,68 @@ sigma_bearing = 0.05
         assert!((a[2] / 0.01 - 1.0).abs() < 0.2, "{a:?}");
         assert!(a[1] > 0.005 && a[1] < 0.02, "{a:?}");
         assert!(a[3] > 0.001 && a[3] < 0.004, "{a:?}");
+    }
+
+    /// Velocity commands that overstate the true motion: the bundled default scenario
+    /// (velocity model, driven as a bow-tie) with its recorded commands divided by k_v = 0.95 and, for right turns,
+    /// by k_right = 0.8. The fit must find (0.95, 1.0, 0.8), and without the asymmetry option
+    /// a single k_ω in between.
+    #[test]
+    fn recovers_an_asymmetric_turn_scale() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/default.toml");
+        // A bow-tie instead of the square, so the robot turns both ways.
+        let text = std::fs::read_to_string(path).unwrap().replace(
+            "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, 6.0], [-6.0, -6.0]]",
+            "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, -6.0], [-6.0, 6.0]]",
+        );
+        assert!(text.contains("[-6.0, -6.0], [-6.0, 6.0]]"));
+        let mut d = mcl_sim::simulate(&mcl_sim::Scenario::from_toml_str(&text).unwrap()).unwrap();
+        let Controls::Velocity(c) = &mut d.controls else {
+            panic!("the default scenario records velocity commands")
+        };
+        for r in c.iter_mut() {
+            r.v /= 0.95;
+            if r.omega < 0.0 {
+                r.omega /= 0.8;
+            }
+        }
+        let opts = CalibrateOptions {
+            fit_latency: false,
+            fit_mount: false,
+            fit_turn_asymmetry: true,
+            ..CalibrateOptions::default()
+        };
+        let c = calibrate(&d, &RunConfig::default(), &opts).unwrap();
+        let mo = &c.motion;
+        // 240 half-second intervals, per-command sd of v and ω about 10 %: the sd of each
+        // scale is below 0.01; 0.03 is > 3 sd, and a swapped left/right (0.8 vs 1.0) fails.
+        assert!((mo.scale[0] - 0.95).abs() < 0.03, "{mo:?}");
+        assert!((mo.scale[1] - 1.0).abs() < 0.03, "{mo:?}");
+        let right = mo.scale_right_turn.unwrap();
+        assert!((right - 0.8).abs() < 0.03, "{mo:?}");
+        assert_eq!(c.config.motion.scale_right_turn, Some(right));
+        let sym = calibrate(
+            &d,
+            &RunConfig::default(),
+            &CalibrateOptions {
+                fit_turn_asymmetry: false,
+                ..opts
+            },
+        )
+        .unwrap();
+        assert!(sym.motion.scale_right_turn.is_none());
+        assert!(
+            sym.motion.scale[1] > 0.81 && sym.motion.scale[1] < 0.99,
+            "{:?}",
+            sym.motion
+        );
+        // The extra parameter must raise the likelihood clearly (a likelihood-ratio check).
+        assert!(
+            mo.mean_log_likelihood > sym.motion.mean_log_likelihood,
+            "{mo:?} {:?}",
+            sym.motion
+        );
     }
 
     #[test]

@@ -38,6 +38,9 @@ pub struct MotionConfig {
     /// rotations) are multiplied by these before the motion model sees them: a calibrated
     /// odometry scale (`mcl calibrate` fits it). `[1, 1]` = use the commands as given.
     pub scale: [f64; 2],
+    /// `k_ω` for right turns (ω < 0) when the robot turns unequally well both ways (unequal
+    /// wheels, a differential drive's classic systematic error); absent = `scale[1]` for both.
+    pub scale_right_turn: Option<f64>,
 }
 
 impl Default for MotionConfig {
@@ -47,6 +50,7 @@ impl Default for MotionConfig {
             alphas: vec![0.03, 0.002, 0.002, 0.001],
             growth: Growth::Linear,
             scale: [1.0, 1.0],
+            scale_right_turn: None,
         }
     }
 }
@@ -323,6 +327,14 @@ impl RunConfig {
                 format!("{:?}; both factors must be finite and > 0", m.scale),
             ));
         }
+        if let Some(k) = m.scale_right_turn {
+            if !(k.is_finite() && k > 0.0) {
+                return Err(bad(
+                    "motion.scale_right_turn",
+                    format!("{k}; must be finite and > 0"),
+                ));
+            }
+        }
         let s = &self.measurement;
         for (key, v) in [
             ("measurement.sigma_range", s.sigma_range),
@@ -438,5 +450,7 @@ mod tests {
         assert_eq!(e.key, "motion.scale");
         let c = RunConfig::from_toml("[motion]\nscale = [0.95, 0.86]\n").unwrap();
         assert_eq!(c.motion.scale, [0.95, 0.86]);
+        let e = RunConfig::from_toml("[motion]\nscale_right_turn = -1.0\n").unwrap_err();
+        assert_eq!(e.key, "motion.scale_right_turn");
     }
 }

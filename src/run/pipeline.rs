@@ -285,14 +285,17 @@ pub fn run(
     // are scaled per increment by `OdometryMotion`). [1, 1] leaves the dataset's own stream.
     let scaled;
     let controls = match &dataset.controls {
-        Controls::Velocity(c) if config.motion.scale != [1.0, 1.0] => {
+        Controls::Velocity(c)
+            if config.motion.scale != [1.0, 1.0] || config.motion.scale_right_turn.is_some() =>
+        {
             let [k_v, k_w] = config.motion.scale;
+            let k_right = config.motion.scale_right_turn.unwrap_or(k_w);
             scaled = Controls::Velocity(
                 c.iter()
                     .map(|r| mcl_data::VelocityCommand {
                         t: r.t,
                         v: k_v * r.v,
-                        omega: k_w * r.omega,
+                        omega: if r.omega < 0.0 { k_right } else { k_w } * r.omega,
                     })
                     .collect(),
             );
