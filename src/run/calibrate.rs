@@ -829,6 +829,33 @@ sigma_bearing = 0.05
         );
     }
 
+    /// The pipeline applies `motion.scale` to odometry poses: overstating the motion by 30 %
+    /// makes the estimate run ahead of the truth (forward bias up by centimetres), and
+    /// `scale_right_turn = scale[1]` is the same run bit for bit as leaving it absent.
+    #[test]
+    fn the_pipeline_applies_the_scale_to_odometry_poses() {
+        let d = simulated();
+        let mut c = RunConfig::default();
+        c.filter.particles = 300;
+        c.threads = 1;
+        let run = |c: &RunConfig| {
+            crate::run::run(&d, c, &mut |_, _| {})
+                .unwrap()
+                .summary
+                .accuracy
+                .unwrap()
+        };
+        let plain = run(&c);
+        c.motion.scale_right_turn = Some(1.0);
+        assert_eq!(run(&c), plain);
+        c.motion.scale = [1.3, 1.0];
+        let ahead = run(&c);
+        assert!(
+            ahead.forward_bias > plain.forward_bias + 0.01,
+            "{ahead:?} vs {plain:?}"
+        );
+    }
+
     #[test]
     fn no_ground_truth_is_a_clear_error() {
         let mut d = simulated();

@@ -200,8 +200,9 @@ enum OdometrySource<'a> {
 
 struct OdometryMotion<'a> {
     source: OdometrySource<'a>,
-    /// `motion.scale` for odometry poses (commands are scaled before integration).
-    scale: [f64; 2],
+    /// `[k_v, k_ω, k_ω for right turns]` (`motion.scale`, `motion.scale_right_turn`) for
+    /// odometry poses (commands are scaled before integration).
+    scale: [f64; 3],
 }
 
 impl Motion for OdometryMotion<'_> {
@@ -217,7 +218,8 @@ impl Motion for OdometryMotion<'_> {
             OdometrySource::Poses(track) => match (track.at(t_a), track.at(t_b)) {
                 (Some(a), Some(b)) => {
                     let inc = a.pose.between(&b.pose);
-                    let [k_v, k_w] = self.scale;
+                    let [k_v, k_w, k_right] = self.scale;
+                    let k_w = if inc.theta() < 0.0 { k_right } else { k_w };
                     Pose2::new_unchecked(k_v * inc.x(), k_v * inc.y(), k_w * inc.theta())
                 }
                 // Outside the odometry's span the robot is taken to be at rest.
@@ -311,7 +313,7 @@ pub fn run(
                 config,
                 OdometryMotion {
                     source: OdometrySource::Commands(integ),
-                    scale: [1.0, 1.0],
+                    scale: [1.0; 3],
                 },
                 progress,
             )
@@ -323,7 +325,14 @@ pub fn run(
                 config,
                 OdometryMotion {
                     source: OdometrySource::Poses(track),
-                    scale: config.motion.scale,
+                    scale: [
+                        config.motion.scale[0],
+                        config.motion.scale[1],
+                        config
+                            .motion
+                            .scale_right_turn
+                            .unwrap_or(config.motion.scale[1]),
+                    ],
                 },
                 progress,
             )
