@@ -1,6 +1,8 @@
 //! Argument types shared by the subcommands.
 
+use anyhow::Context;
 use std::fmt;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 /// A comma-separated list of finite numbers, such as `1,2,0.3`.
@@ -60,6 +62,57 @@ impl FloatList {
             anyhow::bail!("{flag} takes {min} to {max} comma-separated numbers, got {n} ({self})");
         }
         Ok(&self.0)
+    }
+}
+
+/// Where a dataset comes from: a native folder, or one robot of an MRCLAM folder. Shared by
+/// the commands that read one (`run`, `calibrate`).
+#[derive(Clone, Debug, Default, clap::Args)]
+pub(crate) struct DatasetArgs {
+    /// A native dataset folder (manifest.toml + CSV files).
+    #[arg(value_name = "DATASET", conflicts_with = "mrclam")]
+    pub(crate) dataset: Option<PathBuf>,
+    /// An MRCLAM dataset folder (e.g. .../MRCLAM_Dataset7); needs --robot.
+    #[arg(long, value_name = "DIR", requires = "robot")]
+    pub(crate) mrclam: Option<PathBuf>,
+    /// Which robot of the MRCLAM folder (1 to 5).
+    #[arg(long, value_name = "R", requires = "mrclam", value_parser = clap::value_parser!(u8).range(1..=5))]
+    pub(crate) robot: Option<u8>,
+}
+
+impl DatasetArgs {
+    /// The dataset and how it was named on the command line, or `None` when neither a folder
+    /// nor `--mrclam` was given.
+    pub(crate) fn load(&self) -> anyhow::Result<Option<(mcl_data::Dataset, String)>> {
+        match (&self.mrclam, &self.dataset) {
+            (Some(dir), _) => {
+                let robot = self.robot.context("--mrclam needs --robot R (1 to 5)")?;
+                let (d, _report) = mcl_data::read_mrclam(dir, robot).with_context(|| {
+                    format!("--mrclam {}: cannot read robot {robot}", dir.display())
+                })?;
+                Ok(Some((d, format!("--mrclam DIR --robot {robot}"))))
+            }
+            (None, Some(dir)) => {
+                let d = mcl_data::read_native(dir).with_context(|| {
+                    format!("DATASET {}: cannot read the dataset", dir.display())
+                })?;
+                Ok(Some((d, "DATASET".to_string())))
+            }
+            (None, None) => Ok(None),
+        }
+    }
+}
+
+/// A `mcl run` configuration from `--config FILE`, or the defaults without one.
+pub(crate) fn load_run_config(path: Option<&Path>) -> anyhow::Result<mcl::run::RunConfig> {
+    match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("--config {}: cannot read the file", path.display()))?;
+            mcl::run::RunConfig::from_toml(&text)
+                .with_context(|| format!("--config {}", path.display()))
+        }
+        None => Ok(mcl::run::RunConfig::default()),
     }
 }
 

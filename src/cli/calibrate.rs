@@ -2,7 +2,6 @@
 //! dataset with ground truth and print a config to start from.
 
 use anyhow::Context;
-use mcl::run::RunConfig;
 use mcl::run::calibrate::{CalibrateOptions, calibrate};
 use std::path::PathBuf;
 
@@ -10,19 +9,9 @@ use std::path::PathBuf;
 /// residuals) and print it as TOML.
 #[derive(Debug, clap::Args)]
 pub(crate) struct CalibrateArgs {
-    /// A native dataset folder (manifest.toml + CSV files) with ground truth.
-    #[arg(
-        value_name = "DATASET",
-        conflicts_with = "mrclam",
-        required_unless_present = "mrclam"
-    )]
-    dataset: Option<PathBuf>,
-    /// An MRCLAM dataset folder (e.g. .../MRCLAM_Dataset7); needs --robot.
-    #[arg(long, value_name = "DIR", requires = "robot")]
-    mrclam: Option<PathBuf>,
-    /// Which robot of the MRCLAM folder (1 to 5).
-    #[arg(long, value_name = "R", requires = "mrclam", value_parser = clap::value_parser!(u8).range(1..=5))]
-    robot: Option<u8>,
+    /// The dataset, which must have ground truth.
+    #[command(flatten)]
+    input: super::args::DatasetArgs,
     /// A base TOML configuration: its unfitted keys (particles, growth law, ...) are kept.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -48,35 +37,17 @@ pub(crate) struct CalibrateArgs {
 
 /// Runs `mcl calibrate`.
 pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
-    let base = match &a.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("--config {}: cannot read the file", path.display()))?;
-            RunConfig::from_toml(&text).with_context(|| format!("--config {}", path.display()))?
-        }
-        None => RunConfig::default(),
-    };
+    let base = super::args::load_run_config(a.config.as_deref())?;
     if !(a.window.is_finite() && a.window >= 0.0) {
         anyhow::bail!(
             "--window {}: must be a finite number of seconds ≥ 0",
             a.window
         );
     }
-    let (dataset, source) = match (&a.mrclam, &a.dataset) {
-        (Some(dir), _) => {
-            let robot = a.robot.context("--mrclam needs --robot R (1 to 5)")?;
-            let (d, _report) = mcl_data::read_mrclam(dir, robot).with_context(|| {
-                format!("--mrclam {}: cannot read robot {robot}", dir.display())
-            })?;
-            (d, format!("--mrclam DIR --robot {robot}"))
-        }
-        (None, Some(dir)) => (
-            mcl_data::read_native(dir)
-                .with_context(|| format!("DATASET {}: cannot read the dataset", dir.display()))?,
-            "DATASET".to_string(),
-        ),
-        (None, None) => anyhow::bail!("give a DATASET folder or --mrclam DIR --robot R"),
-    };
+    let (dataset, source) = a
+        .input
+        .load()?
+        .context("give a DATASET folder or --mrclam DIR --robot R")?;
     let options = CalibrateOptions {
         fit_latency: !a.no_latency,
         fit_mount: !a.no_mount,

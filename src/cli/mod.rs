@@ -1,7 +1,6 @@
 //! Subcommands of the `mcl` binary, one module each, and the argument types they share.
 
-// Shared argument types; the first subcommands to land use them.
-#[allow(dead_code)]
+// Shared argument types.
 pub(crate) mod args;
 pub(crate) mod bench;
 pub(crate) mod calibrate;

@@ -17,15 +17,9 @@ const DEFAULT_OUT: &str = "out/track.csv";
 /// With no arguments it runs the bundled default scenario (`data/datasets/default`).
 #[derive(Debug, Default, clap::Args)]
 pub(crate) struct RunArgs {
-    /// A native dataset folder (manifest.toml + CSV files). Default: the bundled scenario.
-    #[arg(value_name = "DATASET", conflicts_with = "mrclam")]
-    dataset: Option<PathBuf>,
-    /// An MRCLAM dataset folder (e.g. .../MRCLAM_Dataset7); needs --robot.
-    #[arg(long, value_name = "DIR", requires = "robot")]
-    mrclam: Option<PathBuf>,
-    /// Which robot of the MRCLAM folder (1 to 5).
-    #[arg(long, value_name = "R", requires = "mrclam", value_parser = clap::value_parser!(u8).range(1..=5))]
-    robot: Option<u8>,
+    /// The dataset (default: the bundled scenario).
+    #[command(flatten)]
+    input: super::args::DatasetArgs,
     /// A TOML configuration (see --print-config for every key and its default).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -66,14 +60,7 @@ pub(crate) struct RunArgs {
 
 /// The effective configuration: defaults, then the file, then the flags.
 fn effective_config(a: &RunArgs) -> anyhow::Result<RunConfig> {
-    let mut c = match &a.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("--config {}: cannot read the file", path.display()))?;
-            RunConfig::from_toml(&text).with_context(|| format!("--config {}", path.display()))?
-        }
-        None => RunConfig::default(),
-    };
+    let mut c = super::args::load_run_config(a.config.as_deref())?;
     if let Some(n) = a.particles {
         c.filter.particles = n;
     }
@@ -132,17 +119,9 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
         Some(p) => Some(mcl::run::PlotFormat::from_path(p).context("--plot")?),
         None => None,
     };
-    let dataset = match (&a.mrclam, &a.dataset) {
-        (Some(dir), _) => {
-            let robot = a.robot.context("--mrclam needs --robot R (1 to 5)")?;
-            let (d, _report) = mcl_data::read_mrclam(dir, robot).with_context(|| {
-                format!("--mrclam {}: cannot read robot {robot}", dir.display())
-            })?;
-            d
-        }
-        (None, Some(dir)) => mcl_data::read_native(dir)
-            .with_context(|| format!("DATASET {}: cannot read the dataset", dir.display()))?,
-        (None, None) => {
+    let dataset = match a.input.load()? {
+        Some((d, _)) => d,
+        None => {
             let dir = default_dataset();
             mcl_data::read_native(&dir).with_context(|| {
                 format!(
