@@ -327,13 +327,13 @@ impl RunConfig {
                 format!("{:?}; both factors must be finite and > 0", m.scale),
             ));
         }
-        if let Some(k) = m.scale_right_turn {
-            if !(k.is_finite() && k > 0.0) {
-                return Err(bad(
-                    "motion.scale_right_turn",
-                    format!("{k}; must be finite and > 0"),
-                ));
-            }
+        if let Some(k) = m.scale_right_turn
+            && !(k.is_finite() && k > 0.0)
+        {
+            return Err(bad(
+                "motion.scale_right_turn",
+                format!("{k}; must be finite and > 0"),
+            ));
         }
         let s = &self.measurement;
         for (key, v) in [
@@ -412,10 +412,10 @@ impl RunConfig {
                 "standard deviations must be finite and ≥ 0",
             ));
         }
-        if let Some(p) = i.pose {
-            if p.iter().any(|v| !v.is_finite()) {
-                return Err(bad("init.pose", "every coordinate must be finite"));
-            }
+        if let Some(p) = i.pose
+            && p.iter().any(|v| !v.is_finite())
+        {
+            return Err(bad("init.pose", "every coordinate must be finite"));
         }
         if let Some([x0, x1, y0, y1]) = i.region {
             mcl_filter::Region::new(x0, x1, y0, y1)

@@ -149,14 +149,14 @@ fn check_times(stream: &str, times: impl Iterator<Item = f64>) -> Result<(), Err
                 format!("t = {t} at record {i}"),
             ));
         }
-        if let Some(p) = prev {
-            if t <= p {
-                return Err(Error::invalid(
-                    stream,
-                    "strictly increasing time stamps",
-                    format!("t = {t} after {p} at record {i}"),
-                ));
-            }
+        if let Some(p) = prev
+            && t <= p
+        {
+            return Err(Error::invalid(
+                stream,
+                "strictly increasing time stamps",
+                format!("t = {t} after {p} at record {i}"),
+            ));
         }
         prev = Some(t);
     }
@@ -227,14 +227,14 @@ impl Dataset {
         check_times("measurements", self.frames.iter().map(|f| f.t))?;
         for (i, f) in self.frames.iter().enumerate() {
             for d in &f.detections {
-                if let Some(id) = d.landmark_id {
-                    if !ids.contains(&id) {
-                        return Err(Error::invalid(
-                            "measurements",
-                            "a landmark id of the map",
-                            format!("id {id} in frame {i}"),
-                        ));
-                    }
+                if let Some(id) = d.landmark_id
+                    && !ids.contains(&id)
+                {
+                    return Err(Error::invalid(
+                        "measurements",
+                        "a landmark id of the map",
+                        format!("id {id} in frame {i}"),
+                    ));
                 }
                 check_finite("measurements", "bearing", i, d.bearing)?;
                 check_finite("measurements", "range", i, d.range)?;

@@ -88,14 +88,14 @@ impl GroundTruthTrack {
                     format!("{s:?} at record {i}"),
                 ));
             }
-            if let Some(&prev) = t.last() {
-                if s.t <= prev {
-                    return Err(Error::invalid(
-                        "ground_truth",
-                        "strictly increasing time stamps",
-                        format!("t = {} after {prev} at record {i}", s.t),
-                    ));
-                }
+            if let Some(&prev) = t.last()
+                && s.t <= prev
+            {
+                return Err(Error::invalid(
+                    "ground_truth",
+                    "strictly increasing time stamps",
+                    format!("t = {} after {prev} at record {i}", s.t),
+                ));
             }
             let unwrapped = match (th.last(), samples.get(i.wrapping_sub(1))) {
                 (Some(&prev_u), Some(prev)) => prev_u + angle_diff(s.theta, prev.theta),

@@ -552,15 +552,15 @@ pub fn parse_mrclam(
 
     // t0: the earliest stamp; every stream is non-empty here except possibly the ground truth.
     let mut t0 = odo[0].0;
-    if let Some((t, _)) = frames.first() {
-        if *t < t0 {
-            t0 = *t;
-        }
+    if let Some((t, _)) = frames.first()
+        && *t < t0
+    {
+        t0 = *t;
     }
-    if let Some(first) = gt.as_ref().and_then(|g| g.first()) {
-        if first.0 < t0 {
-            t0 = first.0;
-        }
+    if let Some(first) = gt.as_ref().and_then(|g| g.first())
+        && first.0 < t0
+    {
+        t0 = first.0;
     }
     let controls = Controls::Velocity(
         odo.iter()

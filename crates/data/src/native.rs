@@ -473,18 +473,18 @@ fn in_order(
     t: f64,
     strict: bool,
 ) -> Result<(), Error> {
-    if let Some(p) = prev {
-        if t < p || (strict && t == p) {
-            return Err(r.err(
-                file,
-                0,
-                ErrorKind::NonMonotonic {
-                    stream,
-                    previous: num(p),
-                    found: excerpt(&r.fields[0]),
-                },
-            ));
-        }
+    if let Some(p) = prev
+        && (t < p || (strict && t == p))
+    {
+        return Err(r.err(
+            file,
+            0,
+            ErrorKind::NonMonotonic {
+                stream,
+                previous: num(p),
+                found: excerpt(&r.fields[0]),
+            },
+        ));
     }
     Ok(())
 }

@@ -204,27 +204,26 @@ impl Stamp {
         }
         // Plain non-negative decimals (the MRCLAM case): split the digits.
         let digits = s.strip_prefix('+').unwrap_or(s);
-        if let Some((int, frac)) = digits.split_once('.').or(Some((digits, ""))) {
-            if !int.is_empty()
-                && int.bytes().all(|b| b.is_ascii_digit())
-                && frac.bytes().all(|b| b.is_ascii_digit())
-            {
-                let whole: i64 = int.parse().ok()?;
-                let frac: f64 = if frac.is_empty() {
-                    0.0
-                } else {
-                    format!("0.{frac}").parse().ok()?
-                };
-                // "0.9999999999999999999" rounds to 1.0: carry it.
-                return Some(if frac >= 1.0 {
-                    Stamp {
-                        whole: whole.checked_add(1)?,
-                        frac: frac - 1.0,
-                    }
-                } else {
-                    Stamp { whole, frac }
-                });
-            }
+        if let Some((int, frac)) = digits.split_once('.').or(Some((digits, "")))
+            && !int.is_empty()
+            && int.bytes().all(|b| b.is_ascii_digit())
+            && frac.bytes().all(|b| b.is_ascii_digit())
+        {
+            let whole: i64 = int.parse().ok()?;
+            let frac: f64 = if frac.is_empty() {
+                0.0
+            } else {
+                format!("0.{frac}").parse().ok()?
+            };
+            // "0.9999999999999999999" rounds to 1.0: carry it.
+            return Some(if frac >= 1.0 {
+                Stamp {
+                    whole: whole.checked_add(1)?,
+                    frac: frac - 1.0,
+                }
+            } else {
+                Stamp { whole, frac }
+            });
         }
         // Anything else (a sign, an exponent): go through the f64.
         let whole = v.floor();

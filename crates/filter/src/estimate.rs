@@ -345,11 +345,11 @@ pub fn clusters(
                 for dy in -1..=1 {
                     for dt in -1..=1 {
                         let key = BinKey([bx + dx, by + dy, (bt + dt).rem_euclid(n_theta)]);
-                        if let Some(&nb) = ws.bins.get(&key) {
-                            if ws.labels[nb as usize] == UNSET {
-                                ws.labels[nb as usize] = n_clusters;
-                                ws.stack.push(nb);
-                            }
+                        if let Some(&nb) = ws.bins.get(&key)
+                            && ws.labels[nb as usize] == UNSET
+                        {
+                            ws.labels[nb as usize] = n_clusters;
+                            ws.stack.push(nb);
                         }
                     }
                 }

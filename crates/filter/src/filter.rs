@@ -630,10 +630,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             &mut p.theta,
             self.weights.log_weights_mut(),
             |_, x, y, t, w| {
-                if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w) {
-                    if let Ok(mut slot) = first_error.lock() {
-                        slot.get_or_insert(e);
-                    }
+                if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w)
+                    && let Ok(mut slot) = first_error.lock()
+                {
+                    slot.get_or_insert(e);
                 }
             },
         );
@@ -668,10 +668,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             |c, x, y, t, w| {
                 let mut rng = stream_rng(seed, step, Stage::Predict, c as u64);
                 motion.sample_batch(control, x, y, t, &mut rng);
-                if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w) {
-                    if let Ok(mut slot) = first_error.lock() {
-                        slot.get_or_insert(e);
-                    }
+                if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w)
+                    && let Ok(mut slot) = first_error.lock()
+                {
+                    slot.get_or_insert(e);
                 }
             },
         );

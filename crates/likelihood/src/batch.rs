@@ -167,14 +167,21 @@ impl Pair {
     }
 }
 
-/// Runs `$body` through an AVX2 build of itself when the CPU has AVX2, else the baseline
-/// (SSE2) build. Same source, same IEEE operations in the same order, no FMA (Rust never
-/// contracts `a * b + c`, and only `avx2` is enabled), so both builds give the same bits;
+/// Runs `$body` through an AVX-512F build of itself when the CPU has AVX-512F, else an AVX2
+/// build when it has AVX2, else the baseline (SSE2) build. Same source, same IEEE operations in
+/// the same order, and no fused multiply-add (Rust never contracts `a * b + c`, whatever target
+/// features are enabled), so every build gives the same bits;
 /// `tests::avx2_and_baseline_agree_bitwise` checks it.
 macro_rules! dispatch {
-    ($avx2:ident, $base:ident, ($($arg:expr),*)) => {{
+    ($avx512:ident, $avx2:ident, $base:ident, ($($arg:expr),*)) => {{
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: `$avx512` only requires AVX-512F, which the CPU was just found to
+                // support.
+                unsafe { $avx512($($arg),*) };
+                return;
+            }
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: `$avx2` only requires AVX2, which the CPU was just found to support.
                 unsafe { $avx2($($arg),*) };
@@ -186,7 +193,18 @@ macro_rules! dispatch {
 }
 
 fn kernel_gaussian(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    dispatch!(gaussian_avx2, gaussian_body, (p, px, py, pt, lw))
+    dispatch!(
+        gaussian_avx512,
+        gaussian_avx2,
+        gaussian_body,
+        (p, px, py, pt, lw)
+    )
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn gaussian_avx512(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+    gaussian_body(p, px, py, pt, lw)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -212,7 +230,18 @@ struct Robust {
 }
 
 fn kernel_robust(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    dispatch!(robust_avx2, robust_body, (p, r, px, py, pt, lw))
+    dispatch!(
+        robust_avx512,
+        robust_avx2,
+        robust_body,
+        (p, r, px, py, pt, lw)
+    )
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn robust_avx512(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+    robust_body(p, r, px, py, pt, lw)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -277,5 +306,19 @@ mod tests {
         kernel_robust(&p, &r, &px, &py, &pt, &mut a);
         robust_body(&p, &r, &px, &py, &pt, &mut b);
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        // The AVX2 build too, on a CPU that would pick AVX-512F for the dispatched kernel.
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut c = vec![0.25; n];
+            let mut d = vec![0.25; n];
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { gaussian_avx2(&p, &px, &py, &pt, &mut c) };
+            gaussian_body(&p, &px, &py, &pt, &mut d);
+            assert!(c.iter().zip(&d).all(|(x, y)| x.to_bits() == y.to_bits()));
+            // SAFETY: as above.
+            unsafe { robust_avx2(&p, &r, &px, &py, &pt, &mut c) };
+            robust_body(&p, &r, &px, &py, &pt, &mut d);
+            assert!(c.iter().zip(&d).all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
     }
 }

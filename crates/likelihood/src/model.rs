@@ -545,10 +545,10 @@ impl LandmarkModel {
                     });
                 }
             }
-            if let Some(id) = d.id {
-                if map.index_of(id).is_none() {
-                    return Err(LikelihoodError::UnknownLandmark { index, id });
-                }
+            if let Some(id) = d.id
+                && map.index_of(id).is_none()
+            {
+                return Err(LikelihoodError::UnknownLandmark { index, id });
             }
         }
         Ok(())
