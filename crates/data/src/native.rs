@@ -271,16 +271,7 @@ pub fn read_native(dir: &Path) -> Result<Dataset, Error> {
 }
 
 fn parse_manifest(bytes: &[u8]) -> Result<Manifest, Error> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count() as u64
-            + 1;
-        Error::new(ErrorKind::NotUtf8)
-            .with_file(MANIFEST)
-            .with_line(line)
-    })?;
+    let text = crate::text::utf8(MANIFEST, bytes)?;
     let m: Manifest = toml::from_str(text).map_err(|e| {
         let mut err = Error::new(ErrorKind::Manifest {
             message: e.message().to_owned(),

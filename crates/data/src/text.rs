@@ -32,11 +32,10 @@ pub(crate) struct Split<'a> {
 
 /// Splits `bytes` into data rows.
 ///
-/// Lines end in `\n`, optionally preceded by `\r`. A line whose first non-blank character is `#`
-/// is a comment; blank lines are skipped. With [`Separator::Comma`], the first non-comment line
-/// is a header if its first field is not a number.
-pub(crate) fn split<'a>(file: &str, bytes: &'a [u8], sep: Separator) -> Result<Split<'a>, Error> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
+/// `bytes` as UTF-8, or [`ErrorKind::NotUtf8`] naming `file` and the line of the first bad
+/// byte.
+pub(crate) fn utf8<'a>(file: &str, bytes: &'a [u8]) -> Result<&'a str, Error> {
+    std::str::from_utf8(bytes).map_err(|e| {
         let line = bytes[..e.valid_up_to()]
             .iter()
             .filter(|&&b| b == b'\n')
@@ -45,7 +44,14 @@ pub(crate) fn split<'a>(file: &str, bytes: &'a [u8], sep: Separator) -> Result<S
         Error::new(ErrorKind::NotUtf8)
             .with_file(file)
             .with_line(line)
-    })?;
+    })
+}
+
+/// Lines end in `\n`, optionally preceded by `\r`. A line whose first non-blank character is `#`
+/// is a comment; blank lines are skipped. With [`Separator::Comma`], the first non-comment line
+/// is a header if its first field is not a number.
+pub(crate) fn split<'a>(file: &str, bytes: &'a [u8], sep: Separator) -> Result<Split<'a>, Error> {
+    let text = utf8(file, bytes)?;
     let mut out = Split::default();
     let mut seen_data_or_header = false;
     // A final newline ends the last line; it does not start an empty one.
