@@ -6,22 +6,12 @@ use mcl::data::{
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// A fresh scratch folder for one test (removed when dropped).
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Scratch {
-        let p = std::env::temp_dir().join(format!("mcl-cli-data-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Scratch(p)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A fresh scratch folder for one test, removed when dropped.
+fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix("mcl-cli-data-")
+        .tempdir()
+        .expect("temp dir")
 }
 
 fn mcl(args: &[&str]) -> Output {
@@ -104,8 +94,8 @@ fn dataset() -> Dataset {
 
 #[test]
 fn info_on_a_native_dataset() {
-    let s = Scratch::new("native");
-    let dir = s.0.join("ds");
+    let s = scratch();
+    let dir = s.path().join("ds");
     mcl::data::write_native(&dataset(), &dir).unwrap();
     let out = mcl(&["data", "info", dir.to_str().unwrap()]);
     let stdout = text(&out.stdout);
@@ -130,8 +120,8 @@ fn info_on_a_native_dataset() {
 
 #[test]
 fn errors_name_the_file_and_exit_2() {
-    let s = Scratch::new("errors");
-    let dir = s.0.join("ds");
+    let s = scratch();
+    let dir = s.path().join("ds");
     mcl::data::write_native(&dataset(), &dir).unwrap();
     std::fs::write(
         dir.join("measurements.csv"),
@@ -146,7 +136,7 @@ fn errors_name_the_file_and_exit_2() {
         "{err}"
     );
     // A folder that is not a dataset.
-    let out = mcl(&["data", "info", s.0.join("missing").to_str().unwrap()]);
+    let out = mcl(&["data", "info", s.path().join("missing").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("manifest.toml"));
     // Usage errors exit 2 too.
@@ -190,13 +180,13 @@ fn write_mrclam(dir: &Path) {
 
 #[test]
 fn info_on_an_mrclam_folder_reports_skips() {
-    let s = Scratch::new("mrclam");
-    write_mrclam(&s.0);
+    let s = scratch();
+    write_mrclam(s.path());
     let out = mcl(&[
         "data",
         "info",
         "--mrclam",
-        s.0.to_str().unwrap(),
+        s.path().to_str().unwrap(),
         "--robot",
         "1",
     ]);
@@ -221,7 +211,7 @@ fn info_on_an_mrclam_folder_reports_skips() {
         "data",
         "info",
         "--mrclam",
-        s.0.to_str().unwrap(),
+        s.path().to_str().unwrap(),
         "--robot",
         "2",
     ]);

@@ -3,21 +3,12 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Scratch {
-        let p = std::env::temp_dir().join(format!("mcl-cli-sim-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Scratch(p)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A fresh scratch folder for one test, removed when dropped.
+fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix("mcl-cli-sim-")
+        .tempdir()
+        .expect("temp dir")
 }
 
 fn mcl(args: &[&str]) -> Output {
@@ -37,8 +28,8 @@ fn scenario(name: &str) -> String {
 
 #[test]
 fn simulate_writes_the_bundled_dataset_and_honours_seed() {
-    let s = Scratch::new("ok");
-    let out = s.0.join("default");
+    let s = scratch();
+    let out = s.path().join("default");
     let o = mcl(&[
         "simulate",
         &scenario("default"),
@@ -75,7 +66,7 @@ fn simulate_writes_the_bundled_dataset_and_honours_seed() {
             .contains(".tmp"))
     );
     // --seed changes the data and the info command reads it back.
-    let out2 = s.0.join("seeded");
+    let out2 = s.path().join("seeded");
     let o = mcl(&[
         "simulate",
         &scenario("default"),
@@ -97,13 +88,13 @@ fn simulate_writes_the_bundled_dataset_and_honours_seed() {
 
 #[test]
 fn simulate_errors_exit_2_and_write_nothing() {
-    let s = Scratch::new("err");
-    let bad = s.0.join("bad.toml");
+    let s = scratch();
+    let bad = s.path().join("bad.toml");
     let text = std::fs::read_to_string(scenario("default"))
         .unwrap()
         .replace("sigma_range = 0.1 ", "sigma_range = -0.1 ");
     std::fs::write(&bad, text).unwrap();
-    let out = s.0.join("never");
+    let out = s.path().join("never");
     let o = mcl(&[
         "simulate",
         bad.to_str().unwrap(),
