@@ -83,9 +83,9 @@ fn in_pool(threads: usize) -> [u64; 3] {
 /// The digests on x86-64 Linux. Any change to them is a value-breaking change (CHANGELOG.md).
 #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
 const GOLDEN: Option<[u64; 3]> = Some([
-    0x0061_2922_468f_28b7,
-    0xc262_e6d5_17eb_a0ff,
-    0xc61d_c389_931a_838d,
+    0xde56_2ddc_d087_8f93,
+    0x9792_eb6a_4c3d_32e0,
+    0x3b36_b8cc_3c22_9dc7,
 ]);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN: Option<[u64; 3]> = None;

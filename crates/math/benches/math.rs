@@ -125,6 +125,19 @@ fn bench_unary(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("normal/mcl", n), |b| {
             b.iter(|| fill_standard_normal(&mut rng, &mut o1))
         });
+        let mut lanes = mcl_math::LaneRng::from_rng(&mut rng);
+        g.bench_function(BenchmarkId::new("normal/mcl_lanes", n), |b| {
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        for chunk in o1.chunks_exact_mut(mcl_math::NORMAL_BLOCK) {
+                            chunk.copy_from_slice(&lanes.normal_block());
+                        }
+                    },
+                )
+            })
+        });
         g.bench_function(BenchmarkId::new("normal/rand_distr", n), |b| {
             b.iter(|| {
                 for o in o1.iter_mut() {

@@ -50,12 +50,14 @@
 
 mod error;
 mod explog;
+mod lanes;
 mod normal;
 mod simd;
 mod trig;
 
 pub use error::MathError;
 pub use explog::{exp, exp_slice, ln, ln_slice};
+pub use lanes::{LaneRng, RNG_LANES};
 pub use normal::{
     NORMAL_BLOCK, NORMAL_BLOCK_WORDS, box_muller, fill_standard_normal, standard_normal_block,
 };

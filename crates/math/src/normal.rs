@@ -85,7 +85,7 @@ fn block_kernel<R: Rng + ?Sized>(rng: &mut R) -> [f64; NORMAL_BLOCK] {
 /// The deterministic map from a block of words to a block of normals (vectorised: each step
 /// is a straight loop over fixed-size arrays).
 #[inline(always)]
-fn normals_from_words(words: &[u64; NORMAL_BLOCK_WORDS]) -> [f64; NORMAL_BLOCK] {
+pub(crate) fn normals_from_words(words: &[u64; NORMAL_BLOCK_WORDS]) -> [f64; NORMAL_BLOCK] {
     let mut angle = [0u32; HALF];
     for i in 0..QUARTER {
         let w = words[HALF + i];

@@ -1,20 +1,29 @@
 //! Vectorised batch kernels for the filter's hot path (odometry and velocity models).
 //!
-//! The particles are processed in chunks of [`CHUNK`] = 32. For each chunk three buffers of 32
-//! standard normals are drawn with rand_distr's ziggurat `StandardNormal` (channel by channel:
-//! the chunk's first-noise normals, then its second, then its third), and a branch-free lane loop
-//! applies the model with [`sin_cos_small`] (fdlibm kernels, f64 selects only) and a branch-free
-//! wrap, which LLVM vectorises. The scalar `sample` methods stay on `std` and draw their three
+//! The particles are processed in chunks of [`CHUNK`] = 32. For each chunk three blocks of 32
+//! standard normals are drawn (the chunk's first-noise normals, then its second, then its
+//! third) with `mcl_math`'s Box–Muller on a [`LaneRng`]: eight xoshiro256++ lanes seeded from 32
+//! words of the caller's RNG. A branch-free lane loop then applies the model with
+//! [`sin_cos_small`] (fdlibm kernels, f64 selects only) and a branch-free wrap. The whole chunk
+//! loop, normals included, runs under [`mcl_math::dispatch`], i.e. compiled for AVX-512 or AVX2
+//! when the CPU has them, with the same bits on every level (integer and IEEE-exact operations
+//! only, no FMA contraction; tested below for every level this CPU supports).
+//!
+//! The scalar `sample` methods stay on `std` and rand_distr's ziggurat and draw their three
 //! normals particle by particle, so the batch and the scalar path agree **in distribution, not
 //! bit for bit**; each is deterministic for a given seed.
 //!
-//! Why this shape (CPU-time measurements in `NOTES.md`): the scalar loop costs ≈ 25–31 ns per
-//! odometry particle here and the issue's budget is 15 ns. `mcl_math` (issue 9) was tried first:
-//! its Box–Muller normals cost ≈ 12 ns each against ≈ 3 ns for the ziggurat, and its full-range
-//! `sin_cos` (double-double reduction, integer quadrant logic) made the lane loop ≈ 3 ns per
-//! particle slower than [`sin_cos_small`], whose arguments are already reduced to [−π, π].
+//! Why this shape (measurements in `NOTES.md`): the scalar loop costs ≈ 25–31 ns per odometry
+//! particle here and the issue's budget is 15 ns. With the ziggurat (scalar, one table lookup and
+//! a data-dependent branch per normal) outside the dispatched region, the kernel cost 17 ns; with
+//! the lane RNG and Box–Muller inside it, 10 ns (N = 1e6, one thread). The lane closures must be
+//! `#[inline(always)]`: a closure that is not inlined into the `#[target_feature]` wrapper is
+//! compiled for the baseline and called per chunk, which made an earlier attempt at dispatching
+//! this loop gain nothing. `mcl_math::sin_cos` (full range, double-double reduction, integer
+//! quadrant logic) was ≈ 3 ns per particle slower than [`sin_cos_small`], whose arguments are
+//! already reduced to [−π, π].
 
-use rand_distr::{Distribution, StandardNormal};
+use mcl_math::{LaneRng, NORMAL_BLOCK, SimdLevel};
 use std::f64::consts::{PI, TAU};
 
 /// Particles per chunk (one buffer of normals per noise channel).
@@ -118,7 +127,14 @@ pub(crate) fn odometry_batch<R: rand::Rng + ?Sized>(
             t[j] = wrap_fast(t[j] + r1 + r2);
         }
     }
-    chunked(x, y, theta, rng, |z, x, y, t| lanes(c, s, z, x, y, t));
+    chunked(
+        x,
+        y,
+        theta,
+        rng,
+        #[inline(always)]
+        |z, x, y, t| lanes(c, s, z, x, y, t),
+    );
 }
 
 /// `(x, y, θ) += velocity step` (chord/sinc form) for every particle; `u` = (v, ω, Δt), `s` =
@@ -160,42 +176,78 @@ pub(crate) fn velocity_batch<R: rand::Rng + ?Sized>(
             t[j] = wrap_fast(t[j] + w * dt + g * dt);
         }
     }
-    chunked(x, y, theta, rng, |z, x, y, t| lanes(u, s, z, x, y, t));
+    chunked(
+        x,
+        y,
+        theta,
+        rng,
+        #[inline(always)]
+        |z, x, y, t| lanes(u, s, z, x, y, t),
+    );
 }
 
-/// Runs `lanes` over chunks of [`CHUNK`] particles with three fresh normal buffers each; a
-/// partial last chunk of m particles draws 3·m normals.
+/// Runs `lanes` over chunks of [`CHUNK`] particles with three fresh normal buffers each, all of
+/// it compiled for the widest vector set of the CPU ([`mcl_math::dispatch`]; the same bits on
+/// every level). The normals come from a [`LaneRng`] seeded by 32 words of `rng` (one Box–Muller
+/// block of 32 per channel and chunk); a partial last chunk still draws three whole blocks.
 #[inline(always)]
 fn chunked<R: rand::Rng + ?Sized>(
     x: &mut [f64],
     y: &mut [f64],
     theta: &mut [f64],
     rng: &mut R,
+    lanes: impl FnMut(&[[f64; CHUNK]; 3], &mut [f64], &mut [f64], &mut [f64]),
+) {
+    chunked_at(SimdLevel::detect(), x, y, theta, rng, lanes);
+}
+
+/// [`chunked`] compiled for `level` (the baseline if this CPU lacks it); the tests compare the
+/// levels bit for bit.
+#[inline(always)]
+fn chunked_at<R: rand::Rng + ?Sized>(
+    level: SimdLevel,
+    x: &mut [f64],
+    y: &mut [f64],
+    theta: &mut [f64],
+    rng: &mut R,
     mut lanes: impl FnMut(&[[f64; CHUNK]; 3], &mut [f64], &mut [f64], &mut [f64]),
 ) {
-    let mut z = [[0.0; CHUNK]; 3];
-    let fill = |z: &mut [[f64; CHUNK]; 3], m: usize, rng: &mut R| {
-        for channel in z.iter_mut() {
-            for v in &mut channel[..m] {
-                *v = StandardNormal.sample(rng);
-            }
-        }
-    };
-    let mut xs = x.chunks_exact_mut(CHUNK);
-    let mut ys = y.chunks_exact_mut(CHUNK);
-    let mut ts = theta.chunks_exact_mut(CHUNK);
-    for ((xc, yc), tc) in (&mut xs).zip(&mut ys).zip(&mut ts) {
-        fill(&mut z, CHUNK, rng);
-        lanes(&z, xc, yc, tc);
+    const _: () = assert!(CHUNK == NORMAL_BLOCK);
+    if x.is_empty() {
+        return;
     }
-    let (xr, yr, tr) = (
-        xs.into_remainder(),
-        ys.into_remainder(),
-        ts.into_remainder(),
+    let mut normals = LaneRng::from_rng(rng);
+    let body = mcl_math::dispatch_at(
+        level,
+        #[inline(always)]
+        move || {
+            let mut fill = || {
+                [
+                    normals.normal_block(),
+                    normals.normal_block(),
+                    normals.normal_block(),
+                ]
+            };
+            let mut xs = x.chunks_exact_mut(CHUNK);
+            let mut ys = y.chunks_exact_mut(CHUNK);
+            let mut ts = theta.chunks_exact_mut(CHUNK);
+            for ((xc, yc), tc) in (&mut xs).zip(&mut ys).zip(&mut ts) {
+                let z = fill();
+                lanes(&z, xc, yc, tc);
+            }
+            let (xr, yr, tr) = (
+                xs.into_remainder(),
+                ys.into_remainder(),
+                ts.into_remainder(),
+            );
+            if !xr.is_empty() {
+                let z = fill();
+                lanes(&z, xr, yr, tr);
+            }
+        },
     );
-    if !xr.is_empty() {
-        fill(&mut z, xr.len(), rng);
-        lanes(&z, xr, yr, tr);
+    if let Err(baseline) = body {
+        baseline();
     }
 }
 
@@ -203,6 +255,43 @@ fn chunked<R: rand::Rng + ?Sized>(
 mod tests {
     use super::*;
     use mcl_geometry::wrap_angle;
+
+    #[test]
+    fn every_vector_level_gives_the_same_bits() {
+        // The dispatched chunk loop (lane RNG, Box–Muller, model) must not depend on the
+        // instruction set: run both kernels at every level this CPU has and compare bit for bit.
+        // 100 particles = 3 whole chunks and a partial one.
+        use rand::SeedableRng;
+        let run = |level: SimdLevel, velocity: bool| {
+            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+            let mut x: Vec<f64> = (0..100).map(|i| 0.1 * i as f64).collect();
+            let mut y: Vec<f64> = (0..100).map(|i| -0.05 * i as f64).collect();
+            let mut t: Vec<f64> = (0..100).map(|i| -3.1 + 0.062 * i as f64).collect();
+            let (u, s) = ([0.3, 0.5, 0.1], [0.05, 0.02, 0.04]);
+            let step = |z: &[[f64; CHUNK]; 3], x: &mut [f64], y: &mut [f64], t: &mut [f64]| {
+                for j in 0..x.len() {
+                    let (sn, cs) = sin_cos_small(reduce(t[j] + u[0] - s[0] * z[0][j]));
+                    let d = u[1] - s[1] * z[1][j];
+                    x[j] += d * cs;
+                    y[j] += d * sn;
+                    t[j] = wrap_fast(t[j] + u[2] - s[2] * z[2][j] + if velocity { d } else { 0.0 });
+                }
+            };
+            chunked_at(level, &mut x, &mut y, &mut t, &mut rng, step);
+            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+            (bits(&x), bits(&y), bits(&t))
+        };
+        for velocity in [false, true] {
+            let base = run(SimdLevel::Baseline, velocity);
+            for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+                if level.is_supported() {
+                    assert_eq!(run(level, velocity), base, "{level:?}");
+                } else {
+                    eprintln!("skipped: {level:?} not supported by this CPU");
+                }
+            }
+        }
+    }
 
     #[test]
     fn sin_cos_small_matches_std() {

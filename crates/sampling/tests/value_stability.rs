@@ -1,6 +1,7 @@
 //! Value stability: the first samples for fixed seeds. A change here is a value-breaking change
 //! (CHANGELOG). Tolerance 1e-12: libm and the batch kernels' sin_cos may differ by a few ulp across
-//! platforms; the normal streams (rand_distr ziggurat on Xoshiro256++) are exact.
+//! platforms; the normal streams (rand_distr's ziggurat on Xoshiro256++ for the scalar samplers, mcl_math's
+//! Box–Muller on a `LaneRng` seeded from it for the odometry and velocity batch kernels) are exact.
 
 use mcl_geometry::Pose2;
 use mcl_sampling::{
@@ -62,13 +63,17 @@ fn first_samples_are_stable() {
         (
             "velocity batch",
             [
-                [1.4955265182962771, 2.2379166576087353, 0.9710921890364],
+                [1.4825901819030392, 2.1922701131354505, 0.4902795889089223],
                 [
-                    -1.5293877120056973,
-                    -0.12161130952924416,
-                    -2.8173652459330287,
+                    -1.4427711309003077,
+                    -0.08737218055878744,
+                    -2.7439145291714055,
                 ],
-                [0.1205800759761666, -3.038576298467219, -2.9971601532826115],
+                [
+                    -0.08135111236499737,
+                    -3.0463818655713824,
+                    -2.7811845023253357,
+                ],
             ],
         ),
         (
@@ -82,9 +87,13 @@ fn first_samples_are_stable() {
         (
             "odometry batch",
             [
-                [1.2457055238699195, 2.145702287403501, 0.5154926794788556],
-                [-1.3622219571739558, -0.1462460584229499, -2.643633002231255],
-                [0.2235073147707321, -3.098315519531253, -2.6434812004177877],
+                [1.3374474052558292, 2.212963053573662, 0.6706092393337626],
+                [
+                    -1.3950763286740022,
+                    -0.19798122967601603,
+                    -2.6129892749415564,
+                ],
+                [0.17507482644566064, -3.05404284182384, -2.9164127349254136],
             ],
         ),
         (
