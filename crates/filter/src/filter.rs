@@ -32,10 +32,6 @@ pub const PARTICLE_CHUNK: usize = 2048;
 /// more than the second core saves on fewer than this many particles.
 const PARALLEL_MIN_PARTICLES: usize = 4 * PARTICLE_CHUNK;
 
-/// The log-weights' default execution chunk length, to size the ESS partials once; a longer
-/// custom one only needs fewer.
-const ESS_CHUNK_HINT: usize = mcl_resample::Execution::DEFAULT_CHUNK_LEN;
-
 /// Whether a pass over `n` particles goes to rayon's pool.
 #[cfg(feature = "parallel")]
 #[inline]
@@ -258,48 +254,8 @@ pub struct ParticleFilter<M: MotionModel, S: MeasurementModel> {
     force_resample: bool,
     clusters: ClusterWorkspace,
     cluster_weights: Vec<f64>,
-    /// Per-chunk partials of [`ParticleFilter::chunked_ess`], allocated once.
-    ess_parts: Vec<EssPart>,
-}
-
-/// One chunk's share of the ESS: its maximum log-weight (the first of equals, as
-/// `LogWeights::ess` scans), whether it holds a NaN or +∞, and `(Σ e, Σ e²)`.
-#[derive(Clone, Copy, Debug)]
-struct EssPart {
-    max: f64,
-    bad: bool,
-    sum: f64,
-    sq: f64,
-}
-
-impl Default for EssPart {
-    fn default() -> Self {
-        Self {
-            max: f64::NEG_INFINITY,
-            bad: false,
-            sum: 0.0,
-            sq: 0.0,
-        }
-    }
-}
-
-/// Runs `f(log_weights_chunk, part)` over chunks of `chunk_len` log-weights, in parallel when
-/// the `parallel` feature is on and the set is large enough.
-fn for_each_weight_chunk<F>(lw: &[f64], chunk_len: usize, parts: &mut [EssPart], f: F)
-where
-    F: Fn(&[f64], &mut EssPart) + Sync + Send,
-{
-    #[cfg(feature = "parallel")]
-    if parallel_for(lw.len()) {
-        use rayon::prelude::*;
-        lw.par_chunks(chunk_len)
-            .zip(parts.par_iter_mut())
-            .for_each(|(w, p)| f(w, p));
-        return;
-    }
-    for (w, p) in lw.chunks(chunk_len).zip(parts.iter_mut()) {
-        f(w, p);
-    }
+    /// The ESS of the last update (from its normalisation; N after a degenerate update).
+    last_ess: f64,
 }
 
 /// Runs `f(chunk_index, x, y, theta, log_weights)` over the fixed chunks, in parallel when the
@@ -355,48 +311,6 @@ where
     {
         f(i, x, y, t);
     }
-}
-
-/// The body of [`ParticleFilter::chunked_ess`]; `None` for a NaN, a +∞ or all −∞.
-fn chunked_ess(lw: &[f64], chunk_len: usize, parts: &mut Vec<EssPart>) -> Option<f64> {
-    parts.clear();
-    parts.resize(lw.len().div_ceil(chunk_len), EssPart::default());
-    for_each_weight_chunk(lw, chunk_len, parts, |w, p| {
-        for &l in w {
-            if l.is_nan() || l == f64::INFINITY {
-                p.bad = true;
-            } else if l > p.max {
-                p.max = l;
-            }
-        }
-    });
-    let mut max = f64::NEG_INFINITY;
-    for p in parts.iter() {
-        if p.bad {
-            return None;
-        }
-        if p.max > max {
-            max = p.max;
-        }
-    }
-    if max == f64::NEG_INFINITY {
-        return None;
-    }
-    for_each_weight_chunk(lw, chunk_len, parts, |w, p| {
-        let (mut s, mut q) = (0.0, 0.0);
-        for &l in w {
-            let e = (l - max).exp();
-            s += e;
-            q += e * e;
-        }
-        (p.sum, p.sq) = (s, q);
-    });
-    let (mut sum, mut sq) = (0.0, 0.0);
-    for p in parts.iter() {
-        sum += p.sum;
-        sq += p.sq;
-    }
-    Some(sum * sum / sq)
 }
 
 /// Lower Cholesky factor of a pose covariance, with zero rows where it is singular (a zero
@@ -528,7 +442,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             force_resample: false,
             clusters: ClusterWorkspace::default(),
             cluster_weights: Vec::new(),
-            ess_parts: Vec::with_capacity(capacity.div_ceil(ESS_CHUNK_HINT).max(1)),
+            last_ess: capacity as f64,
         })
     }
 
@@ -589,18 +503,6 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// ESS `1 / Σ w̃²` of the current weights (N after a resample).
     pub fn ess(&self) -> f64 {
         self.weights.ess().unwrap_or(self.len() as f64)
-    }
-
-    /// [`ess`](Self::ess) bit for bit, with its two passes (maximum, then `Σ e` and `Σ e²` with
-    /// `e = exp(ℓ − max)`, one libm `exp` per particle) run per chunk in parallel. Both passes
-    /// use `LogWeights::ess`'s chunks (the weights' execution chunk length), its
-    /// first-of-equals maximum, its summation order inside a chunk, and combine the chunks in
-    /// order, so the value is the same bits as the serial one; a unit test checks it. A NaN,
-    /// +∞ or all −∞ falls back to the serial call (and so to N).
-    fn chunked_ess(&mut self) -> f64 {
-        let chunk_len = self.weights.execution().chunk_len();
-        chunked_ess(self.weights.log_weights(), chunk_len, &mut self.ess_parts)
-            .unwrap_or_else(|| self.ess())
     }
 
     /// Moves every particle by the motion model. Weights are untouched.
@@ -689,11 +591,18 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         }
         self.updates_since_resample += 1;
         let status = match self.weights.normalize() {
-            Ok(n) => UpdateStatus::Normal {
+            Ok(n) => {
+                self.last_ess = n.ess;
+                UpdateStatus::Normal {
                 // The buffer is normalised before every update, so the average is defined.
                 log_likelihood: n.log_mean_likelihood.unwrap_or(n.log_total),
-            },
-            Err(e) => UpdateStatus::Degenerate(e),
+                }
+            }
+            Err(e) => {
+                // The weights were reset to uniform.
+                self.last_ess = self.particles.x.len() as f64;
+                UpdateStatus::Degenerate(e)
+            }
         };
         if let Some(rec) = self.recovery.as_mut() {
             match status {
@@ -944,7 +853,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             let update = self.update(frame, map)?;
             return Ok(StepReport {
                 update,
-                ess: self.chunked_ess(),
+                ess: self.last_ess,
                 resampled: true,
                 injection_probability: p,
                 injected,
@@ -980,7 +889,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         frame: &S::Frame,
         map: &S::Map,
     ) -> Result<StepReport, FilterError> {
-        let ess = self.chunked_ess();
+        let ess = self.last_ess;
         let wanted = match update {
             UpdateStatus::Normal { .. } => {
                 self.config
@@ -1059,46 +968,5 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             [_] => Ok((self.estimate()?, 1)),
             [heaviest, ..] => Ok((heaviest.estimate, cl.len())),
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::SeedableRng;
-
-    /// `chunked_ess` is `LogWeights::ess` bit for bit: several chunks (serial and, above the
-    /// threshold, parallel), −∞ entries, ties at the maximum including ±0, and the fallbacks.
-    #[test]
-    fn chunked_ess_is_the_serial_ess_bit_for_bit() {
-        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
-        let mut parts = Vec::new();
-        for n in [1, 7, 8192, 8193, 3 * 8192 + 5, 100_000] {
-            let mut v: Vec<f64> = (0..n)
-                .map(|_| -30.0 * rng.random::<f64>() - 1000.0)
-                .collect();
-            v[n / 2] = f64::NEG_INFINITY;
-            v[n - 1] = -1000.0;
-            v[0] = -1000.0;
-            let w = LogWeights::from_log_weights(v.clone());
-            let serial = w.ess().expect("valid weights");
-            let chunked = chunked_ess(&v, w.execution().chunk_len(), &mut parts);
-            assert_eq!(chunked.map(f64::to_bits), Some(serial.to_bits()), "n = {n}");
-            // Power: the comparison sees summation order (other chunks give other bits).
-            if n == 100_000 {
-                let other = chunked_ess(&v, 7, &mut parts).expect("valid weights");
-                assert_ne!(other.to_bits(), serial.to_bits());
-                assert!((other - serial).abs() < 1e-9 * serial);
-            }
-        }
-        let zeros = [0.0, -0.0, -1.0];
-        let w = LogWeights::from_log_weights(zeros.to_vec());
-        assert_eq!(
-            chunked_ess(&zeros, 2, &mut parts).map(f64::to_bits),
-            w.ess().ok().map(f64::to_bits)
-        );
-        assert_eq!(chunked_ess(&[0.0, f64::NAN], 8192, &mut parts), None);
-        assert_eq!(chunked_ess(&[0.0, f64::INFINITY], 8192, &mut parts), None);
-        assert_eq!(chunked_ess(&[f64::NEG_INFINITY; 3], 8192, &mut parts), None);
     }
 }

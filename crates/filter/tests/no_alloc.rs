@@ -6,16 +6,29 @@ use common::{filter, start_pose, world};
 use mcl_filter::{FilterConfig, Initialization, ResamplePolicy};
 use mcl_geometry::PoseGaussian;
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Whether this thread's allocations are counted (const-initialised: reading it does not
+    /// allocate).
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note_allocation() {
+    if COUNTED.with(Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // SAFETY: forwards every call to the system allocator unchanged; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        note_allocation();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -24,7 +37,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        note_allocation();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -51,6 +64,12 @@ fn steps_do_not_allocate() {
     // thread-local state): on a loaded machine a worker may first run inside the counted steps.
     // Wait until every worker has run something.
     pool.broadcast(|_| ());
+    // Count only the threads that run the filter: this one and the pool's workers. The test
+    // harness's main thread allocates (its table of running tests) right after it spawns this
+    // thread, which on a loaded machine can fall inside the counted steps (seen: 1 run in 60
+    // with both cores busy, the allocation traced to libtest's `run_tests`).
+    COUNTED.with(|c| c.set(true));
+    pool.broadcast(|_| COUNTED.with(|c| c.set(true)));
     let during = pool.install(|| {
         // The first steps may grow buffers (rayon's deques, the partial-sum vectors).
         for t in 0..3 {

@@ -267,15 +267,22 @@ impl Resampler {
         {
             let (buf, scratch) = weights.parts_mut();
             // Normalised log-weights are ≤ 0 up to round-off, so exp cannot overflow, and the
-            // largest is ≥ −ln N, so the total cannot underflow. (A vectorised degree-13
-            // polynomial exp was tried here and measured no faster than libm's on this VM.)
+            // largest is ≥ −ln N, so the total cannot underflow. `mcl_math::exp` (1 ulp, the
+            // same bits on every vector level) under `dispatch`, fused with the chunk total:
+            // about 6× cheaper than a libm call per weight here (DESIGN.md).
             let mut totals = std::mem::take(&mut scratch.totals);
             totals.clear();
             totals.resize(exec.chunks(n), Totals::default());
             map_chunks_mut(&exec, par, buf, &mut totals, |_, start, chunk| {
-                for l in chunk.iter_mut() {
-                    *l = l.exp();
-                }
+                mcl_math::dispatch(
+                    #[inline(always)]
+                    || {
+                        for l in chunk.iter_mut() {
+                            *l = mcl_math::exp(*l);
+                        }
+                    },
+                );
+                // The total in index order from 0, as the merge's running sum adds it up.
                 chunk_totals(&|i| chunk[i - start], start..start + chunk.len())
             });
             scratch.totals = totals;

@@ -228,6 +228,28 @@ impl Default for Scan {
 }
 
 fn scan(log_w: &[f64], start: usize) -> Scan {
+    // Fast path, branch-free and vectorised: the maximum, whether anything is NaN or +∞, and
+    // the −∞ count. Only a chunk with a NaN or a +∞ takes the exact scan that locates them.
+    let (max, bad, neg_inf) = mcl_math::dispatch(
+        #[inline(always)]
+        || {
+            let (mut max, mut bad, mut neg_inf) = (f64::NEG_INFINITY, false, 0usize);
+            for &l in log_w {
+                // `l > max` is false for NaN, so NaN never becomes the maximum.
+                max = if l > max { l } else { max };
+                bad |= l.is_nan() | (l == f64::INFINITY);
+                neg_inf += usize::from(l == f64::NEG_INFINITY);
+            }
+            (max, bad, neg_inf)
+        },
+    );
+    if !bad {
+        return Scan {
+            max,
+            neg_inf,
+            ..Scan::default()
+        };
+    }
     let mut s = Scan::default();
     for (j, &l) in log_w.iter().enumerate() {
         if l.is_nan() {
@@ -243,15 +265,40 @@ fn scan(log_w: &[f64], start: usize) -> Scan {
     s
 }
 
-/// `(S, Q) = (Σ exp(ℓ − m), Σ exp(2(ℓ − m)))` over a chunk.
+/// Partial sums kept by [`sums`] (one per vector lane of an AVX-512 register).
+const SUM_LANES: usize = 8;
+
+/// `(S, Q) = (Σ exp(ℓ − m), Σ exp(2(ℓ − m)))` over a chunk, with `mcl_math::exp` (within 1 ulp
+/// of libm's; the same bits on every vector level) under [`mcl_math::dispatch`].
+///
+/// The sums are taken in a fixed order that does not depend on the vector width: element `j`
+/// goes to partial sum `j mod 8`, and the eight partials are added pairwise at the end
+/// (`((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7))`). Eight independent chains instead of one
+/// take the floating-point add latency off the critical path.
 fn sums(log_w: &[f64], m: f64) -> (f64, f64) {
-    let (mut s, mut q) = (0.0, 0.0);
-    for &l in log_w {
-        let e = (l - m).exp();
-        s += e;
-        q += e * e;
-    }
-    (s, q)
+    mcl_math::dispatch(
+        #[inline(always)]
+        || {
+            let (mut s, mut q) = ([0.0; SUM_LANES], [0.0; SUM_LANES]);
+            let mut blocks = log_w.chunks_exact(SUM_LANES);
+            for b in &mut blocks {
+                for k in 0..SUM_LANES {
+                    let e = mcl_math::exp(b[k] - m);
+                    s[k] += e;
+                    q[k] += e * e;
+                }
+            }
+            for (k, &l) in blocks.remainder().iter().enumerate() {
+                let e = mcl_math::exp(l - m);
+                s[k] += e;
+                q[k] += e * e;
+            }
+            let tree = |p: [f64; SUM_LANES]| {
+                ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]))
+            };
+            (tree(s), tree(q))
+        },
+    )
 }
 
 impl LogWeights {

@@ -89,8 +89,8 @@ fn large_ancestors_per_scheme() {
 
 /// (FNV-1a of the ancestors, bits of the ESS), in Scheme::ALL order.
 const GOLDEN_LARGE: [(u64, u64); 4] = [
-    (0x2e2d_d34a_75e3_a58f, 0x40e3_5f01_5da0_4c7b),
-    (0x78b1_655c_cc09_ab68, 0x40e3_5f01_5da0_4c7b),
-    (0xd1ee_72e6_d677_195f, 0x40e3_5f01_5da0_4c7b),
-    (0xa016_a3d1_0a18_7c17, 0x40e3_5f01_5da0_4c7b),
+    (0x2e2d_d34a_75e3_a58f, 0x40e3_5f01_5da0_4c96),
+    (0x78b1_655c_cc09_ab68, 0x40e3_5f01_5da0_4c96),
+    (0xd1ee_72e6_d677_195f, 0x40e3_5f01_5da0_4c96),
+    (0xa016_a3d1_0a18_7c17, 0x40e3_5f01_5da0_4c96),
 ];
