@@ -25,9 +25,26 @@ fn dataset() -> Option<mcl_data::Dataset> {
     )
 }
 
-fn config() -> RunConfig {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/configs/mrclam.toml");
+fn config_file(name: &str) -> RunConfig {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("data/configs")
+        .join(name);
     RunConfig::from_toml(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn config() -> RunConfig {
+    config_file("mrclam.toml")
+}
+
+/// The global config is the tracking one (the calibrated models, copied) plus the global
+/// start and KLD-sampling: the copies must not drift apart. Needs no data.
+#[test]
+fn the_global_config_shares_the_calibrated_models() {
+    let (tracking, global) = (config(), config_file("mrclam_global.toml"));
+    assert_eq!(global.motion, tracking.motion);
+    assert_eq!(global.measurement, tracking.measurement);
+    assert_eq!(global.init.mode, mcl::run::InitMode::Global);
+    assert!(global.filter.kld.is_some());
 }
 
 #[test]
@@ -45,19 +62,19 @@ fn tracking_accuracy_with_the_calibrated_config() {
     assert!(a.max_position_error <= 0.55, "{a:?}");
 }
 
-/// Global localisation from a uniform start over the landmarks' bounding box grown by 1 m,
+/// Global localisation with `data/configs/mrclam_global.toml` (a uniform start over the
+/// landmarks' bounding box grown by 1 m, KLD-sampling between 2,000 and 100,000 particles),
 /// seeds 1–5. "Settled" = within 0.3 m of the truth at every frame of the next 10 s (so not a
-/// passing crossing). The issue asks for < 0.3 m within 60 s; that holds for most seeds but
-/// NOT for all (seed 4 settles at 77 s, docs/accuracy.md), so this pins what holds: every
-/// seed settles within 120 s, and at least 3 of the 5 within 60 s.
+/// passing crossing). The issue asks for < 0.3 m within 60 s: seeds 1–5 settle at 49.1, 1.3,
+/// 10.1, 11.8 and 1.3 s, and seeds 6–20 all by 49.1 s (docs/accuracy.md). 49.1 s is when the
+/// first far landmarks come into view after a 32 s stretch without detections, so the bound
+/// has no slack to give: every seed must settle within 60 s.
 #[test]
 fn global_localisation_converges_within_60_s() {
     let Some(d) = dataset() else { return };
     let t_start = d.controls.time(0).unwrap();
-    let mut within_60 = 0;
     for seed in 1..=5 {
-        let mut c = config();
-        c.init.mode = mcl::run::InitMode::Global;
+        let mut c = config_file("mrclam_global.toml");
         c.seed = seed;
         let out = mcl::run::run(&d, &c, &mut |_, _| {}).unwrap();
         let err: Vec<Option<f64>> = (0..out.track.len())
@@ -76,14 +93,6 @@ fn global_localisation_converges_within_60_s() {
         let t_conv = settled.map(t);
         eprintln!("global seed {seed}: within 0.3 m for 10 s from {t_conv:?} s into the run");
         let tc = t_conv.unwrap_or(f64::INFINITY);
-        assert!(
-            tc <= 120.0,
-            "seed {seed}: not settled by 120 s ({t_conv:?})"
-        );
-        within_60 += usize::from(tc <= 60.0);
+        assert!(tc <= 60.0, "seed {seed}: not settled by 60 s ({t_conv:?})");
     }
-    assert!(
-        within_60 >= 3,
-        "only {within_60} of 5 seeds settled within 60 s"
-    );
 }
