@@ -2,10 +2,11 @@
 //! through `MCL_DATA_DIR` (the folder that holds `utias-mrclam/MRCLAM_Dataset7`). Without it
 //! each test prints `SKIPPED: MCL_DATA_DIR not set` and returns.
 //!
-//! The issue's targets are position RMSE ≤ 0.13 m, heading RMSE ≤ 0.05 rad, max ≤ 0.45 m.
-//! The calibrated config does NOT reach them (docs/accuracy.md: 0.134–0.142 m, 0.055–0.057
-//! rad, 0.47–0.52 m over seeds 1–5); the bounds below pin what it does reach, with margin
-//! for seed-to-seed spread, so a regression (or a model change that helps) shows.
+//! The issue's targets are position RMSE ≤ 0.13 m, heading RMSE ≤ 0.05 rad, max ≤ 0.45 m
+//! (mean over seeds 1–5). With the calibrated config (depth ranges, turn asymmetry;
+//! docs/accuracy.md) seeds 1–5 give a mean of 0.0836 m, 0.0506 rad and 0.428 m: the position
+//! and max targets hold, the heading target is missed by 0.6 mrad. The bounds below check the
+//! targets that hold, and pin the heading at the level reached.
 
 use mcl::run::RunConfig;
 use std::path::PathBuf;
@@ -50,25 +51,33 @@ fn the_global_config_shares_the_calibrated_models() {
 #[test]
 fn tracking_accuracy_with_the_calibrated_config() {
     let Some(d) = dataset() else { return };
-    let c = config();
-    assert_eq!(c.filter.particles, 2000);
-    let out = mcl::run::run(&d, &c, &mut |_, _| {}).unwrap();
-    let a = out.summary.accuracy.unwrap();
-    eprintln!("{a:?}");
-    // Seeds 1–5 gave RMSE 0.134–0.142 m, heading 0.055–0.057 rad, max 0.47–0.52 m
-    // (docs/accuracy.md); the default config gives 0.154 m, 0.071 rad, 0.487 m.
-    assert!(a.position_rmse <= 0.145, "{a:?}");
-    assert!(a.heading_rmse <= 0.06, "{a:?}");
-    assert!(a.max_position_error <= 0.55, "{a:?}");
+    let (mut pos, mut head) = (0.0, 0.0);
+    for seed in 1..=5 {
+        let mut c = config();
+        assert_eq!(c.filter.particles, 2000);
+        c.seed = seed;
+        let out = mcl::run::run(&d, &c, &mut |_, _| {}).unwrap();
+        let a = out.summary.accuracy.unwrap();
+        eprintln!("seed {seed}: {a:?}");
+        // Seeds 1–5: max 0.413–0.437 m (docs/accuracy.md); the target holds for every seed.
+        assert!(a.max_position_error <= 0.45, "seed {seed}: {a:?}");
+        pos += a.position_rmse / 5.0;
+        head += a.heading_rmse / 5.0;
+    }
+    // Means 0.0836 m and 0.0506 rad; the old config (Euclidean ranges) gave 0.139 m and
+    // 0.0555 rad. The position bound is the issue's target with room for nothing else to
+    // slip past; the heading bound is the level reached plus about the seed spread (±1 mrad),
+    // not the target (0.05).
+    assert!(pos <= 0.10, "mean position RMSE {pos}");
+    assert!(head <= 0.052, "mean heading RMSE {head}");
 }
 
 /// Global localisation with `data/configs/mrclam_global.toml` (a uniform start over the
 /// landmarks' bounding box grown by 1 m, KLD-sampling between 2,000 and 100,000 particles),
 /// seeds 1–5. "Settled" = within 0.3 m of the truth at every frame of the next 10 s (so not a
-/// passing crossing). The issue asks for < 0.3 m within 60 s: seeds 1–5 settle at 49.1, 1.3,
-/// 10.1, 11.8 and 1.3 s, and seeds 6–20 all by 49.1 s (docs/accuracy.md). 49.1 s is when the
-/// first far landmarks come into view after a 32 s stretch without detections, so the bound
-/// has no slack to give: every seed must settle within 60 s.
+/// passing crossing). The issue asks for < 0.3 m within 60 s: seeds 1–5 all settle at 1.3 s,
+/// and 18 of seeds 6–20 by 8.3 s; seed 19 settles at 77.7 s (docs/accuracy.md). So this
+/// checks every seed of 1–5, with the issue's bound.
 #[test]
 fn global_localisation_converges_within_60_s() {
     let Some(d) = dataset() else { return };

@@ -30,6 +30,10 @@ pub(crate) struct CalibrateArgs {
     /// Also fit a separate turn-rate scale for right turns (motion.scale_right_turn).
     #[arg(long)]
     turn_asymmetry: bool,
+    /// The ranges are depths along the sensor's axis (sets measurement.range_kind = "depth"
+    /// before the fit; a camera ranging by apparent size measures depth).
+    #[arg(long)]
+    depth_ranges: bool,
     /// Write the config here (atomically) instead of stdout.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -37,7 +41,10 @@ pub(crate) struct CalibrateArgs {
 
 /// Runs `mcl calibrate`.
 pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
-    let base = super::args::load_run_config(a.config.as_deref())?;
+    let mut base = super::args::load_run_config(a.config.as_deref())?;
+    if a.depth_ranges {
+        base.measurement.range_kind = mcl::run::RangeKind::Depth;
+    }
     if !(a.window.is_finite() && a.window >= 0.0) {
         anyhow::bail!(
             "--window {}: must be a finite number of seconds ≥ 0",
@@ -66,8 +73,19 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         text.push('\n');
     };
     line(format!(
-        "Fitted by `mcl calibrate {source} --window {}` on {}",
-        a.window, dataset.name
+        "Fitted by `mcl calibrate {source} --window {}{}{}` on {}",
+        a.window,
+        if a.depth_ranges {
+            " --depth-ranges"
+        } else {
+            ""
+        },
+        if a.turn_asymmetry {
+            " --turn-asymmetry"
+        } else {
+            ""
+        },
+        dataset.name
     ));
     line(format!(
         "measurement: {} detections, mean log-likelihood {:.4}",

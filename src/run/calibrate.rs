@@ -33,7 +33,7 @@
 //! detections. Merging intervals to `window` seconds fits the α to the spread over that horizon
 //! (the linear law makes α comparable across interval lengths).
 
-use super::config::{Growth, RunConfig};
+use super::config::{Growth, RangeKind, RunConfig};
 use mcl_data::{CommandIntegrator, Controls, Dataset, GroundTruthTrack, VelocityCommand};
 use mcl_geometry::{Pose2, angle_diff};
 use mcl_sampling::OdometryControl;
@@ -241,7 +241,14 @@ struct Obs {
 
 /// Residuals `(r − r̂, φ − φ̂)` (no bias) for latency `lat` and mount `m`; `None` where the
 /// truth is unknown at the time.
-fn residuals(obs: &[Obs], truth: &GroundTruthTrack, lat: f64, m: &Pose2, out: &mut Vec<[f64; 2]>) {
+fn residuals(
+    obs: &[Obs],
+    truth: &GroundTruthTrack,
+    lat: f64,
+    m: &Pose2,
+    kind: RangeKind,
+    out: &mut Vec<[f64; 3]>,
+) {
     out.clear();
     for o in obs {
         let Some(g) = truth.at(o.t - lat) else {
@@ -253,9 +260,17 @@ fn residuals(obs: &[Obs], truth: &GroundTruthTrack, lat: f64, m: &Pose2, out: &m
         let s = g.pose.compose(m);
         let (dx, dy) = (o.lx - s.x(), o.ly - s.y());
         let r_hat = dx.hypot(dy);
+        // The filter's range is (r − b) / c with c = cos φ for a depth reading, 1 otherwise
+        // (pipeline::euclidean_range): its residual is (r / c − r̂) − b / c, so the third
+        // entry is w = 1 / c, the bias's coefficient.
+        let w = match kind {
+            RangeKind::Euclidean => 1.0,
+            RangeKind::Depth => 1.0 / o.phi.cos().max(0.1),
+        };
         out.push([
-            o.r - r_hat,
+            o.r * w - r_hat,
             angle_diff(o.phi, angle_diff(dy.atan2(dx), s.theta())),
+            w,
         ]);
     }
 }
@@ -285,9 +300,25 @@ fn quantiles(mut v: Vec<f64>) -> [f64; 5] {
 }
 
 /// −ln N per residual pair for the profile (ML bias and σ for this geometry): with
-/// σ² = mean squared deviation, the mean −ln L is ln(2π σ_r σ_φ) + 1.
-fn profile_nll(res: &[[f64; 2]]) -> (f64, f64, f64, f64) {
-    let (b, vr) = mean_var(res.iter().map(|p| p[0]));
+/// σ² = mean squared deviation, the mean −ln L is ln(2π σ_r σ_φ) + 1. For Euclidean ranges
+/// (w = 1) the bias is the mean residual; for depth readings the residual is `u − b w`, and
+/// least squares gives `b = Σ u w / Σ w²`.
+fn profile_nll(res: &[[f64; 3]], kind: RangeKind) -> (f64, f64, f64, f64) {
+    let (b, vr) = match kind {
+        RangeKind::Euclidean => mean_var(res.iter().map(|p| p[0])),
+        RangeKind::Depth => {
+            let (uw, ww) = res
+                .iter()
+                .fold((0.0, 0.0), |(a, c), p| (a + p[0] * p[2], c + p[2] * p[2]));
+            let b = uw / ww.max(f64::MIN_POSITIVE);
+            let v = res
+                .iter()
+                .map(|p| (p[0] - b * p[2]) * (p[0] - b * p[2]))
+                .sum::<f64>()
+                / res.len().max(1) as f64;
+            (b, v)
+        }
+    };
     // The bearing residual has no bias term in the model (a yaw offset is the mount's θ).
     let vb = res.iter().map(|p| p[1] * p[1]).sum::<f64>() / res.len().max(1) as f64;
     let (sr, sb) = (vr.sqrt().max(1e-9), vb.sqrt().max(1e-9));
@@ -317,6 +348,7 @@ fn fit_measurement(
         }
     }
     let m0 = base.measurement.robot_from_sensor;
+    let kind = base.measurement.range_kind;
     let lat0 = base.measurement.latency;
     let mut res = Vec::with_capacity(obs.len());
     // Parameters: [latency, m_x, m_y, m_θ]; the bias and σ are profiled out in closed form.
@@ -333,12 +365,12 @@ fn fit_measurement(
     let mut objective = |p: &[f64]| -> f64 {
         let (lat, m) = unpack(p);
         let penalty = if lat < 0.0 { 1e3 * lat * lat } else { 0.0 };
-        residuals(&obs, truth, lat.max(0.0), &m, &mut res);
+        residuals(&obs, truth, lat.max(0.0), &m, kind, &mut res);
         // Fewer usable residuals at a larger latency must not look better: require most.
         if res.len() < MIN_DETECTIONS || res.len() * 10 < n_all * 9 {
             return f64::INFINITY;
         }
-        profile_nll(&res).0 + penalty
+        profile_nll(&res, kind).0 + penalty
     };
     let start = [lat0.max(0.02), m0[0], m0[1], m0[2]];
     let step = [0.03, 0.05, 0.05, 0.02];
@@ -349,7 +381,7 @@ fn fit_measurement(
     };
     let (lat, m) = unpack(&best);
     let lat = lat.max(0.0);
-    residuals(&obs, truth, lat, &m, &mut res);
+    residuals(&obs, truth, lat, &m, kind, &mut res);
     if res.len() < MIN_DETECTIONS {
         return Err(CalibrateError::TooFew {
             what: "detections of known landmarks",
@@ -357,7 +389,7 @@ fn fit_measurement(
             needed: MIN_DETECTIONS,
         });
     }
-    let (nll, b, sr, sb) = profile_nll(&res);
+    let (nll, b, sr, sb) = profile_nll(&res, kind);
     Ok(MeasurementFit {
         detections: res.len(),
         sigma_range: sr,
@@ -366,7 +398,7 @@ fn fit_measurement(
         latency: lat,
         robot_from_sensor: [m.x(), m.y(), m.theta()],
         mean_log_likelihood: -nll,
-        range_residual_quantiles: quantiles(res.iter().map(|p| p[0] - b).collect()),
+        range_residual_quantiles: quantiles(res.iter().map(|p| p[0] - b * p[2]).collect()),
         bearing_residual_quantiles: quantiles(res.iter().map(|p| p[1]).collect()),
     })
 }
@@ -648,8 +680,8 @@ mod tests {
     /// The profile: bias = mean range residual, σ = RMS deviations, by hand.
     #[test]
     fn profile_is_the_closed_form_ml() {
-        let res = [[0.1, 0.02], [0.3, -0.02]];
-        let (nll, b, sr, sb) = profile_nll(&res);
+        let res = [[0.1, 0.02, 1.0], [0.3, -0.02, 1.0]];
+        let (nll, b, sr, sb) = profile_nll(&res, RangeKind::Euclidean);
         assert!((b - 0.2).abs() < 1e-15);
         assert!((sr - 0.1).abs() < 1e-15);
         assert!((sb - 0.02).abs() < 1e-15);
@@ -659,6 +691,29 @@ mod tests {
             .sum::<f64>()
             / 2.0;
         assert!((nll - direct).abs() < 1e-12, "{nll} vs {direct}");
+    }
+
+    /// Depth readings: residual u − b w with w = 1 / cos φ. By hand: u = (0.1, 0.5),
+    /// w = (1, 2) give b = (0.1 + 1.0) / (1 + 4) = 0.22, deviations (−0.12, 0.06), σ² =
+    /// (0.0144 + 0.0036) / 2 = 0.009. (The plain mean, 0.3, would fail the first check.)
+    #[test]
+    fn depth_profile_weighs_the_bias_by_the_secant() {
+        let res = [[0.1, 0.0, 1.0], [0.5, 0.0, 2.0]];
+        let (_, b, sr, _) = profile_nll(&res, RangeKind::Depth);
+        assert!((b - 0.22).abs() < 1e-15, "{b}");
+        assert!((sr * sr - 0.009).abs() < 1e-15, "{sr}");
+    }
+
+    /// The pipeline's conversion: a depth d at bearing φ is the distance (d − b) / cos φ; a
+    /// reading behind the sensor is an error naming the bearing, not a huge range.
+    #[test]
+    fn depth_readings_become_distances() {
+        let r = crate::run::pipeline::euclidean_range(RangeKind::Depth, 2.1, 0.5, 0.1);
+        assert!((r.unwrap() - 2.0 / 0.5f64.cos()).abs() < 1e-15);
+        let r = crate::run::pipeline::euclidean_range(RangeKind::Euclidean, 2.1, 0.5, 0.1);
+        assert_eq!(r, Ok(2.1 - 0.1));
+        let e = crate::run::pipeline::euclidean_range(RangeKind::Depth, 2.0, 1.5, 0.0);
+        assert!(e.unwrap_err().contains("1.5"));
     }
 }
 

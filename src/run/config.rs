@@ -55,6 +55,18 @@ impl Default for MotionConfig {
     }
 }
 
+/// What a detection's range measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RangeKind {
+    /// The Euclidean distance from the sensor to the landmark.
+    Euclidean,
+    /// The distance along the sensor's optical axis, `r cos φ` (a camera that ranges by a
+    /// landmark's apparent size measures depth, not distance). `mcl run` turns it into a
+    /// distance, `(range − range_bias) / cos(bearing)`, before the model sees it.
+    Depth,
+}
+
 /// The measurement model section.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -67,6 +79,9 @@ pub struct MeasurementConfig {
     pub sigma_signature: Option<f64>,
     /// Subtracted from every measured range (m): a calibrated range bias.
     pub range_bias: f64,
+    /// What the ranges measure: `"euclidean"` (the default) or `"depth"` (along the sensor's
+    /// axis; see [`RangeKind::Depth`]).
+    pub range_kind: RangeKind,
     /// Sensor latency (s): a frame stamped `t` is the scene at `t − latency`.
     pub latency: f64,
     /// Robust mixture weight `z_rand` of a uniform outlier density, 0 = off.
@@ -86,6 +101,7 @@ impl Default for MeasurementConfig {
             sigma_bearing: 0.03,
             sigma_signature: None,
             range_bias: 0.0,
+            range_kind: RangeKind::Euclidean,
             latency: 0.0,
             robust: 0.0,
             max_range: f64::INFINITY,
@@ -452,5 +468,9 @@ mod tests {
         assert_eq!(c.motion.scale, [0.95, 0.86]);
         let e = RunConfig::from_toml("[motion]\nscale_right_turn = -1.0\n").unwrap_err();
         assert_eq!(e.key, "motion.scale_right_turn");
+        let e = RunConfig::from_toml("[measurement]\nrange_kind = \"tof\"\n").unwrap_err();
+        assert!(e.to_string().contains("tof"), "{e}");
+        let c = RunConfig::from_toml("[measurement]\nrange_kind = \"depth\"\n").unwrap();
+        assert_eq!(c.measurement.range_kind, RangeKind::Depth);
     }
 }

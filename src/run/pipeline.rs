@@ -1,6 +1,6 @@
 //! The run itself: a dataset and a configuration in, an estimate track and its accuracy out.
 
-use super::config::{Growth, InitMode, InjectionKind, MotionKind, RunConfig};
+use super::config::{Growth, InitMode, InjectionKind, MotionKind, RangeKind, RunConfig};
 use mcl_data::{CommandIntegrator, Controls, Dataset, GroundTruthTrack};
 use mcl_filter::{
     AugmentedConfig, Estimate, FilterConfig, FilterError, Initialization, Injection, KldConfig,
@@ -17,6 +17,35 @@ use std::time::Instant;
 
 /// Ground-truth gaps longer than this (s) are flagged by the interpolation.
 const TRUTH_MAX_GAP: f64 = 0.5;
+
+/// Smallest `cos φ` a depth reading may have (|φ| ≤ 84°): a depth is measured ahead of the
+/// sensor, and dividing by a cosine near 0 would turn noise into kilometres.
+const DEPTH_MIN_COS: f64 = 0.1;
+
+/// A detection's range as the Euclidean distance the model expects: `range − bias`, or for
+/// a depth reading `(range − bias) / cos φ` (`measurement.range_kind`).
+///
+/// # Errors
+/// A depth reading with `cos φ` < [`DEPTH_MIN_COS`].
+pub(crate) fn euclidean_range(
+    kind: RangeKind,
+    range: f64,
+    bearing: f64,
+    bias: f64,
+) -> Result<f64, String> {
+    match kind {
+        RangeKind::Euclidean => Ok(range - bias),
+        RangeKind::Depth => {
+            let c = bearing.cos();
+            if c < DEPTH_MIN_COS {
+                return Err(format!(
+                    "\"depth\": a detection at bearing {bearing} rad is not ahead of the sensor"
+                ));
+            }
+            Ok((range - bias) / c)
+        }
+    }
+}
 
 /// χ²₂ at 0.95: the 95 % position ellipse.
 const CHI2_2_95: f64 = 5.991_464_547_107_979;
@@ -449,6 +478,7 @@ where
     };
     let latency = config.measurement.latency;
     let bias = config.measurement.range_bias;
+    let range_kind = config.measurement.range_kind;
     let t_start = dataset.controls.time(0).unwrap_or(0.0);
     let region = match config.init.region {
         Some([x0, x1, y0, y1]) => {
@@ -541,16 +571,18 @@ where
             t_prev = t;
         }
         detections.clear();
-        detections.extend(frame.detections.iter().map(|d| {
-            let mut m = RangeBearing::new(d.range - bias, d.bearing);
+        for d in &frame.detections {
+            let range = euclidean_range(range_kind, d.range, d.bearing, bias)
+                .map_err(|e| config_error("measurement.range_kind", format!("frame {i}: {e}")))?;
+            let mut m = RangeBearing::new(range, d.bearing);
             if let Some(s) = d.signature {
                 m = m.with_signature(s);
             }
-            match d.landmark_id {
+            detections.push(match d.landmark_id {
                 Some(id) => Detection::known(id, m),
                 None => Detection::unknown(m),
-            }
-        }));
+            });
+        }
         let report = filter
             .step_controls(&controls, &detections, &map)
             .map_err(|e| RunError::Filter {
