@@ -70,13 +70,16 @@ pub(crate) fn accumulate(
         let len = end - start;
         let (bx, by, bt) = (&x[start..end], &y[start..end], &theta[start..end]);
         let (px, py, pt): (&[f64], &[f64], &[f64]) = if offset {
-            let (a, b) = (mount.x(), mount.y());
-            for i in 0..len {
-                let (s, c) = mcl_math::sin_cos(bt[i]);
-                sx[i] = bx[i] + c * a - s * b;
-                sy[i] = by[i] + s * a + c * b;
-                st[i] = bt[i] + dtheta;
-            }
+            let m = [mount.x(), mount.y(), dtheta];
+            sensor_poses(
+                m,
+                bx,
+                by,
+                bt,
+                &mut sx[..len],
+                &mut sy[..len],
+                &mut st[..len],
+            );
             (&sx[..len], &sy[..len], &st[..len])
         } else if dtheta != 0.0 {
             for i in 0..len {
@@ -222,6 +225,75 @@ fn gaussian_body(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
     }
 }
 
+/// Sensor poses of a block for a mount `m = (a, b, δθ)` off the robot origin:
+/// `s = (x + a cos θ − b sin θ, y + a sin θ + b cos θ, θ + δθ)`, through the widest vector build
+/// (one `sin_cos` per particle, shared by the frame's K detections).
+fn sensor_poses(
+    m: [f64; 3],
+    x: &[f64],
+    y: &[f64],
+    t: &[f64],
+    sx: &mut [f64],
+    sy: &mut [f64],
+    st: &mut [f64],
+) {
+    dispatch!(
+        poses_avx512,
+        poses_avx2,
+        poses_body,
+        (m, x, y, t, sx, sy, st)
+    )
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn poses_avx512(
+    m: [f64; 3],
+    x: &[f64],
+    y: &[f64],
+    t: &[f64],
+    sx: &mut [f64],
+    sy: &mut [f64],
+    st: &mut [f64],
+) {
+    poses_body(m, x, y, t, sx, sy, st)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn poses_avx2(
+    m: [f64; 3],
+    x: &[f64],
+    y: &[f64],
+    t: &[f64],
+    sx: &mut [f64],
+    sy: &mut [f64],
+    st: &mut [f64],
+) {
+    poses_body(m, x, y, t, sx, sy, st)
+}
+
+#[inline(always)]
+fn poses_body(
+    m: [f64; 3],
+    x: &[f64],
+    y: &[f64],
+    t: &[f64],
+    sx: &mut [f64],
+    sy: &mut [f64],
+    st: &mut [f64],
+) {
+    let n = sx.len();
+    let (x, y, t, sy, st) = (&x[..n], &y[..n], &t[..n], &mut sy[..n], &mut st[..n]);
+    let [a, b, dtheta] = m;
+    for i in 0..n {
+        let (s, c) = mcl_math::sin_cos(t[i]);
+        sx[i] = x[i] + c * a - s * b;
+        sy[i] = y[i] + s * a + c * b;
+        st[i] = t[i] + dtheta;
+    }
+}
+
 /// The robust kernel's per-detection constants.
 struct Robust {
     signature: f64,
@@ -306,9 +378,41 @@ mod tests {
         kernel_robust(&p, &r, &px, &py, &pt, &mut a);
         robust_body(&p, &r, &px, &py, &pt, &mut b);
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        // The sensor poses of an offset mount, dispatched against the baseline body.
+        let m = [-0.117, 0.029, 0.012];
+        let (mut s1, mut s2) = (
+            [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        );
+        {
+            let [a, b, c] = &mut s1;
+            sensor_poses(m, &px, &py, &pt, a, b, c);
+            let [a, b, c] = &mut s2;
+            poses_body(m, &px, &py, &pt, a, b, c);
+        }
+        for k in 0..3 {
+            assert!(
+                s1[k]
+                    .iter()
+                    .zip(&s2[k])
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            );
+        }
+        // Power: the poses moved (a no-op would pass the comparison).
+        assert!(s1[0].iter().zip(&px).all(|(s, x)| s != x));
         // The AVX2 build too, on a CPU that would pick AVX-512F for the dispatched kernel.
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
+            let [mut a, mut b, mut c] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { poses_avx2(m, &px, &py, &pt, &mut a, &mut b, &mut c) };
+            for (k, v) in [a, b, c].iter().enumerate() {
+                assert!(
+                    v.iter()
+                        .zip(&s2[k])
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                );
+            }
             let mut c = vec![0.25; n];
             let mut d = vec![0.25; n];
             // SAFETY: the CPU has AVX2 (checked above).
