@@ -594,8 +594,8 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             Ok(n) => {
                 self.last_ess = n.ess;
                 UpdateStatus::Normal {
-                // The buffer is normalised before every update, so the average is defined.
-                log_likelihood: n.log_mean_likelihood.unwrap_or(n.log_total),
+                    // The buffer is normalised before every update, so the average is defined.
+                    log_likelihood: n.log_mean_likelihood.unwrap_or(n.log_total),
                 }
             }
             Err(e) => {
