@@ -4,8 +4,9 @@
 //!
 //! The targets are position RMSE ≤ 0.13 m, heading RMSE ≤ 0.05 rad, max ≤ 0.45 m
 //! (mean over seeds 1–5). With the calibrated config (depth ranges, turn asymmetry;
-//! docs/accuracy.md) seeds 1–5 give a mean of 0.0836 m, 0.0506 rad and 0.428 m: the position
-//! and max targets hold, the heading target is missed by 0.6 mrad. The bounds below check the
+//! docs/accuracy.md) seeds 1–5 give a mean of 0.0854 m and 0.0504 rad, max 0.415–0.431 m
+//! (today's batch sampler): the position and max targets hold, the heading target is missed
+//! by 0.4 mrad. The bounds below check the
 //! targets that hold, and pin the heading at the level reached.
 
 use mcl::run::RunConfig;
@@ -59,12 +60,12 @@ fn tracking_accuracy_with_the_calibrated_config() {
         let out = mcl::run::run(&d, &c, &mut |_, _| {}).unwrap();
         let a = out.summary.accuracy.unwrap();
         eprintln!("seed {seed}: {a:?}");
-        // Seeds 1–5: max 0.413–0.437 m (docs/accuracy.md); the target holds for every seed.
+        // Seeds 1–5: max 0.415–0.431 m (docs/accuracy.md); the target holds for every seed.
         assert!(a.max_position_error <= 0.45, "seed {seed}: {a:?}");
         pos += a.position_rmse / 5.0;
         head += a.heading_rmse / 5.0;
     }
-    // Means 0.0836 m and 0.0506 rad; the old config (Euclidean ranges) gave 0.139 m and
+    // Means 0.0854 m and 0.0504 rad; the old config (Euclidean ranges) gave 0.139 m and
     // 0.0555 rad. The position bound is the target with room for nothing else to
     // slip past; the heading bound is the level reached plus about the seed spread (±1 mrad),
     // not the target (0.05).

@@ -30,6 +30,10 @@ pub(crate) struct CalibrateArgs {
     /// Also fit a separate turn-rate scale for right turns (motion.scale_right_turn).
     #[arg(long)]
     turn_asymmetry: bool,
+    /// Also fit the time constant of a first-order lag between the velocity commands and the
+    /// motion (motion.command_lag).
+    #[arg(long)]
+    command_lag: bool,
     /// The ranges are depths along the sensor's axis (sets measurement.range_kind = "depth"
     /// before the fit; a camera ranging by apparent size measures depth).
     #[arg(long)]
@@ -60,6 +64,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         fit_mount: !a.no_mount,
         fit_scale: !a.no_scale,
         fit_turn_asymmetry: a.turn_asymmetry,
+        fit_command_lag: a.command_lag,
         window: a.window,
     };
     let c = calibrate(&dataset, &base, &options)
@@ -73,7 +78,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         text.push('\n');
     };
     line(format!(
-        "Fitted by `mcl calibrate {source} --window {}{}{}` on {}",
+        "Fitted by `mcl calibrate {source} --window {}{}{}{}` on {}",
         a.window,
         if a.depth_ranges {
             " --depth-ranges"
@@ -85,6 +90,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         } else {
             ""
         },
+        if a.command_lag { " --command-lag" } else { "" },
         dataset.name
     ));
     line(format!(

@@ -54,6 +54,10 @@ pub struct CalibrateOptions {
     pub fit_scale: bool,
     /// Fit a separate `k_ω` for right turns (`motion.scale_right_turn`); needs `fit_scale`.
     pub fit_turn_asymmetry: bool,
+    /// Fit the time constant of a first-order lag between the velocity commands and the
+    /// motion (`motion.command_lag`), jointly with the scale; needs `fit_scale` and velocity
+    /// commands. Else the base config's lag is kept.
+    pub fit_command_lag: bool,
     /// Shortest motion interval (s): consecutive frame intervals are merged until at least
     /// this long. 0 = one interval per frame.
     pub window: f64,
@@ -66,6 +70,7 @@ impl Default for CalibrateOptions {
             fit_mount: true,
             fit_scale: true,
             fit_turn_asymmetry: false,
+            fit_command_lag: false,
             window: 0.0,
         }
     }
@@ -105,6 +110,8 @@ pub struct MotionFit {
     pub scale: [f64; 2],
     /// `k_ω` for right turns, if fitted separately.
     pub scale_right_turn: Option<f64>,
+    /// The command lag's time constant (s): fitted, or the base config's.
+    pub command_lag: f64,
     /// Mean log-likelihood per interval at the optimum.
     pub mean_log_likelihood: f64,
 }
@@ -219,6 +226,7 @@ pub fn calibrate(
     config.motion.alphas = motion.alphas.to_vec();
     config.motion.scale = motion.scale;
     config.motion.scale_right_turn = motion.scale_right_turn;
+    config.motion.command_lag = motion.command_lag;
     config.validate().map_err(|e| CalibrateError::Config {
         key: e.key,
         message: format!("the fitted value is unusable: {}", e.message),
@@ -448,6 +456,12 @@ fn fit_motion(
             });
         }
     };
+    if options.fit_command_lag && !(options.fit_scale && matches!(source, Source::Commands)) {
+        return Err(CalibrateError::Config {
+            key: "--command-lag".into(),
+            message: "fitting a command lag needs velocity commands and the scale fit".into(),
+        });
+    }
     let t_start = dataset.controls.time(0).unwrap_or(0.0);
     let mut times = vec![t_start];
     for f in &dataset.frames {
@@ -486,10 +500,12 @@ fn fit_motion(
     };
     let mut scaled: Vec<VelocityCommand> = commands.to_vec();
     // Commanded decompositions for a scale: (trans, Δθ, g(rot1) + g(rot2), g(trans)).
-    // k = [k_v, k_ω (left turns, ω ≥ 0), k_ω for right turns].
-    let mut decompose = |k: [f64; 3], out: &mut Vec<[f64; 4]>| {
+    // k = [k_v, k_ω (left turns, ω ≥ 0), k_ω for right turns, command lag (s)]: the lag acts
+    // first, then the scale, as in the pipeline.
+    let mut decompose = |k: [f64; 4], out: &mut Vec<[f64; 4]>| {
         let k_w = |w: f64| if w < 0.0 { k[2] } else { k[1] };
-        for (s, c) in scaled.iter_mut().zip(commands) {
+        let lagged = super::pipeline::lag_commands(commands, k[3]);
+        for (s, c) in scaled.iter_mut().zip(&lagged) {
             s.v = k[0] * c.v;
             s.omega = k_w(c.omega) * c.omega;
         }
@@ -541,6 +557,7 @@ fn fit_motion(
         base.motion.scale[0],
         base.motion.scale[1],
         base.motion.scale_right_turn.unwrap_or(base.motion.scale[1]),
+        base.motion.command_lag,
     ];
     let mut d = Vec::with_capacity(intervals.len());
     // Outer: the scale (2-D, each evaluation integrates the commands); inner: the α.
@@ -556,26 +573,43 @@ fn fit_motion(
         (best, v)
     };
     let k = if options.fit_scale {
+        // The free parameters, in order: k_v, k_ω, [k_right], [lag].
+        let unpack = |p: &[f64]| -> [f64; 4] {
+            let mut i = 2;
+            let mut next = |on: bool, default: f64| {
+                if on {
+                    i += 1;
+                    p[i - 1]
+                } else {
+                    default
+                }
+            };
+            let right = next(options.fit_turn_asymmetry, p[1]);
+            let lag = next(options.fit_command_lag, k0[3]);
+            [p[0], p[1], right, lag]
+        };
         let mut outer = |p: &[f64]| -> f64 {
-            if p.iter().any(|k| !(*k > 0.05 && *k < 20.0)) {
+            let k = unpack(p);
+            // A lag beyond 2 s is no drive response; below 0 it is meaningless.
+            if k[..3].iter().any(|k| !(*k > 0.05 && *k < 20.0)) || !(0.0..2.0).contains(&k[3]) {
                 return f64::INFINITY;
             }
-            let right = if options.fit_turn_asymmetry {
-                p[2]
-            } else {
-                p[1]
-            };
-            decompose([p[0], p[1], right], &mut d);
+            decompose(k, &mut d);
             fit_alphas(&d).1
         };
-        let dims = if options.fit_turn_asymmetry { 3 } else { 2 };
-        let best = nelder_mead(&mut outer, &k0[..dims], &[0.05; 3][..dims], 1e-9, 300);
-        let right = if options.fit_turn_asymmetry {
-            best[2]
-        } else {
-            best[1]
-        };
-        [best[0], best[1], right]
+        let mut start = vec![k0[0], k0[1]];
+        let mut step = vec![0.05, 0.05];
+        if options.fit_turn_asymmetry {
+            start.push(k0[2]);
+            step.push(0.05);
+        }
+        if options.fit_command_lag {
+            // Start inside the feasible region with a step of the order of a drive's response.
+            start.push(k0[3].max(0.05));
+            step.push(0.05);
+        }
+        let best = nelder_mead(&mut outer, &start, &step, 1e-9, 300);
+        unpack(&best)
     } else {
         k0
     };
@@ -587,6 +621,7 @@ fn fit_motion(
         scale: [k[0], k[1]],
         scale_right_turn: (options.fit_turn_asymmetry || base.motion.scale_right_turn.is_some())
             .then_some(k[2]),
+        command_lag: k[3],
         mean_log_likelihood: -nll,
     })
 }
@@ -702,6 +737,44 @@ mod tests {
         let (_, b, sr, _) = profile_nll(&res, RangeKind::Depth);
         assert!((b - 0.22).abs() < 1e-15, "{b}");
         assert!((sr * sr - 0.009).abs() < 1e-15, "{sr}");
+    }
+
+    /// The first-order lag by hand: a unit step in v (and −2 in ω) at t = 0, records at 0,
+    /// 0.1, 0.2 s, T = 0.1 s. Interval means: e⁻¹ (state 1 − e⁻¹ at 0.1 s), then
+    /// 1 − e⁻¹ + e⁻²; the last record passes through. The integral over [0, 0.2] is then
+    /// 0.1 (1 + e⁻²), the exact ∫ (1 − e^{−t/T}) dt = 0.2 − T (1 − e⁻²). A lag applied as a
+    /// plain delay, or with Δ/T in place of T/Δ, fails the first check.
+    #[test]
+    fn the_command_lag_is_the_first_order_response() {
+        use mcl_data::VelocityCommand as C;
+        let c = [
+            C {
+                t: 0.0,
+                v: 1.0,
+                omega: -2.0,
+            },
+            C {
+                t: 0.1,
+                v: 1.0,
+                omega: -2.0,
+            },
+            C {
+                t: 0.2,
+                v: 1.0,
+                omega: -2.0,
+            },
+        ];
+        let l = crate::run::pipeline::lag_commands(&c, 0.1);
+        let e1 = (-1.0f64).exp();
+        // 1e-15: a few roundings of numbers of order 1.
+        assert!((l[0].v - e1).abs() < 1e-15, "{l:?}");
+        assert!((l[0].omega + 2.0 * e1).abs() < 1e-15, "{l:?}");
+        assert!((l[1].v - (1.0 - e1 + e1 * e1)).abs() < 1e-15, "{l:?}");
+        assert_eq!((l[2].t, l[2].v, l[2].omega), (0.2, 1.0, -2.0));
+        let integral = 0.1 * (l[0].v + l[1].v);
+        assert!((integral - (0.2 - 0.1 * (1.0 - e1 * e1))).abs() < 1e-15);
+        // No lag: the commands unchanged.
+        assert_eq!(crate::run::pipeline::lag_commands(&c, 0.0), c.to_vec());
     }
 
     /// The pipeline's conversion: a depth d at bearing φ is the distance (d − b) / cos φ; a
@@ -909,6 +982,23 @@ sigma_bearing = 0.05
             ahead.forward_bias > plain.forward_bias + 0.01,
             "{ahead:?} vs {plain:?}"
         );
+    }
+
+    /// `motion.command_lag` needs velocity commands: with odometry poses the run and the
+    /// calibration both refuse it, naming the key or the option.
+    #[test]
+    fn a_command_lag_needs_velocity_commands() {
+        let d = simulated();
+        let mut c = RunConfig::default();
+        c.motion.command_lag = 0.2;
+        let e = crate::run::run(&d, &c, &mut |_, _| {}).unwrap_err();
+        assert!(e.to_string().contains("motion.command_lag"), "{e}");
+        let opts = CalibrateOptions {
+            fit_command_lag: true,
+            ..CalibrateOptions::default()
+        };
+        let e = calibrate(&d, &RunConfig::default(), &opts).unwrap_err();
+        assert!(e.to_string().contains("--command-lag"), "{e}");
     }
 
     #[test]

@@ -41,6 +41,11 @@ pub struct MotionConfig {
     /// `k_ω` for right turns (ω < 0) when the robot turns unequally well both ways (unequal
     /// wheels, a differential drive's classic systematic error); absent = `scale[1]` for both.
     pub scale_right_turn: Option<f64>,
+    /// Time constant `T` (s) of a first-order lag between the velocity commands and the
+    /// robot's motion: the robot's `(v, ω)` follows the command as `ẋ = (u − x) / T` (a drive's
+    /// acceleration response), applied before `scale`. 0 (the default) = the commands act at
+    /// once. Only for velocity commands; `mcl calibrate --command-lag` fits it.
+    pub command_lag: f64,
 }
 
 impl Default for MotionConfig {
@@ -51,6 +56,7 @@ impl Default for MotionConfig {
             growth: Growth::Linear,
             scale: [1.0, 1.0],
             scale_right_turn: None,
+            command_lag: 0.0,
         }
     }
 }
@@ -351,6 +357,12 @@ impl RunConfig {
                 format!("{k}; must be finite and > 0"),
             ));
         }
+        if !(m.command_lag.is_finite() && m.command_lag >= 0.0) {
+            return Err(bad(
+                "motion.command_lag",
+                format!("{}; must be finite and ≥ 0 (s)", m.command_lag),
+            ));
+        }
         let s = &self.measurement;
         for (key, v) in [
             ("measurement.sigma_range", s.sigma_range),
@@ -468,6 +480,11 @@ mod tests {
         assert_eq!(c.motion.scale, [0.95, 0.86]);
         let e = RunConfig::from_toml("[motion]\nscale_right_turn = -1.0\n").unwrap_err();
         assert_eq!(e.key, "motion.scale_right_turn");
+        let e = RunConfig::from_toml("[motion]\ncommand_lag = -0.1\n").unwrap_err();
+        assert_eq!(e.key, "motion.command_lag");
+        assert!(e.to_string().contains("-0.1"), "{e}");
+        let e = RunConfig::from_toml("[motion]\ncommand_lag = nan\n").unwrap_err();
+        assert_eq!(e.key, "motion.command_lag");
         let e = RunConfig::from_toml("[measurement]\nrange_kind = \"tof\"\n").unwrap_err();
         assert!(e.to_string().contains("tof"), "{e}");
         let c = RunConfig::from_toml("[measurement]\nrange_kind = \"depth\"\n").unwrap();

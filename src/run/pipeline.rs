@@ -47,6 +47,53 @@ pub(crate) fn euclidean_range(
     }
 }
 
+/// The velocity commands as the robot executes them through a first-order lag of time
+/// constant `lag` (s): the executed `(v, ω)` obeys `ẋ = (u − x) / T` with `u` the held command
+/// and `x = 0` before the first command (the robot starts at rest).
+///
+/// # Formula
+/// ```text
+/// over [t_k, t_k+1), Δ = t_k+1 − t_k, command u_k, state x_k at t_k:
+///   x(t)   = u_k + (x_k − u_k) e^{−(t − t_k)/T}
+///   x_k+1  = u_k + (x_k − u_k) e^{−Δ/T}
+///   output = u_k + (x_k − u_k) (T/Δ) (1 − e^{−Δ/T})   (the mean of x over the interval)
+/// ```
+/// Each record is replaced by its interval mean, so the integral of the executed motion over
+/// every whole command interval is exact; within an interval (15 ms for MRCLAM) it is held.
+/// The last record (no end) is passed through. `lag = 0` returns the commands unchanged.
+pub(crate) fn lag_commands(
+    commands: &[mcl_data::VelocityCommand],
+    lag: f64,
+) -> Vec<mcl_data::VelocityCommand> {
+    if lag <= 0.0 {
+        return commands.to_vec();
+    }
+    let (mut xv, mut xw) = (0.0, 0.0);
+    let mut out = Vec::with_capacity(commands.len());
+    for (k, c) in commands.iter().enumerate() {
+        let Some(next) = commands.get(k + 1) else {
+            out.push(*c);
+            break;
+        };
+        let dt = next.t - c.t;
+        let e = (-dt / lag).exp();
+        // (T/Δ)(1 − e^{−Δ/T}) → 1 as Δ → 0: a zero-length interval outputs the state.
+        let f = if dt > 0.0 {
+            lag / dt * -(-dt / lag).exp_m1()
+        } else {
+            1.0
+        };
+        out.push(mcl_data::VelocityCommand {
+            t: c.t,
+            v: c.v + (xv - c.v) * f,
+            omega: c.omega + (xw - c.omega) * f,
+        });
+        xv = c.v + (xv - c.v) * e;
+        xw = c.omega + (xw - c.omega) * e;
+    }
+    out
+}
+
 /// χ²₂ at 0.95: the 95 % position ellipse.
 const CHI2_2_95: f64 = 5.991_464_547_107_979;
 
@@ -314,15 +361,26 @@ pub fn run(
     };
     // `motion.scale`: velocity commands are scaled before they are integrated (odometry poses
     // are scaled per increment by `OdometryMotion`). [1, 1] leaves the dataset's own stream.
+    // `motion.command_lag` acts first (the drive's response to the command), then the scale
+    // (the wheels' calibration, by the sign of the executed turn).
     let scaled;
     let controls = match &dataset.controls {
+        Controls::Odometry(_) if config.motion.command_lag > 0.0 => {
+            return Err(config_error(
+                "motion.command_lag",
+                "a command lag needs velocity commands; this dataset has odometry poses",
+            ));
+        }
         Controls::Velocity(c)
-            if config.motion.scale != [1.0, 1.0] || config.motion.scale_right_turn.is_some() =>
+            if config.motion.scale != [1.0, 1.0]
+                || config.motion.scale_right_turn.is_some()
+                || config.motion.command_lag > 0.0 =>
         {
             let [k_v, k_w] = config.motion.scale;
             let k_right = config.motion.scale_right_turn.unwrap_or(k_w);
             scaled = Controls::Velocity(
-                c.iter()
+                lag_commands(c, config.motion.command_lag)
+                    .iter()
                     .map(|r| mcl_data::VelocityCommand {
                         t: r.t,
                         v: k_v * r.v,
