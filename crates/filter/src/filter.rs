@@ -634,7 +634,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
 
     fn resample_with(&mut self, frame: Option<(&S::Frame, &S::Map)>) -> (f64, usize) {
         let n = self.len();
-        self.ancestors.clear();
+        // The resampler overwrites every entry: only the length matters (no serial zeroing).
         self.ancestors.resize(n, 0);
         let mut rng = stream_rng(self.config.seed, self.step, Stage::Resample, 0);
         // The weights are normalised and non-degenerate here (a degenerate update reset them

@@ -390,8 +390,14 @@ impl LogWeights {
     /// large enough.
     pub fn reset_uniform(&mut self, n: usize) {
         let l = -(n as f64).ln();
-        self.log_w.clear();
+        // Resize without touching the kept entries, then one (parallel, chunked) fill: after
+        // every resample this is a pass over the whole buffer, which run serially was a
+        // noticeable share of a 2-thread step at N = 1e6.
         self.log_w.resize(n, l);
+        let exec = self.exec;
+        for_each_chunk_mut(&exec, exec.parallel_for(n), &mut self.log_w, |_, _, c| {
+            c.fill(l)
+        });
         self.normalized = true;
         self.base_normalized = true;
     }
