@@ -233,14 +233,31 @@ fn scan(log_w: &[f64], start: usize) -> Scan {
     let (max, bad, neg_inf) = mcl_math::dispatch(
         #[inline(always)]
         || {
-            let (mut max, mut bad, mut neg_inf) = (f64::NEG_INFINITY, false, 0usize);
-            for &l in log_w {
-                // `l > max` is false for NaN, so NaN never becomes the maximum.
-                max = if l > max { l } else { max };
-                bad |= l.is_nan() | (l == f64::INFINITY);
-                neg_inf += usize::from(l == f64::NEG_INFINITY);
+            // Eight lanes of partial results, so that the loop vectorises (a single running
+            // maximum is a loop-carried compare-and-select that LLVM keeps scalar without
+            // fast-math). The maximum's value does not depend on the order (NaN never wins
+            // `l > max`; of ±0 either serves, ℓ − m and m + ln S come out the same).
+            let mut max = [f64::NEG_INFINITY; SUM_LANES];
+            let mut bad = [false; SUM_LANES];
+            let mut neg_inf = [0usize; SUM_LANES];
+            let mut blocks = log_w.chunks_exact(SUM_LANES);
+            for b in &mut blocks {
+                for k in 0..SUM_LANES {
+                    let l = b[k];
+                    max[k] = if l > max[k] { l } else { max[k] };
+                    bad[k] |= l.is_nan() | (l == f64::INFINITY);
+                    neg_inf[k] += usize::from(l == f64::NEG_INFINITY);
+                }
             }
-            (max, bad, neg_inf)
+            for (k, &l) in blocks.remainder().iter().enumerate() {
+                max[k] = if l > max[k] { l } else { max[k] };
+                bad[k] |= l.is_nan() | (l == f64::INFINITY);
+                neg_inf[k] += usize::from(l == f64::NEG_INFINITY);
+            }
+            let m = max
+                .iter()
+                .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
+            (m, bad.iter().any(|&b| b), neg_inf.iter().sum::<usize>())
         },
     );
     if !bad {
