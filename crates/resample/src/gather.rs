@@ -94,9 +94,19 @@ impl SoaGather {
             let src: &[f64] = column;
             for_each_chunk_mut(&exec, par, &mut self.spare, |_, m0, out| {
                 let anc = &ancestors[m0..m0 + out.len()];
-                for (o, &a) in out.iter_mut().zip(anc) {
-                    *o = src[a as usize];
-                }
+                let src = &src[..len];
+                // Every ancestor is < len (checked above), so the `min` changes nothing; it
+                // lets the compiler drop the bounds check, and the loop then vectorises
+                // (AVX-512/AVX2 gathers under `dispatch`; values are moved, never computed).
+                let last = len - 1;
+                mcl_math::dispatch(
+                    #[inline(always)]
+                    || {
+                        for (o, &a) in out.iter_mut().zip(anc) {
+                            *o = src[(a as usize).min(last)];
+                        }
+                    },
+                );
             });
             std::mem::swap(&mut self.spare, *column);
         }
@@ -110,8 +120,15 @@ fn check_ancestors(par: bool, ancestors: &[u32], len: usize) -> Result<(), Ances
     // Per chunk of 8192 ancestors, the first bad position; the minimum over chunks is exact
     // and order-free, and the parallel reduction allocates nothing.
     const CHECK_CHUNK: usize = 8192;
-    let first_bad =
-        |(c, chunk): (usize, &[u32])| chunk.iter().position(bad).map(|j| c * CHECK_CHUNK + j);
+    // The chunk's largest ancestor first (a branch-free reduction that vectorises), the
+    // position only when there is something to find.
+    let first_bad = |(c, chunk): (usize, &[u32])| {
+        let max = chunk.iter().fold(0u32, |m, &a| m.max(a));
+        if (max as usize) < len {
+            return None;
+        }
+        chunk.iter().position(bad).map(|j| c * CHECK_CHUNK + j)
+    };
     #[cfg(feature = "parallel")]
     let found = if par {
         use rayon::prelude::*;
