@@ -268,8 +268,8 @@ impl Resampler {
             let (buf, scratch) = weights.parts_mut();
             // Normalised log-weights are ≤ 0 up to round-off, so exp cannot overflow, and the
             // largest is ≥ −ln N, so the total cannot underflow. `mcl_math::exp` (1 ulp, the
-            // same bits on every vector level) under `dispatch`, fused with the chunk total:
-            // about 6× cheaper than a libm call per weight here (DESIGN.md).
+            // same bits on every vector level) under `dispatch`, then the chunk's total while the
+            // chunk is in cache; 1.3 against 4.0 ns per element for libm in the math bench (`exp/mcl` vs `exp/std`).
             let mut totals = std::mem::take(&mut scratch.totals);
             totals.clear();
             totals.resize(exec.chunks(n), Totals::default());
