@@ -2,7 +2,7 @@
 //! dataset with ground truth and print a config to start from.
 
 use anyhow::Context;
-use mcl::run::calibrate::{CalibrateOptions, calibrate};
+use mcl::run::calibrate::{CalibrateOptions, MotionChoice, bic_penalty, calibrate};
 use std::path::PathBuf;
 
 /// Fit a `mcl run` configuration to a dataset with ground truth (maximum likelihood of the
@@ -38,9 +38,21 @@ pub(crate) struct CalibrateArgs {
     /// before the fit; a camera ranging by apparent size measures depth).
     #[arg(long)]
     depth_ranges: bool,
+    /// The motion model to fit: `odometry`, `velocity` (needs velocity commands), or `best`
+    /// (fit both and keep the higher likelihood of the residuals).
+    #[arg(long, value_enum, default_value_t = MotionArg::Odometry)]
+    motion_model: MotionArg,
     /// Write the config here (atomically) instead of stdout.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+}
+
+/// `--motion-model`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum MotionArg {
+    Odometry,
+    Velocity,
+    Best,
 }
 
 /// Runs `mcl calibrate`.
@@ -66,6 +78,11 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         fit_turn_asymmetry: a.turn_asymmetry,
         fit_command_lag: a.command_lag,
         window: a.window,
+        motion_model: match a.motion_model {
+            MotionArg::Odometry => MotionChoice::Odometry,
+            MotionArg::Velocity => MotionChoice::Velocity,
+            MotionArg::Best => MotionChoice::Best,
+        },
     };
     let c = calibrate(&dataset, &base, &options)
         .with_context(|| format!("mcl calibrate on {}", dataset.name))?;
@@ -78,8 +95,13 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         text.push('\n');
     };
     line(format!(
-        "Fitted by `mcl calibrate {source} --window {}{}{}{}` on {}",
+        "Fitted by `mcl calibrate {source} --window {}{}{}{}{}` on {}",
         a.window,
+        match a.motion_model {
+            MotionArg::Odometry => "",
+            MotionArg::Velocity => " --motion-model velocity",
+            MotionArg::Best => " --motion-model best",
+        },
         if a.depth_ranges {
             " --depth-ranges"
         } else {
@@ -105,10 +127,21 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         "  bearing residual quantiles 5/25/50/75/95 % (rad): {}",
         fmt5(&m.bearing_residual_quantiles)
     ));
-    line(format!(
-        "motion: {} intervals, mean log-likelihood {:.4}",
-        mo.intervals, mo.mean_log_likelihood
-    ));
+    for f in &c.motion_candidates {
+        line(format!(
+            "motion ({:?}): {} intervals, {} parameters, mean log-likelihood {:.4}, BIC / 2n {:.4}{}",
+            f.model,
+            f.intervals,
+            f.parameters,
+            f.mean_log_likelihood,
+            bic_penalty(f) - f.mean_log_likelihood,
+            if f == mo && c.motion_candidates.len() > 1 {
+                " (chosen)"
+            } else {
+                ""
+            }
+        ));
+    }
     text.push_str(&c.config.to_toml());
     match &a.out {
         Some(p) => mcl_data::write_atomically(p, text.as_bytes())

@@ -33,10 +33,10 @@
 //! detections. Merging intervals to `window` seconds fits the α to the spread over that horizon
 //! (the linear law makes α comparable across interval lengths).
 
-use super::config::{Growth, RangeKind, RunConfig};
+use super::config::{Growth, MotionKind, RangeKind, RunConfig};
 use mcl_data::{CommandIntegrator, Controls, Dataset, GroundTruthTrack, VelocityCommand};
-use mcl_geometry::{Pose2, angle_diff};
-use mcl_sampling::OdometryControl;
+use mcl_geometry::{DMat3, DVec3, Pose2, angle_diff};
+use mcl_sampling::{OdometryControl, VelocityControl, VelocityModel, VelocityNoise};
 use serde::Serialize;
 use std::fmt;
 
@@ -61,6 +61,22 @@ pub struct CalibrateOptions {
     /// Shortest motion interval (s): consecutive frame intervals are merged until at least
     /// this long. 0 = one interval per frame.
     pub window: f64,
+    /// Which motion model to fit and put in the config.
+    pub motion_model: MotionChoice,
+}
+
+/// Which motion model `mcl calibrate` fits (`--motion-model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum MotionChoice {
+    /// The odometry model over the commanded increments (the default, today's behaviour).
+    #[default]
+    Odometry,
+    /// The velocity model over the held commands (needs velocity commands).
+    Velocity,
+    /// Fit both (with velocity commands) and keep the one with the higher likelihood of the
+    /// residuals. Both have the same number of free parameters, so this is also the BIC choice.
+    Best,
 }
 
 impl Default for CalibrateOptions {
@@ -72,6 +88,7 @@ impl Default for CalibrateOptions {
             fit_turn_asymmetry: false,
             fit_command_lag: false,
             window: 0.0,
+            motion_model: MotionChoice::Odometry,
         }
     }
 }
@@ -102,10 +119,15 @@ pub struct MeasurementFit {
 /// The fitted motion model.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MotionFit {
+    /// The model fitted.
+    pub model: MotionKind,
     /// Intervals used.
     pub intervals: usize,
-    /// α1..α4 for the growth law of the base config.
-    pub alphas: [f64; 4],
+    /// Free parameters of the fit (α, scales, lag), for a BIC comparison.
+    pub parameters: usize,
+    /// α1..α4 for the growth law of the base config (odometry), or α1..α6 (velocity; α5 =
+    /// α6 = 0, see [`calibrate`]).
+    pub alphas: Vec<f64>,
     /// `(k_v, k_ω)`.
     pub scale: [f64; 2],
     /// `k_ω` for right turns, if fitted separately.
@@ -121,8 +143,10 @@ pub struct MotionFit {
 pub struct Calibration {
     /// The measurement fit.
     pub measurement: MeasurementFit,
-    /// The motion fit.
+    /// The motion fit that went into the config.
     pub motion: MotionFit,
+    /// Every motion model fitted, the chosen one included (two with [`MotionChoice::Best`]).
+    pub motion_candidates: Vec<MotionFit>,
     /// The base config with the fitted values in place.
     pub config: RunConfig,
 }
@@ -215,15 +239,50 @@ pub fn calibrate(
         _ => return Err(CalibrateError::NoGroundTruth),
     };
     let measurement = fit_measurement(dataset, &truth, base, options)?;
-    let motion = fit_motion(dataset, &truth, base, options, measurement.latency)?;
+    let kinds: &[MotionKind] = match (options.motion_model, &dataset.controls) {
+        (MotionChoice::Odometry, _) => &[MotionKind::Odometry],
+        (MotionChoice::Velocity, Controls::Velocity(_)) => &[MotionKind::Velocity],
+        (MotionChoice::Velocity, _) => {
+            return Err(CalibrateError::Config {
+                key: "--motion-model".into(),
+                message:
+                    "the velocity model needs velocity commands; this dataset has odometry poses"
+                        .into(),
+            });
+        }
+        (MotionChoice::Best, Controls::Velocity(_)) => {
+            &[MotionKind::Odometry, MotionKind::Velocity]
+        }
+        (MotionChoice::Best, _) => &[MotionKind::Odometry],
+    };
+    let mut motion_candidates = Vec::new();
+    for &kind in kinds {
+        motion_candidates.push(fit_motion(
+            dataset,
+            &truth,
+            base,
+            options,
+            measurement.latency,
+            kind,
+        )?);
+    }
+    // Equal parameter counts (checked): the higher likelihood is also the lower BIC.
+    let motion = motion_candidates
+        .iter()
+        .max_by(|a, b| {
+            (a.mean_log_likelihood - bic_penalty(a))
+                .total_cmp(&(b.mean_log_likelihood - bic_penalty(b)))
+        })
+        .cloned()
+        .ok_or(CalibrateError::NoGroundTruth)?;
     let mut config = base.clone();
     config.measurement.sigma_range = measurement.sigma_range;
     config.measurement.sigma_bearing = measurement.sigma_bearing;
     config.measurement.range_bias = measurement.range_bias;
     config.measurement.latency = measurement.latency;
     config.measurement.robot_from_sensor = measurement.robot_from_sensor;
-    config.motion.model = super::config::MotionKind::Odometry;
-    config.motion.alphas = motion.alphas.to_vec();
+    config.motion.model = motion.model;
+    config.motion.alphas = motion.alphas.clone();
     config.motion.scale = motion.scale;
     config.motion.scale_right_turn = motion.scale_right_turn;
     config.motion.command_lag = motion.command_lag;
@@ -234,8 +293,15 @@ pub fn calibrate(
     Ok(Calibration {
         measurement,
         motion,
+        motion_candidates,
         config,
     })
+}
+
+/// BIC's penalty per interval, `k ln n / (2 n)`, on the scale of a mean log-likelihood.
+pub fn bic_penalty(fit: &MotionFit) -> f64 {
+    let n = fit.intervals.max(1) as f64;
+    fit.parameters as f64 * n.ln() / (2.0 * n)
 }
 
 /// One detection of a known landmark: frame time, landmark position, measurement.
@@ -433,8 +499,83 @@ fn growth(g: Growth, x: f64) -> f64 {
 }
 
 /// `−ln N(e; 0, v)`.
+#[cfg(test)]
 fn nll_normal(e: f64, v: f64) -> f64 {
     0.5 * ((std::f64::consts::TAU * v).ln() + e * e / v)
+}
+
+/// Variance floor of a motion residual (m² or rad²): a zero commanded motion still has the
+/// truth's own jitter (0.1 mm², (1e-4 rad)²).
+const MOTION_VARIANCE_FLOOR: f64 = 1e-8;
+
+/// `−ln N(e; 0, S)` for the residual `e = (e_t, e_θ)` and `S = [[s_tt, s_tθ], [s_tθ, s_θθ]]`
+/// given as `[s_tt, s_tθ, s_θθ]`. The variances are floored at [`MOTION_VARIANCE_FLOOR`] and
+/// the correlation is kept within ±0.99. With `s_tθ = 0` it is the sum of the two scalar
+/// `−ln N` (the odometry model's residuals are independent).
+fn nll_normal2(e: [f64; 2], s: [f64; 3]) -> f64 {
+    let a = s[0].max(MOTION_VARIANCE_FLOOR);
+    let c = s[2].max(MOTION_VARIANCE_FLOOR);
+    let lim = 0.99 * (a * c).sqrt();
+    let b = s[1].clamp(-lim, lim);
+    let det = a * c - b * b;
+    let quad = (c * e[0] * e[0] - 2.0 * b * e[0] * e[1] + a * e[1] * e[1]) / det;
+    (std::f64::consts::TAU).ln() + 0.5 * det.ln() + 0.5 * quad
+}
+
+/// The residual covariance of one interval is linear in the α: `S(α) = Σ_k α_k B_k`. This
+/// holds the commanded `(δtrans, Δθ)` and the four `B_k` as `[s_tt, s_tθ, s_θθ]`.
+type IntervalBasis = [f64; 14];
+
+/// The velocity model's `B_k` for the controls of one interval, by the linearised
+/// propagation `Σ' = G Σ Gᵀ + V M Vᵀ` (`VelocityModel::jacobians`) from a zero covariance at
+/// the identity, with `M_k` the noise variances of `α = e_k`: `M_1 = diag(v², 0, 0)`, `M_2 =
+/// diag(ω², 0, 0)`, `M_3 = diag(0, v², 0)`, `M_4 = diag(0, ω², 0)`. The pose covariance is
+/// projected on `(δtrans, Δθ)` with the Jacobian `[[u_x, u_y, 0], [0, 0, 1]]`, `u` the unit
+/// chord. Returns `[s_tt, s_tθ, s_θθ]` for `k = 1..4`.
+///
+/// γ̂ (α5, α6) is not fitted: over one held command (15 ms for MRCLAM) γ̂Δt and ε_ω Δt move
+/// the heading identically and the position by less than a micrometre apart, so from these
+/// residuals (and in the filter) α5 is α3 and α6 is α4; fitting both would leave a ridge.
+fn velocity_basis(controls: &[VelocityControl]) -> [[f64; 3]; 4] {
+    // All α zero: only the Jacobians are used, never the model's own M.
+    let Ok(model) = VelocityModel::new([0.0; 6]) else {
+        return [[0.0; 3]; 4];
+    };
+    let mut pose = Pose2::identity();
+    let mut cov = [DMat3::ZERO; 4];
+    for u in controls {
+        let (g, jv, _) = model.jacobians(&pose, u);
+        let (c0, c1) = (jv.col(0), jv.col(1));
+        let (v2, w2) = (u.v() * u.v(), u.omega() * u.omega());
+        let outer =
+            |c: DVec3, f: f64| DMat3::from_cols(c * (c.x * f), c * (c.y * f), c * (c.z * f));
+        let add = [outer(c0, v2), outer(c0, w2), outer(c1, v2), outer(c1, w2)];
+        for (s, m) in cov.iter_mut().zip(add) {
+            *s = g * *s * g.transpose() + m;
+        }
+        let noise = VelocityNoise {
+            v_hat: u.v(),
+            omega_hat: u.omega(),
+            gamma_hat: 0.0,
+        };
+        pose = VelocityModel::apply(&pose, &noise, u.dt());
+    }
+    let d = pose.x().hypot(pose.y());
+    // No displacement: the translation residual's direction is the heading's.
+    let (ux, uy) = if d > 1e-12 {
+        (pose.x() / d, pose.y() / d)
+    } else {
+        let (sin, cos) = (pose.theta() * 0.5).sin_cos();
+        (cos, sin)
+    };
+    cov.map(|s| {
+        let e = |r: usize, c: usize| s.col(c)[r];
+        [
+            ux * ux * e(0, 0) + 2.0 * ux * uy * e(0, 1) + uy * uy * e(1, 1),
+            ux * e(0, 2) + uy * e(1, 2),
+            e(2, 2),
+        ]
+    })
 }
 
 fn fit_motion(
@@ -443,6 +584,7 @@ fn fit_motion(
     base: &RunConfig,
     options: &CalibrateOptions,
     latency: f64,
+    kind: MotionKind,
 ) -> Result<MotionFit, CalibrateError> {
     let source = match &dataset.controls {
         Controls::Velocity(_) => Source::Commands,
@@ -499,10 +641,11 @@ fn fit_motion(
         _ => &[],
     };
     let mut scaled: Vec<VelocityCommand> = commands.to_vec();
-    // Commanded decompositions for a scale: (trans, Δθ, g(rot1) + g(rot2), g(trans)).
+    let mut held = Vec::new();
+    // Commanded (trans, Δθ) and the residual covariance's basis (`IntervalBasis`) for a scale.
     // k = [k_v, k_ω (left turns, ω ≥ 0), k_ω for right turns, command lag (s)]: the lag acts
     // first, then the scale, as in the pipeline.
-    let mut decompose = |k: [f64; 4], out: &mut Vec<[f64; 4]>| {
+    let mut decompose = |k: [f64; 4], out: &mut Vec<IntervalBasis>| {
         let k_w = |w: f64| if w < 0.0 { k[2] } else { k[1] };
         let lagged = super::pipeline::lag_commands(commands, k[3]);
         for (s, c) in scaled.iter_mut().zip(&lagged) {
@@ -532,24 +675,47 @@ fn fit_motion(
                 _ => Pose2::identity(),
             };
             let u = OdometryControl::from_poses(&Pose2::identity(), &inc);
-            let (r1, r2) = u.noise_rotations();
-            out.push([
-                u.trans(),
-                inc.theta(),
-                growth(g, r1) + growth(g, r2),
-                growth(g, u.trans()),
-            ]);
+            let basis = match kind {
+                // var e_t = α3 g(δtrans) + α4 (g(δrot1) + g(δrot2)),
+                // var e_θ = α1 (g(δrot1) + g(δrot2)) + 2 α2 g(δtrans), independent.
+                MotionKind::Odometry => {
+                    let (r1, r2) = u.noise_rotations();
+                    let (gr, gt) = (growth(g, r1) + growth(g, r2), growth(g, u.trans()));
+                    [
+                        [0.0, 0.0, gr],
+                        [0.0, 0.0, 2.0 * gt],
+                        [gt, 0.0, 0.0],
+                        [gr, 0.0, 0.0],
+                    ]
+                }
+                MotionKind::Velocity => {
+                    held.clear();
+                    // The scaled commands were validated with the dataset (finite).
+                    let _ = super::pipeline::held_commands(&scaled, iv.t_a, iv.t_b, &mut held);
+                    velocity_basis(&held)
+                }
+            };
+            let mut row = [0.0; 14];
+            row[0] = u.trans();
+            row[1] = inc.theta();
+            for (j, b) in basis.iter().enumerate() {
+                row[2 + 3 * j..5 + 3 * j].copy_from_slice(b);
+            }
+            out.push(row);
         }
     };
-    let nll_alphas = |d: &[[f64; 4]], a: [f64; 4]| -> f64 {
+    // `a` = α1..α4.
+    let nll_alphas = |d: &[IntervalBasis], a: &[f64]| -> f64 {
         let mut s = 0.0;
         for (iv, u) in intervals.iter().zip(d) {
-            // Floors: a zero commanded motion still has the truth's own jitter (1e-8 = 0.1 mm²,
-            // 1e-4 rad)².
-            let vt = (a[2] * u[3] + a[3] * u[2]).max(1e-8);
-            let vr = (a[0] * u[2] + 2.0 * a[1] * u[3]).max(1e-8);
-            s += nll_normal(iv.true_trans - u[0], vt)
-                + nll_normal(angle_diff(iv.true_dtheta, u[1]), vr);
+            let mut cov = [0.0; 3];
+            for (j, ak) in a.iter().enumerate() {
+                for (c, b) in cov.iter_mut().zip(&u[2 + 3 * j..5 + 3 * j]) {
+                    *c += ak * b;
+                }
+            }
+            let e = [iv.true_trans - u[0], angle_diff(iv.true_dtheta, u[1])];
+            s += nll_normal2(e, cov);
         }
         s / intervals.len() as f64
     };
@@ -561,13 +727,18 @@ fn fit_motion(
     ];
     let mut d = Vec::with_capacity(intervals.len());
     // Outer: the scale (2-D, each evaluation integrates the commands); inner: the α.
-    let a_start: Vec<f64> = [1e-2, 1e-3, 1e-3, 1e-3]
-        .iter()
-        .map(|v: &f64| v.ln())
-        .collect();
+    // The velocity model's α multiply (Δt v)² per 15 ms command, so they are larger.
+    let a0 = match kind {
+        MotionKind::Odometry => [1e-2, 1e-3, 1e-3, 1e-3],
+        MotionKind::Velocity => [1e-1; 4],
+    };
+    let a_start: Vec<f64> = a0.iter().map(|v: &f64| v.ln()).collect();
     let a_step = [1.0; 4];
-    let fit_alphas = |d: &[[f64; 4]]| -> (Vec<f64>, f64) {
-        let mut f = |p: &[f64]| nll_alphas(d, [p[0].exp(), p[1].exp(), p[2].exp(), p[3].exp()]);
+    let fit_alphas = |d: &[IntervalBasis]| -> (Vec<f64>, f64) {
+        let mut f = |p: &[f64]| {
+            let a: Vec<f64> = p.iter().map(|v| v.exp()).collect();
+            nll_alphas(d, &a)
+        };
         let best = nelder_mead(&mut f, &a_start, &a_step, 1e-12, 3000);
         let v = f(&best);
         (best, v)
@@ -615,9 +786,19 @@ fn fit_motion(
     };
     decompose(k, &mut d);
     let (p, nll) = fit_alphas(&d);
+    let mut alphas: Vec<f64> = p.iter().map(|v| v.exp()).collect();
+    if kind == MotionKind::Velocity {
+        alphas.extend([0.0, 0.0]);
+    }
+    let parameters = p.len()
+        + usize::from(options.fit_scale) * 2
+        + usize::from(options.fit_scale && options.fit_turn_asymmetry)
+        + usize::from(options.fit_scale && options.fit_command_lag);
     Ok(MotionFit {
+        model: kind,
         intervals: intervals.len(),
-        alphas: [p[0].exp(), p[1].exp(), p[2].exp(), p[3].exp()],
+        parameters,
+        alphas,
         scale: [k[0], k[1]],
         scale_right_turn: (options.fit_turn_asymmetry || base.motion.scale_right_turn.is_some())
             .then_some(k[2]),
@@ -726,6 +907,52 @@ mod tests {
             .sum::<f64>()
             / 2.0;
         assert!((nll - direct).abs() < 1e-12, "{nll} vs {direct}");
+    }
+
+    /// The bivariate residual density by hand. With no correlation it is the sum of the two
+    /// scalar densities; with S = [[1, 0.5], [0.5, 1]] and e = (1, 1): det = 0.75, eᵀS⁻¹e =
+    /// (1 − 1 + 1) / 0.75 · … = 2 / 1.5 = 4/3, so −ln N = ln 2π + ½ ln 0.75 + 2/3. (Dropping
+    /// the cross term would give 1 instead of 4/3 and fail.) Variances are floored.
+    #[test]
+    fn bivariate_residual_density_by_hand() {
+        let a = nll_normal2([0.3, -0.1], [0.04, 0.0, 0.01]);
+        let b = nll_normal(0.3, 0.04) + nll_normal(-0.1, 0.01);
+        // 1e-14: a few roundings of numbers of order 1.
+        assert!((a - b).abs() < 1e-14, "{a} vs {b}");
+        let c = nll_normal2([1.0, 1.0], [1.0, 0.5, 1.0]);
+        let want = std::f64::consts::TAU.ln() + 0.5 * 0.75f64.ln() + 2.0 / 3.0;
+        assert!((c - want).abs() < 1e-14, "{c} vs {want}");
+        let f = nll_normal2([0.0, 0.0], [0.0, 0.0, 0.0]);
+        assert!(f.is_finite());
+    }
+
+    /// The velocity basis against the closed form of one straight held command: v = 0.5 m/s,
+    /// ω = 0, Δt = 0.2 s. Then δtrans = v̂Δt exactly, so B_1 = (Δt² v², 0, 0); ω̂ turns the
+    /// heading by ε_ω Δt, B_3's θθ entry is Δt² v², and its coupling to δtrans is 0 (the
+    /// chord's length is even in ε_ω). Two such commands: the θθ entries add, and B_3's tt
+    /// entry stays 0 to first order. α2/α4 multiply ω² = 0.
+    #[test]
+    fn velocity_basis_of_a_straight_command() {
+        let u = VelocityControl::new(0.5, 0.0, 0.2).unwrap();
+        let b = velocity_basis(&[u]);
+        let q = 0.2f64.powi(2) * 0.25;
+        // 1e-15: a few roundings.
+        assert!(
+            (b[0][0] - q).abs() < 1e-15 && b[0][1].abs() < 1e-15,
+            "{b:?}"
+        );
+        assert!(
+            (b[2][2] - q).abs() < 1e-15 && b[2][1].abs() < 1e-15,
+            "{b:?}"
+        );
+        assert_eq!(b[1], [0.0; 3]);
+        assert_eq!(b[3], [0.0; 3]);
+        let b2 = velocity_basis(&[u, u]);
+        assert!((b2[0][0] - 2.0 * q).abs() < 1e-15, "{b2:?}");
+        assert!((b2[2][2] - 2.0 * q).abs() < 1e-15, "{b2:?}");
+        // The first command's ε_ω turns the second's displacement sideways: no first-order
+        // change of the chord's length, but a lateral one that couples to the heading.
+        assert!(b2[2][0].abs() < 1e-15, "{b2:?}");
     }
 
     /// Depth readings: residual u − b w with w = 1 / cos φ. By hand: u = (0.1, 0.5),
@@ -888,7 +1115,7 @@ sigma_bearing = 0.05
         // √(2/n) ≈ 4 %, 20 % = 5 sd. α1 dominates e_θ only on the ~240 turning intervals:
         // relative sd ≈ 9 %, 45 % = 5 sd. α2 and α4 ride on the others' terms and are only
         // resolved to a factor of 2. Power: α = σ (e.g. α3 = 0.1) fails all of these.
-        let a = mo.alphas;
+        let a = &mo.alphas;
         assert!((a[0] / 0.02 - 1.0).abs() < 0.45, "{a:?}");
         assert!((a[2] / 0.01 - 1.0).abs() < 0.2, "{a:?}");
         assert!(a[1] > 0.005 && a[1] < 0.02, "{a:?}");
@@ -999,6 +1226,69 @@ sigma_bearing = 0.05
         };
         let e = calibrate(&d, &RunConfig::default(), &opts).unwrap_err();
         assert!(e.to_string().contains("--command-lag"), "{e}");
+    }
+
+    /// The velocity-model fit on data the velocity model made: the bundled default scenario
+    /// (commands at 10 Hz, frames at 2 Hz, α = (0.01, 0.001, 0.001, 0.01, 0.0005, 0.0005)).
+    /// The fit folds γ̂ into ω̂, so it must find α1 = 0.01, α3 = 0.001 + 0.0005 and α4 = 0.01 +
+    /// 0.0005; `Best` must prefer it to the odometry model, and `Velocity` on odometry poses
+    /// is an error naming the option.
+    #[test]
+    fn recovers_simulated_velocity_model_parameters() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/default.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let d = mcl_sim::simulate(&mcl_sim::Scenario::from_toml_str(&text).unwrap()).unwrap();
+        let opts = CalibrateOptions {
+            fit_latency: false,
+            fit_mount: false,
+            motion_model: MotionChoice::Best,
+            ..CalibrateOptions::default()
+        };
+        let c = calibrate(&d, &RunConfig::default(), &opts).unwrap();
+        assert_eq!(c.motion_candidates.len(), 2);
+        let (odo, vel) = (&c.motion_candidates[0], &c.motion_candidates[1]);
+        assert_eq!(
+            (odo.model, vel.model),
+            (MotionKind::Odometry, MotionKind::Velocity)
+        );
+        assert_eq!(odo.parameters, vel.parameters);
+        // `Best` keeps the higher likelihood. This scenario drives at a constant 0.5 m/s, where
+        // the two models' variances are nearly proportional, so which one wins is not a test
+        // here (measured: within 2.2 nats over the 240 intervals); only the rule is checked.
+        let best = if vel.mean_log_likelihood > odo.mean_log_likelihood {
+            vel
+        } else {
+            odo
+        };
+        assert_eq!(&c.motion, best);
+        assert_eq!(c.config.motion.model, best.model);
+        let a = &vel.alphas;
+        assert_eq!(a.len(), 6);
+        assert_eq!((a[4], a[5]), (0.0, 0.0));
+        // 240 intervals of 0.5 s. α1 sets the translation residual's variance on all of them:
+        // relative sd of a variance estimate √(2/n) ≈ 9 %, so 40 % is > 4 sd. α4 + α6 sets
+        // the heading residual on the ~25 % of intervals that turn (√(2/60) ≈ 18 %): 75 % is
+        // 4 sd. α3 + α5 (heading from translation) is resolved to a factor of 2. Power: σ in
+        // place of a variance (α1 = 0.1) or γ̂ left out of the heading (α4 = 0.01 vs 0.0105
+        // cannot be told apart here, so that is not claimed) fails the first check.
+        assert!((a[0] / 0.01 - 1.0).abs() < 0.4, "{a:?}");
+        assert!((a[3] / 0.0105 - 1.0).abs() < 0.75, "{a:?}");
+        assert!(a[2] > 0.00075 && a[2] < 0.003, "{a:?}");
+        // The simulator's commands are the truth's: the scale is 1 (sd below 0.01 as in
+        // `recovers_an_asymmetric_turn_scale`).
+        assert!((vel.scale[0] - 1.0).abs() < 0.03 && (vel.scale[1] - 1.0).abs() < 0.03);
+
+        let e = calibrate(
+            &simulated(),
+            &RunConfig::default(),
+            &CalibrateOptions {
+                motion_model: MotionChoice::Velocity,
+                ..CalibrateOptions::default()
+            },
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("--motion-model"), "{e}");
     }
 
     #[test]

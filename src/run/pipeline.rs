@@ -320,20 +320,32 @@ impl Motion for VelocityMotion<'_> {
         t_b: f64,
         out: &mut Vec<VelocityControl>,
     ) -> Result<(), RunError> {
-        let c = self.commands;
-        let mut k = c.partition_point(|r| r.t <= t_a).saturating_sub(1);
-        while k < c.len() && c[k].t < t_b {
-            let start = c[k].t.max(t_a);
-            let end = c.get(k + 1).map_or(t_b, |n| n.t.min(t_b));
-            if end > start {
-                let control = VelocityControl::new(c[k].v, c[k].omega, end - start)
-                    .map_err(|e| config_error("controls", e))?;
-                out.push(control);
-            }
-            k += 1;
-        }
-        Ok(())
+        held_commands(self.commands, t_a, t_b, out).map_err(|e| config_error("controls", e))
     }
+}
+
+/// Appends to `out` the velocity commands held over `[t_a, t_b]`, one control per command
+/// interval, cut at `t_a` and `t_b`: the controls the velocity model predicts with (and that
+/// `mcl calibrate` fits it over).
+///
+/// # Errors
+/// A command that is not finite.
+pub(crate) fn held_commands(
+    c: &[mcl_data::VelocityCommand],
+    t_a: f64,
+    t_b: f64,
+    out: &mut Vec<VelocityControl>,
+) -> Result<(), mcl_sampling::ParameterError> {
+    let mut k = c.partition_point(|r| r.t <= t_a).saturating_sub(1);
+    while k < c.len() && c[k].t < t_b {
+        let start = c[k].t.max(t_a);
+        let end = c.get(k + 1).map_or(t_b, |n| n.t.min(t_b));
+        if end > start {
+            out.push(VelocityControl::new(c[k].v, c[k].omega, end - start)?);
+        }
+        k += 1;
+    }
+    Ok(())
 }
 
 /// Runs the filter over every frame of `dataset`.
