@@ -2,22 +2,9 @@
 //! and keys, the table has a row per configuration, and bad flags exit with code 2. Timings
 //! are never asserted (the machine is shared).
 
-use std::process::{Command, Output};
+mod common;
 
-fn mcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcl"))
-        .args(args)
-        .output()
-        .expect("the mcl binary runs")
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = mcl(args);
-    assert_eq!(out.status.code(), Some(2), "{args:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(needle), "{args:?}: {err}");
-    assert!(out.stdout.is_empty(), "{args:?}");
-}
+use common::{fails_with, mcl};
 
 const KEYS: [&str; 8] = [
     "particles",

@@ -1,14 +1,10 @@
 //! `mcl calibrate`: the real binary on the bundled simulated dataset.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn mcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcl"))
-        .args(args)
-        .output()
-        .expect("mcl runs")
-}
+use common::mcl;
+
+use std::path::PathBuf;
 
 fn bundled() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/datasets/default")

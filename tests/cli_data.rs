@@ -1,25 +1,13 @@
 //! `mcl data info`: the real binary on fixtures written by the tests.
 
+mod common;
+
+use common::{mcl, scratch};
+
 use mcl::data::{
     Controls, Dataset, Detection, Landmark, MeasurementFrame, TimedPose, VelocityCommand,
 };
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-/// A fresh scratch folder for one test, removed when dropped.
-fn scratch() -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix("mcl-cli-data-")
-        .tempdir()
-        .expect("temp dir")
-}
-
-fn mcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcl"))
-        .args(args)
-        .output()
-        .expect("mcl runs")
-}
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
@@ -94,7 +82,7 @@ fn dataset() -> Dataset {
 
 #[test]
 fn info_on_a_native_dataset() {
-    let s = scratch();
+    let s = scratch("mcl-cli-data-");
     let dir = s.path().join("ds");
     mcl::data::write_native(&dataset(), &dir).unwrap();
     let out = mcl(&["data", "info", dir.to_str().unwrap()]);
@@ -120,7 +108,7 @@ fn info_on_a_native_dataset() {
 
 #[test]
 fn errors_name_the_file_and_exit_2() {
-    let s = scratch();
+    let s = scratch("mcl-cli-data-");
     let dir = s.path().join("ds");
     mcl::data::write_native(&dataset(), &dir).unwrap();
     std::fs::write(
@@ -180,7 +168,7 @@ fn write_mrclam(dir: &Path) {
 
 #[test]
 fn info_on_an_mrclam_folder_reports_skips() {
-    let s = scratch();
+    let s = scratch("mcl-cli-data-");
     write_mrclam(s.path());
     let out = mcl(&[
         "data",

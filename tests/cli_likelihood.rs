@@ -1,22 +1,11 @@
 //! `mcl likelihood`, `mcl sample measurement`, `mcl sample pose`: the real binary on hand-computed
 //! inputs, seeds, and bad flags (exit code 2 with a message naming the flag).
 
-use std::process::{Command, Output};
+mod common;
 
-fn mcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcl"))
-        .args(args)
-        .output()
-        .expect("the mcl binary runs")
-}
+use common::{fails_with, mcl, stderr, stdout};
 
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).expect("utf-8 stdout")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).expect("utf-8 stderr")
-}
+use std::process::Output;
 
 /// The CSV rows after the header, which must be `header`.
 fn rows(o: &Output, header: &str) -> Vec<Vec<f64>> {
@@ -27,16 +16,6 @@ fn rows(o: &Output, header: &str) -> Vec<Vec<f64>> {
     lines
         .map(|l| l.split(',').map(|f| f.parse().expect("a number")).collect())
         .collect()
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let o = mcl(args);
-    assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
-    assert!(
-        stderr(&o).contains(needle),
-        "{args:?}: stderr lacks {needle:?}: {}",
-        stderr(&o)
-    );
 }
 
 /// Table 6.4 by hand: pose (0, 0, 0.5), landmark (3, 4), z = (5.1, 0.4), σ = (0.2, 0.05):

@@ -1,14 +1,11 @@
 //! `mcl resample` through the real binary: output shape, per-scheme properties, unbiasedness,
 //! determinism, and clear errors with exit code 2.
 
-use std::process::{Command, Output};
+mod common;
 
-fn mcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcl"))
-        .args(args)
-        .output()
-        .expect("the mcl binary runs")
-}
+use common::{fails_with, mcl};
+
+use std::process::Output;
 
 fn counts(out: &Output) -> Vec<Vec<u32>> {
     assert!(
@@ -21,14 +18,6 @@ fn counts(out: &Output) -> Vec<Vec<u32>> {
         .lines()
         .map(|l| l.split(',').map(|c| c.parse().expect("a count")).collect())
         .collect()
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = mcl(args);
-    assert_eq!(out.status.code(), Some(2), "{args:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(needle), "{args:?}: {err}");
-    assert!(out.stdout.is_empty());
 }
 
 const SCHEMES: [&str; 4] = ["multinomial", "stratified", "systematic", "residual"];

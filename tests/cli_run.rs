@@ -1,5 +1,9 @@
 //! `mcl run` as a user runs it: the real binary on the bundled dataset and on bad input.
 
+mod common;
+
+use common::stderr;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -13,10 +17,6 @@ fn mcl(args: &[&str], dir: &Path) -> Output {
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 #[test]

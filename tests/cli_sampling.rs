@@ -1,21 +1,10 @@
 //! `mcl sample motion`: the real binary on golden inputs, bad flags and the plot.
 
-use std::process::{Command, Output};
+mod common;
 
-fn mcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcl"))
-        .args(args)
-        .output()
-        .expect("the mcl binary runs")
-}
+use common::{mcl, stderr, stdout};
 
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).expect("utf-8 stdout")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).expect("utf-8 stderr")
-}
+use std::process::Output;
 
 /// The CSV rows after the `x,y,theta` header.
 fn rows(o: &Output) -> Vec<[f64; 3]> {

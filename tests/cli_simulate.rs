@@ -1,22 +1,10 @@
 //! `mcl simulate SCENARIO.toml --out DIR [--seed S]`: the real binary.
 
+mod common;
+
+use common::{mcl, scratch};
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-/// A fresh scratch folder for one test, removed when dropped.
-fn scratch() -> tempfile::TempDir {
-    tempfile::Builder::new()
-        .prefix("mcl-cli-sim-")
-        .tempdir()
-        .expect("temp dir")
-}
-
-fn mcl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcl"))
-        .args(args)
-        .output()
-        .expect("mcl runs")
-}
 
 fn scenario(name: &str) -> String {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -28,7 +16,7 @@ fn scenario(name: &str) -> String {
 
 #[test]
 fn simulate_writes_the_bundled_dataset_and_honours_seed() {
-    let s = scratch();
+    let s = scratch("mcl-cli-sim-");
     let out = s.path().join("default");
     let o = mcl(&[
         "simulate",
@@ -88,7 +76,7 @@ fn simulate_writes_the_bundled_dataset_and_honours_seed() {
 
 #[test]
 fn simulate_errors_exit_2_and_write_nothing() {
-    let s = scratch();
+    let s = scratch("mcl-cli-sim-");
     let bad = s.path().join("bad.toml");
     let text = std::fs::read_to_string(scenario("default"))
         .unwrap()
