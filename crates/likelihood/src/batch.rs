@@ -170,50 +170,16 @@ impl Pair {
     }
 }
 
-/// Runs `$body` through an AVX-512F build of itself when the CPU has AVX-512F, else an AVX2
-/// build when it has AVX2, else the baseline (SSE2) build. Same source, same IEEE operations in
-/// the same order, and no fused multiply-add (Rust never contracts `a * b + c`, whatever target
-/// features are enabled), so every build gives the same bits;
-/// `tests::avx2_and_baseline_agree_bitwise` checks it.
-macro_rules! dispatch {
-    ($avx512:ident, $avx2:ident, $base:ident, ($($arg:expr),*)) => {{
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: `$avx512` only requires AVX-512F, which the CPU was just found to
-                // support.
-                unsafe { $avx512($($arg),*) };
-                return;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: `$avx2` only requires AVX2, which the CPU was just found to support.
-                unsafe { $avx2($($arg),*) };
-                return;
-            }
-        }
-        $base($($arg),*)
-    }};
-}
-
+/// The widest vector build of the Gaussian pair loop ([`mcl_math::dispatch`]: AVX-512F, AVX2 or
+/// the baseline, chosen at run time). Same source, same IEEE operations in the same order, no
+/// fused multiply-add, so every build gives the same bits (`tests::vector_levels_agree_bitwise`).
+/// The closure must be `#[inline(always)]`: a closure that is not inlined into the
+/// `#[target_feature]` wrapper is compiled for the baseline and only called from it.
 fn kernel_gaussian(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    dispatch!(
-        gaussian_avx512,
-        gaussian_avx2,
-        gaussian_body,
-        (p, px, py, pt, lw)
+    mcl_math::dispatch(
+        #[inline(always)]
+        || gaussian_body(p, px, py, pt, lw),
     )
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn gaussian_avx512(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    gaussian_body(p, px, py, pt, lw)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn gaussian_avx2(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    gaussian_body(p, px, py, pt, lw)
 }
 
 #[inline(always)]
@@ -237,40 +203,10 @@ fn sensor_poses(
     sy: &mut [f64],
     st: &mut [f64],
 ) {
-    dispatch!(
-        poses_avx512,
-        poses_avx2,
-        poses_body,
-        (m, x, y, t, sx, sy, st)
+    mcl_math::dispatch(
+        #[inline(always)]
+        || poses_body(m, x, y, t, sx, sy, st),
     )
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn poses_avx512(
-    m: [f64; 3],
-    x: &[f64],
-    y: &[f64],
-    t: &[f64],
-    sx: &mut [f64],
-    sy: &mut [f64],
-    st: &mut [f64],
-) {
-    poses_body(m, x, y, t, sx, sy, st)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn poses_avx2(
-    m: [f64; 3],
-    x: &[f64],
-    y: &[f64],
-    t: &[f64],
-    sx: &mut [f64],
-    sy: &mut [f64],
-    st: &mut [f64],
-) {
-    poses_body(m, x, y, t, sx, sy, st)
 }
 
 #[inline(always)]
@@ -302,24 +238,10 @@ struct Robust {
 }
 
 fn kernel_robust(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    dispatch!(
-        robust_avx512,
-        robust_avx2,
-        robust_body,
-        (p, r, px, py, pt, lw)
+    mcl_math::dispatch(
+        #[inline(always)]
+        || robust_body(p, r, px, py, pt, lw),
     )
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn robust_avx512(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    robust_body(p, r, px, py, pt, lw)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn robust_avx2(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    robust_body(p, r, px, py, pt, lw)
 }
 
 #[inline(always)]
@@ -346,11 +268,17 @@ fn robust_body(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mu
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mcl_math::{SimdLevel, dispatch_at};
 
-    /// The AVX2 and baseline builds of both kernels give identical bits (on a CPU with AVX2;
-    /// elsewhere the dispatch runs the baseline and this compares it with itself).
+    fn same_bits(a: &[f64], b: &[f64]) -> bool {
+        a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    /// Every vector build of the three loops gives the bits of the baseline build: the
+    /// dispatched kernels (the widest level) and each level this CPU has, forced. Elsewhere the
+    /// levels the CPU lacks are skipped, and the dispatched kernel is the baseline itself.
     #[test]
-    fn avx2_and_baseline_agree_bitwise() {
+    fn vector_levels_agree_bitwise() {
         let n = 1001;
         let px: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect();
         let py: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect();
@@ -370,59 +298,41 @@ mod tests {
             ln_in: -0.05,
             ln_out: -4.0,
         };
-        let mut a = vec![0.25; n];
-        let mut b = vec![0.25; n];
-        kernel_gaussian(&p, &px, &py, &pt, &mut a);
-        gaussian_body(&p, &px, &py, &pt, &mut b);
-        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
-        kernel_robust(&p, &r, &px, &py, &pt, &mut a);
-        robust_body(&p, &r, &px, &py, &pt, &mut b);
-        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
-        // The sensor poses of an offset mount, dispatched against the baseline body.
         let m = [-0.117, 0.029, 0.012];
-        let (mut s1, mut s2) = (
-            [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-            [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-        );
-        {
-            let [a, b, c] = &mut s1;
-            sensor_poses(m, &px, &py, &pt, a, b, c);
-            let [a, b, c] = &mut s2;
-            poses_body(m, &px, &py, &pt, a, b, c);
-        }
-        for k in 0..3 {
-            assert!(
-                s1[k]
-                    .iter()
-                    .zip(&s2[k])
-                    .all(|(x, y)| x.to_bits() == y.to_bits())
-            );
-        }
-        // Power: the poses moved (a no-op would pass the comparison).
-        assert!(s1[0].iter().zip(&px).all(|(s, x)| s != x));
-        // The AVX2 build too, on a CPU that would pick AVX-512F for the dispatched kernel.
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            let [mut a, mut b, mut c] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-            // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { poses_avx2(m, &px, &py, &pt, &mut a, &mut b, &mut c) };
-            for (k, v) in [a, b, c].iter().enumerate() {
-                assert!(
-                    v.iter()
-                        .zip(&s2[k])
-                        .all(|(x, y)| x.to_bits() == y.to_bits())
-                );
+        // All three loops at one level: the Gaussian and robust log-weights, the sensor poses.
+        let at = |level: SimdLevel| {
+            let mut g = vec![0.25; n];
+            let mut rb = vec![0.25; n];
+            let [mut sx, mut sy, mut st] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            let ran = dispatch_at(level, || {
+                gaussian_body(&p, &px, &py, &pt, &mut g);
+                robust_body(&p, &r, &px, &py, &pt, &mut rb);
+                poses_body(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
+            });
+            ran.ok().map(|()| [g, rb, sx, sy, st])
+        };
+        let base = at(SimdLevel::Baseline).expect("the baseline always runs");
+        // Power: the poses moved (a no-op would pass the comparisons).
+        assert!(base[2].iter().zip(&px).all(|(s, x)| s != x));
+        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+            match at(level) {
+                Some(v) => {
+                    for (k, (a, b)) in v.iter().zip(&base).enumerate() {
+                        assert!(same_bits(a, b), "{level:?}, output {k}");
+                    }
+                }
+                None => eprintln!("skipped: {level:?} not supported by this CPU"),
             }
-            let mut c = vec![0.25; n];
-            let mut d = vec![0.25; n];
-            // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { gaussian_avx2(&p, &px, &py, &pt, &mut c) };
-            gaussian_body(&p, &px, &py, &pt, &mut d);
-            assert!(c.iter().zip(&d).all(|(x, y)| x.to_bits() == y.to_bits()));
-            // SAFETY: as above.
-            unsafe { robust_avx2(&p, &r, &px, &py, &pt, &mut c) };
-            robust_body(&p, &r, &px, &py, &pt, &mut d);
-            assert!(c.iter().zip(&d).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
+        // The dispatched entry points, as the batch path calls them.
+        let mut g = vec![0.25; n];
+        kernel_gaussian(&p, &px, &py, &pt, &mut g);
+        assert!(same_bits(&g, &base[0]));
+        let mut rb = vec![0.25; n];
+        kernel_robust(&p, &r, &px, &py, &pt, &mut rb);
+        assert!(same_bits(&rb, &base[1]));
+        let [mut sx, mut sy, mut st] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        sensor_poses(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
+        assert!(same_bits(&sx, &base[2]) && same_bits(&sy, &base[3]) && same_bits(&st, &base[4]));
     }
 }
