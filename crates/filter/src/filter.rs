@@ -522,24 +522,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// id); no weight has changed then. A degenerate result is not an error: it is reported as
     /// [`UpdateStatus::Degenerate`] and the weights are reset to uniform.
     pub fn update(&mut self, frame: &S::Frame, map: &S::Map) -> Result<UpdateStatus, FilterError> {
-        let sensor = &self.sensor;
-        let first_error = Mutex::new(None);
-        let p = &mut self.particles;
-        // Models validate the frame before adding anything, so either every chunk fails or none.
-        for_each_chunk(
-            &mut p.x,
-            &mut p.y,
-            &mut p.theta,
-            self.weights.log_weights_mut(),
-            |_, x, y, t, w| {
-                if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w)
-                    && let Ok(mut slot) = first_error.lock()
-                {
-                    slot.get_or_insert(e);
-                }
-            },
-        );
-        self.finish_update(first_error)
+        self.weigh(None, frame, map)
     }
 
     /// The fused hot path of a step: [`predict`](Self::predict) then
@@ -558,6 +541,19 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         map: &S::Map,
     ) -> Result<UpdateStatus, FilterError> {
         self.step += 1;
+        self.weigh(Some(control), frame, map)
+    }
+
+    /// One pass over the chunks: each chunk is moved by `control` first if there is one (with
+    /// its stream `Stage::Predict`, this step, its index), then weighed by the frame; then the
+    /// update is finished. Models validate the frame before adding anything, so either every
+    /// chunk fails or none.
+    fn weigh(
+        &mut self,
+        control: Option<&M::Control>,
+        frame: &S::Frame,
+        map: &S::Map,
+    ) -> Result<UpdateStatus, FilterError> {
         let (seed, step) = (self.config.seed, self.step);
         let (motion, sensor) = (&self.motion, &self.sensor);
         let first_error = Mutex::new(None);
@@ -568,8 +564,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             &mut p.theta,
             self.weights.log_weights_mut(),
             |c, x, y, t, w| {
-                let mut rng = stream_rng(seed, step, Stage::Predict, c as u64);
-                motion.sample_batch(control, x, y, t, &mut rng);
+                if let Some(u) = control {
+                    let mut rng = stream_rng(seed, step, Stage::Predict, c as u64);
+                    motion.sample_batch(u, x, y, t, &mut rng);
+                }
                 if let Err(e) = sensor.accumulate_log_likelihood(frame, map, x, y, t, w)
                     && let Ok(mut slot) = first_error.lock()
                 {
