@@ -240,20 +240,15 @@ fn scan(log_w: &[f64], start: usize) -> Scan {
             let mut max = [f64::NEG_INFINITY; SUM_LANES];
             let mut bad = [false; SUM_LANES];
             let mut neg_inf = [0usize; SUM_LANES];
-            let mut blocks = log_w.chunks_exact(SUM_LANES);
-            for b in &mut blocks {
-                for k in 0..SUM_LANES {
-                    let l = b[k];
+            for_lanes(
+                log_w,
+                #[inline(always)]
+                |k, l| {
                     max[k] = if l > max[k] { l } else { max[k] };
                     bad[k] |= l.is_nan() | (l == f64::INFINITY);
                     neg_inf[k] += usize::from(l == f64::NEG_INFINITY);
-                }
-            }
-            for (k, &l) in blocks.remainder().iter().enumerate() {
-                max[k] = if l > max[k] { l } else { max[k] };
-                bad[k] |= l.is_nan() | (l == f64::INFINITY);
-                neg_inf[k] += usize::from(l == f64::NEG_INFINITY);
-            }
+                },
+            );
             let m = max
                 .iter()
                 .fold(f64::NEG_INFINITY, |a, &b| if b > a { b } else { a });
@@ -282,8 +277,23 @@ fn scan(log_w: &[f64], start: usize) -> Scan {
     s
 }
 
-/// Partial sums kept by [`sums`] (one per vector lane of an AVX-512 register).
+/// Partial results kept by [`scan`] and [`sums`] (one per vector lane of an AVX-512 register).
 const SUM_LANES: usize = 8;
+
+/// `f(j mod SUM_LANES, x[j])` for every element in index order, written as whole blocks of
+/// [`SUM_LANES`] plus the remainder, so that a loop over lane-indexed partials vectorises.
+#[inline(always)]
+fn for_lanes(x: &[f64], mut f: impl FnMut(usize, f64)) {
+    let mut blocks = x.chunks_exact(SUM_LANES);
+    for b in &mut blocks {
+        for (k, &v) in b.iter().enumerate() {
+            f(k, v);
+        }
+    }
+    for (k, &v) in blocks.remainder().iter().enumerate() {
+        f(k, v);
+    }
+}
 
 /// `(S, Q) = (Σ exp(ℓ − m), Σ exp(2(ℓ − m)))` over a chunk, with `mcl_math::exp` (within 1 ulp
 /// of libm's; the same bits on every vector level) under [`mcl_math::dispatch`].
@@ -297,19 +307,15 @@ fn sums(log_w: &[f64], m: f64) -> (f64, f64) {
         #[inline(always)]
         || {
             let (mut s, mut q) = ([0.0; SUM_LANES], [0.0; SUM_LANES]);
-            let mut blocks = log_w.chunks_exact(SUM_LANES);
-            for b in &mut blocks {
-                for k in 0..SUM_LANES {
-                    let e = mcl_math::exp(b[k] - m);
+            for_lanes(
+                log_w,
+                #[inline(always)]
+                |k, l| {
+                    let e = mcl_math::exp(l - m);
                     s[k] += e;
                     q[k] += e * e;
-                }
-            }
-            for (k, &l) in blocks.remainder().iter().enumerate() {
-                let e = mcl_math::exp(l - m);
-                s[k] += e;
-                q[k] += e * e;
-            }
+                },
+            );
             let tree = |p: [f64; SUM_LANES]| {
                 ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]))
             };
