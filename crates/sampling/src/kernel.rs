@@ -16,7 +16,8 @@
 //! Why this shape (measurements in `NOTES.md`): the scalar loop costs ≈ 25–31 ns per odometry
 //! particle here and the budget is 15 ns. With the ziggurat (scalar, one table lookup and
 //! a data-dependent branch per normal) outside the dispatched region, the kernel cost 17 ns; with
-//! the lane RNG and Box–Muller inside it, 10 ns (N = 1e6, one thread). The lane closures must be
+//! the lane RNG and Box–Muller inside it, 10–12 ns (N = 1e6, one thread; `cargo bench -p
+//! mcl-sampling --bench sampling -- 'odometry/1000000'`). The lane closures must be
 //! `#[inline(always)]`: a closure that is not inlined into the `#[target_feature]` wrapper is
 //! compiled for the baseline and called per chunk, which made an earlier attempt at dispatching
 //! this loop gain nothing. `mcl_math::sin_cos` (full range, double-double reduction, integer
