@@ -157,22 +157,17 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
         let last = self.last_positive;
         let last_chunk = last / b;
         // The owner of m0: the first chunk whose end count exceeds m0, then a scan.
-        let mut c = self.offsets[1..=last_chunk + 1]
+        let c = self.offsets[1..=last_chunk + 1]
             .partition_point(|&end| count_upto(end) <= m0)
             .min(last_chunk);
-        let mut i = c * b;
-        let mut chunk_end = (i + b).min(self.n);
-        let mut acc = 0.0 + (self.w)(i);
-        let mut k = count_upto(self.offsets[c] + acc);
-        while k <= m0 && i < last {
-            i += 1;
-            if i == chunk_end {
-                c += 1;
-                chunk_end = (chunk_end + b).min(self.n);
-                acc = 0.0;
-            }
-            acc += (self.w)(i);
-            k = count_upto(self.offsets[c] + acc);
+        // The cursor's walk (the running sum of `Cursor::seek`, whose rule does not matter
+        // here: the counts decide).
+        let mut cur = self.cursor::<true>();
+        cur.start_at_chunk(c);
+        let mut k = count_upto(cur.cum);
+        while k <= m0 && cur.i < last {
+            cur.advance();
+            k = count_upto(cur.cum);
         }
         // If even the last positive input's count does not pass m0 (points past the total, by
         // round-off), every output of the chunk is that input's.
@@ -193,24 +188,18 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
                 out[start..end].fill(v);
             }
         };
-        write_run(i, 0, k.min(m1) - m0, out);
+        write_run(cur.i, 0, k.min(m1) - m0, out);
         let mut prev = k;
-        while prev < m1 && i < last {
-            i += 1;
-            if i == chunk_end {
-                c += 1;
-                chunk_end = (chunk_end + b).min(self.n);
-                acc = 0.0;
-            }
-            acc += (self.w)(i);
-            k = count_upto(self.offsets[c] + acc);
-            write_run(i, prev - m0, k.min(m1) - m0, out);
+        while prev < m1 && cur.i < last {
+            cur.advance();
+            k = count_upto(cur.cum);
+            write_run(cur.i, prev - m0, k.min(m1) - m0, out);
             prev = k;
         }
         if prev < m1 {
             // Stopped at the last positive input before the chunk's end (round-off at the end
             // of the cumulative weights): the rest is its, as in `Cursor::seek`.
-            out[prev - m0..].fill(i as u32);
+            out[prev - m0..].fill(cur.i as u32);
         }
     }
 }
@@ -259,6 +248,13 @@ impl<W: Fn(usize) -> f64, const INCLUSIVE: bool> Cursor<'_, '_, W, INCLUSIVE> {
         let c = ends
             .partition_point(|&end| below::<INCLUSIVE>(end, p))
             .min(last_chunk);
+        self.start_at_chunk(c);
+    }
+
+    /// Positions the cursor at the first input of chunk `c`.
+    #[inline(always)]
+    fn start_at_chunk(&mut self, c: usize) {
+        let cdf = self.cdf;
         self.chunk = c;
         self.i = c * cdf.chunk_len;
         self.chunk_end = (self.i + cdf.chunk_len).min(cdf.n);
