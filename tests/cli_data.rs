@@ -7,7 +7,7 @@ use common::{mcl, scratch};
 use mcl::data::{
     Controls, Dataset, Detection, Landmark, MeasurementFrame, TimedPose, VelocityCommand,
 };
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
@@ -209,13 +209,10 @@ fn info_on_an_mrclam_folder_reports_skips() {
 
 #[test]
 fn info_on_mrclam_dataset7_robot1() {
-    let Some(root) = std::env::var_os("MCL_DATA_DIR") else {
+    let Some(dir) = mcl::data::mrclam_dir_from_env(7) else {
         eprintln!("SKIPPED: MCL_DATA_DIR not set");
         return;
     };
-    let dir = PathBuf::from(root)
-        .join("utias-mrclam")
-        .join("MRCLAM_Dataset7");
     let out = mcl(&[
         "data",
         "info",

@@ -13,13 +13,10 @@ use mcl::run::RunConfig;
 use std::path::PathBuf;
 
 fn dataset() -> Option<mcl_data::Dataset> {
-    let Some(root) = std::env::var_os("MCL_DATA_DIR") else {
+    let Some(dir) = mcl_data::mrclam_dir_from_env(7) else {
         eprintln!("SKIPPED: MCL_DATA_DIR not set");
         return None;
     };
-    let dir = PathBuf::from(root)
-        .join("utias-mrclam")
-        .join("MRCLAM_Dataset7");
     Some(
         mcl_data::read_mrclam(&dir, 1)
             .expect("MRCLAM Dataset 7 robot 1")

@@ -7,7 +7,7 @@
 
 use mcl::data::{Controls, Dataset};
 use mcl::run::{RunConfig, RunOutput, run, track_csv};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -94,9 +94,7 @@ fn segment(d: &Dataset, seconds: f64) -> Dataset {
 }
 
 fn mrclam_dir() -> Option<PathBuf> {
-    let base = std::env::var_os("MCL_DATA_DIR")?;
-    let dir = Path::new(&base).join("utias-mrclam/MRCLAM_Dataset7");
-    dir.is_dir().then_some(dir)
+    mcl_data::mrclam_dir_from_env(7).filter(|d| d.is_dir())
 }
 
 #[test]

@@ -83,6 +83,7 @@ pub use error::{Error, ErrorKind};
 pub use ground_truth::{GroundTruthAt, GroundTruthTrack};
 pub use integrate::{CommandIntegrator, arc_increment};
 pub use mrclam::{
-    MrclamFlavor, MrclamReport, MrclamSource, SkipReason, SourceFile, parse_mrclam, read_mrclam,
+    DATA_DIR_ENV, MrclamFlavor, MrclamReport, MrclamSource, SkipReason, SourceFile,
+    mrclam_dir_from_env, parse_mrclam, read_mrclam,
 };
 pub use native::{NativeFiles, parse_native, read_native, write_atomically, write_native};

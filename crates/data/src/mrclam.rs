@@ -270,6 +270,28 @@ impl fmt::Display for MrclamReport {
     }
 }
 
+/// The environment variable naming the folder that holds `utias-mrclam/` (the real data is
+/// not redistributed with `mcl`; the project's real-data tests read it from there).
+pub const DATA_DIR_ENV: &str = "MCL_DATA_DIR";
+
+/// `$MCL_DATA_DIR/utias-mrclam/MRCLAM_Dataset<dataset>`, or `None` when [`DATA_DIR_ENV`] is not
+/// set. The folder is not checked; [`read_mrclam`] says what is missing.
+///
+/// # Example
+/// ```
+/// if let Some(dir) = mcl_data::mrclam_dir_from_env(7) {
+///     assert!(dir.ends_with("utias-mrclam/MRCLAM_Dataset7"));
+/// }
+/// ```
+pub fn mrclam_dir_from_env(dataset: u32) -> Option<std::path::PathBuf> {
+    let root = std::env::var_os(DATA_DIR_ENV)?;
+    Some(
+        std::path::PathBuf::from(root)
+            .join("utias-mrclam")
+            .join(format!("MRCLAM_Dataset{dataset}")),
+    )
+}
+
 /// Reads robot `robot` of the MRCLAM folder `dir` (e.g. `.../MRCLAM_Dataset7`).
 ///
 /// Each file is looked for as `NAME.dat`, then as `NAME.csv`. The ground-truth file is optional.

@@ -10,16 +10,12 @@ use mcl_data::{
     read_mrclam,
 };
 use mcl_geometry::{Pose2, angle_diff};
-use std::path::PathBuf;
 
 fn load() -> Option<(Dataset, MrclamReport)> {
-    let Some(root) = std::env::var_os("MCL_DATA_DIR") else {
+    let Some(dir) = mcl_data::mrclam_dir_from_env(7) else {
         eprintln!("SKIPPED: MCL_DATA_DIR not set");
         return None;
     };
-    let dir = PathBuf::from(root)
-        .join("utias-mrclam")
-        .join("MRCLAM_Dataset7");
     Some(read_mrclam(&dir, 1).expect("MRCLAM Dataset 7 robot 1 reads"))
 }
 

@@ -10,7 +10,6 @@ use mcl_data::{
     NativeFiles, SourceFile, TimedPose, VelocityCommand, native, parse_mrclam, parse_native,
 };
 use proptest::prelude::*;
-use std::path::PathBuf;
 
 const NAMES: [&str; 5] = [
     "Barcodes.dat",
@@ -441,13 +440,10 @@ proptest! {
 /// The real files, garbled: only with `MCL_DATA_DIR`.
 #[test]
 fn real_files_garbled() {
-    let Some(root) = std::env::var_os("MCL_DATA_DIR") else {
+    let Some(dir) = mcl_data::mrclam_dir_from_env(7) else {
         eprintln!("SKIPPED: MCL_DATA_DIR not set");
         return;
     };
-    let dir = PathBuf::from(root)
-        .join("utias-mrclam")
-        .join("MRCLAM_Dataset7");
     let real: Vec<Vec<u8>> = NAMES
         .iter()
         .map(|n| std::fs::read(dir.join(n)).expect("real file readable"))
