@@ -948,6 +948,7 @@ mod tests {
         assert_eq!(b[1], [0.0; 3]);
         assert_eq!(b[3], [0.0; 3]);
         let b2 = velocity_basis(&[u, u]);
+        // 1e-15: sums of a few products of numbers below 1, each rounded once.
         assert!((b2[0][0] - 2.0 * q).abs() < 1e-15, "{b2:?}");
         assert!((b2[2][2] - 2.0 * q).abs() < 1e-15, "{b2:?}");
         // The first command's ε_ω turns the second's displacement sideways: no first-order
@@ -962,6 +963,7 @@ mod tests {
     fn depth_profile_weighs_the_bias_by_the_secant() {
         let res = [[0.1, 0.0, 1.0], [0.5, 0.0, 2.0]];
         let (_, b, sr, _) = profile_nll(&res, RangeKind::Depth);
+        // 1e-15: a weighted mean of two numbers of order 1, a few roundings.
         assert!((b - 0.22).abs() < 1e-15, "{b}");
         assert!((sr * sr - 0.009).abs() < 1e-15, "{sr}");
     }
@@ -1009,6 +1011,7 @@ mod tests {
     #[test]
     fn depth_readings_become_distances() {
         let r = crate::run::pipeline::euclidean_range(RangeKind::Depth, 2.1, 0.5, 0.1);
+        // 1e-15: the same two operations as the conversion, up to 1-ulp differences in `cos`.
         assert!((r.unwrap() - 2.0 / 0.5f64.cos()).abs() < 1e-15);
         let r = crate::run::pipeline::euclidean_range(RangeKind::Euclidean, 2.1, 0.5, 0.1);
         assert_eq!(r, Ok(2.1 - 0.1));
