@@ -1,6 +1,7 @@
 //! Criterion benches of mcl-resample, group `resample`: each scheme at N = 1e3..1e6 on 1 and 2
 //! threads, resampling normalised log-weights into `u32` ancestors plus the gather of
-//! (x, y, θ); and a breakdown of the systematic step (normalise, ancestors, gather).
+//! (x, y, θ), as two calls (`+gather`) and fused in one (`+gather-fused`,
+//! `Resampler::resample_gather`, what the filter runs); and a breakdown of the systematic step (normalise, ancestors, gather).
 //!
 //! Short runs: `cargo bench -p mcl-resample --bench resample -- --warm-up-time 1
 //! --measurement-time 2`. For tuning, `MCL_RESAMPLE_CHUNK` and `MCL_RESAMPLE_THRESHOLD` override
@@ -76,6 +77,32 @@ fn resample(c: &mut Criterion) {
                 let mut rng = stream_rng(1, 2, 3);
                 let id = BenchmarkId::new(format!("{scheme}+gather/{threads}t"), n);
                 let mut w = template.clone();
+                g.bench_function(
+                    BenchmarkId::new(format!("{scheme}+gather-fused/{threads}t"), n),
+                    |b| {
+                        b.iter_custom(|iters| {
+                            pool.install(|| {
+                                let mut total = Duration::ZERO;
+                                for _ in 0..iters {
+                                    w.clone_from(&template); // restore the weights, untimed
+                                    let t0 = Instant::now();
+                                    resampler
+                                        .resample_gather(
+                                            &mut w,
+                                            &mut ancestors,
+                                            &mut gather,
+                                            [&mut x, &mut y, &mut t],
+                                            &mut rng,
+                                        )
+                                        .expect("valid weights");
+                                    black_box(&x);
+                                    total += t0.elapsed();
+                                }
+                                total
+                            })
+                        })
+                    },
+                );
                 g.bench_function(id, |b| {
                     b.iter_custom(|iters| {
                         pool.install(|| {

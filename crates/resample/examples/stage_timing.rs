@@ -2,7 +2,7 @@
 //! is robust to other processes sharing the cores, wall time is not).
 //!
 //! `cargo run --release -p mcl-resample --example stage_timing -- STAGE N ITERS`, STAGE one of
-//! `normalize`, `systematic`, `linear` (from linear weights), `gather3`, `step` (systematic + gather), `copy` (restore only).
+//! `normalize`, `systematic`, `linear` (from linear weights), `gather3`, `step` (systematic + gather), `fused` (the same in one call), `copy` (restore only).
 
 use mcl_resample::{Execution, LogWeights, Resampler, Scheme, SoaGather, stream_rng};
 use rand::Rng;
@@ -58,6 +58,17 @@ fn main() {
             "systematic" => {
                 w.clone_from(&template);
                 r.resample(&mut w, &mut ancestors, &mut rng).expect("valid");
+            }
+            "fused" => {
+                w.clone_from(&template);
+                r.resample_gather(
+                    &mut w,
+                    &mut ancestors,
+                    &mut gather,
+                    [&mut x, &mut y, &mut t],
+                    &mut rng,
+                )
+                .expect("valid");
             }
             "gather3" => gather
                 .gather_columns(&ancestors, &mut [&mut x, &mut y, &mut t])

@@ -44,6 +44,7 @@ pub(crate) struct Scratch {
     pub(crate) off_b: Vec<f64>,
     pub(crate) out_totals: Vec<f64>,
     pub(crate) off_out: Vec<f64>,
+    pub(crate) bounds: Vec<usize>,
 }
 
 /// A chunk's total weight and its last input with a positive weight.
@@ -134,77 +135,210 @@ impl<W: Fn(usize) -> f64> Cdf<'_, W> {
     }
 }
 
-impl<W: Fn(usize) -> f64> Cdf<'_, W> {
+impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
     /// The same merge driven from the input side, for points whose count is known in closed
     /// form: `count_upto(c)` is the number of points `≤ c` (a non-decreasing function, so the
     /// inclusive rule "first `i` with `C_i ≥ p`" gives point `m` to the first `i` with
-    /// `count_upto(C_i) > m`). Fills `out` with the ancestors of points `m0..m0 + out.len()`.
+    /// `count_upto(C_i) > m`). Input `i` owns the outputs `[count_upto(C_{i−1}),
+    /// count_upto(C_i))`, `C_{−1} = 0`. Fills every output of `outs`, and with each ancestor
+    /// `a` the value `src[j][a]` into column `j` (the gather fused into the merge).
     ///
-    /// Each input costs a few branch-free instructions: the loop writes each input's run of
-    /// outputs `[count_upto(C_{i−1}), count_upto(C_i))` with a fixed number of stores (a longer
-    /// run takes a short extra loop); a zero weight has an empty run, and whatever its fixed
-    /// stores put past it is overwritten by the next input, which starts there.
-    /// Inputs past the last positive one are never visited, so trailing outputs (round-off at
-    /// the end) go to the last positive input, as in [`Cursor::seek`].
-    pub(crate) fn fill_by_counts(
+    /// # Why from the input side, one task per input chunk
+    /// Input chunk `c` owns exactly the outputs `[count_upto(offset_c), count_upto(offset_{c+1}))`,
+    /// because the running sum at its last input is bit for bit the next offset. So the chunks
+    /// write disjoint output ranges, known before the merge, and run in parallel with no
+    /// search. Each walks its inputs once: the running sum (the same additions as
+    /// [`Cursor::seek`], so the same ancestors), the closed-form count, and the input's run
+    /// written with a fixed number of stores (a longer run takes a short extra loop; a zero
+    /// weight has an empty run, and whatever its fixed stores put past it is overwritten by the
+    /// next input, which starts there). Inputs past the last positive one are never visited;
+    /// outputs past `count_upto(total)` (round-off at the end) go to the last positive input,
+    /// as in [`Cursor::seek`]. The columns are read at the chunk's own inputs, in order, and
+    /// written in output order: the gather costs no random access and no second pass.
+    ///
+    /// `bounds` is scratch (one value per chunk, reused).
+    pub(crate) fn merge_counts<C, const K: usize>(
         &self,
-        count_upto: &impl Fn(f64) -> usize,
-        m0: usize,
-        out: &mut [u32],
-    ) {
-        let m1 = m0 + out.len();
-        let b = self.chunk_len;
+        exec: &Execution,
+        par: bool,
+        count_upto: &C,
+        bounds: &mut Vec<usize>,
+        src: [&[f64]; K],
+        outs: Outs<'_, K>,
+    ) where
+        C: Fn(f64) -> usize + Copy + Sync,
+    {
+        let m = outs.len();
         let last = self.last_positive;
-        let last_chunk = last / b;
-        // The owner of m0: the first chunk whose end count exceeds m0, then a scan.
-        let c = self.offsets[1..=last_chunk + 1]
-            .partition_point(|&end| count_upto(end) <= m0)
-            .min(last_chunk);
-        // The cursor's walk (the running sum of `Cursor::seek`, whose rule does not matter
-        // here: the counts decide).
-        let mut cur = self.cursor::<true>();
-        cur.start_at_chunk(c);
-        let mut k = count_upto(cur.cum);
-        while k <= m0 && cur.i < last {
-            cur.advance();
-            k = count_upto(cur.cum);
-        }
-        // If even the last positive input's count does not pass m0 (points past the total, by
-        // round-off), every output of the chunk is that input's.
-        k = k.max(m0);
-        // Input i owns the outputs [count_upto(C_{i−1}), count_upto(C_i)), clipped to the chunk.
-        let len = out.len();
-        let write_run = |owner: usize, start: usize, end: usize, out: &mut [u32]| {
-            let v = owner as u32;
-            if start + RUN <= len {
-                // RUN unconditional stores cover most runs without a data-dependent branch; a
-                // longer run continues below, and stores past the run's end are overwritten by
-                // the next input (which starts there), or filled at the end of the loop.
-                out[start..start + RUN].fill(v);
-                if end > start + RUN {
-                    out[start + RUN..end].fill(v);
+        let last_chunk = last / self.chunk_len;
+        // Chunk c's first output; the last positive input's chunk takes the rest, up to m.
+        bounds.clear();
+        bounds.extend(
+            self.offsets[..=last_chunk]
+                .iter()
+                .map(|&off| count_upto(off).min(m)),
+        );
+        bounds.push(m);
+        let bounds: &[usize] = bounds;
+        let task =
+            |c: usize, outs: Outs<'_, K>| self.merge_chunk(c, count_upto, bounds[c], &src, outs);
+        split_outputs(exec, par, 0..last_chunk + 1, bounds, outs, &task);
+    }
+
+    /// Chunk `c`'s share of [`merge_counts`](Self::merge_counts): its outputs start at `first`.
+    #[inline]
+    fn merge_chunk<C, const K: usize>(
+        &self,
+        c: usize,
+        count_upto: &C,
+        first: usize,
+        src: &[&[f64]; K],
+        outs: Outs<'_, K>,
+    ) where
+        C: Fn(f64) -> usize + Copy,
+    {
+        let start = c * self.chunk_len;
+        let end = ((c + 1) * self.chunk_len)
+            .min(self.n)
+            .min(self.last_positive + 1);
+        let off = self.offsets[c];
+        // Every slice cut to one length variable, so that one comparison bounds them all and
+        // the compiler drops the per-store checks.
+        let len = outs.len();
+        let anc = &mut outs.anc[..len];
+        let mut cols = outs.cols.map(|col| &mut col[..len]);
+        let r_len = end - start;
+        let src: [&[f64]; K] = std::array::from_fn(|j| &src[j][start..end]);
+        let src = src.map(|s| &s[..r_len]);
+        let end_count = first + len;
+        // The closure, copied: a local the stores cannot alias, so nothing is reloaded.
+        let count_upto = *count_upto;
+        let w = &self.w;
+        // Under `dispatch` for the wider stores (integer and exact float operations only: the
+        // same bits on every level).
+        // `move`: the closure owns copies of every value it reads, which then stay in
+        // registers (through captured references they were reloaded after every store).
+        mcl_math::dispatch(
+            #[inline(always)]
+            move || {
+                // Positions relative to this chunk's outputs; `prev` starts at
+                // 0 = count_upto(off) − first (counts clamped: a chunk whose first count is
+                // past the end owns nothing).
+                let mut prev = 0;
+                let mut acc = 0.0;
+                // Every input is visited (no early exit: the loop stays branch-free; runs past
+                // the share are clipped to empty).
+                for j in 0..r_len {
+                    acc += w(start + j);
+                    let k = count_upto(off + acc).min(end_count) - first;
+                    let vals: [f64; K] = std::array::from_fn(|c| src[c][j]);
+                    write_run(anc, &mut cols, (start + j) as u32, vals, prev, k);
+                    prev = k;
                 }
-            } else if start < end {
-                out[start..end].fill(v);
-            }
-        };
-        write_run(cur.i, 0, k.min(m1) - m0, out);
-        let mut prev = k;
-        while prev < m1 && cur.i < last {
-            cur.advance();
-            k = count_upto(cur.cum);
-            write_run(cur.i, prev - m0, k.min(m1) - m0, out);
-            prev = k;
+                if prev < len {
+                    // Only the last positive input's chunk ends short of its share: round-off
+                    // at the end of the cumulative weights, the rest is that input's, as in
+                    // `Cursor::seek`.
+                    let vals: [f64; K] = std::array::from_fn(|c| src[c][r_len - 1]);
+                    write_run(anc, &mut cols, (end - 1) as u32, vals, prev, len);
+                }
+            },
+        );
+    }
+}
+
+/// Writes one input's run `[start, end)` (`end ≤ len`) of ancestor `v` and column values `vals`.
+#[inline(always)]
+fn write_run<const K: usize>(
+    anc: &mut [u32],
+    cols: &mut [&mut [f64]; K],
+    v: u32,
+    vals: [f64; K],
+    start: usize,
+    end: usize,
+) {
+    let len = anc.len();
+    if start + RUN <= len {
+        // RUN unconditional stores cover most runs without a data-dependent branch; a longer
+        // run continues below, and stores past the run's end are overwritten by the next input
+        // (which starts there), or by the chunk's last run.
+        anc[start..start + RUN].fill(v);
+        for (col, x) in cols.iter_mut().zip(vals) {
+            col[start..start + RUN].fill(x);
         }
-        if prev < m1 {
-            // Stopped at the last positive input before the chunk's end (round-off at the end
-            // of the cumulative weights): the rest is its, as in `Cursor::seek`.
-            out[prev - m0..].fill(cur.i as u32);
+        if end > start + RUN {
+            anc[start + RUN..end].fill(v);
+            for (col, x) in cols.iter_mut().zip(vals) {
+                col[start + RUN..end].fill(x);
+            }
+        }
+    } else if start < end {
+        anc[start..end].fill(v);
+        for (col, x) in cols.iter_mut().zip(vals) {
+            col[start..end].fill(x);
         }
     }
 }
 
-/// Outputs written unconditionally per input by [`Cdf::fill_by_counts`].
+/// The outputs of a count merge: ancestors and `K` gathered columns, all the same length.
+pub(crate) struct Outs<'a, const K: usize> {
+    pub(crate) anc: &'a mut [u32],
+    pub(crate) cols: [&'a mut [f64]; K],
+}
+
+impl<'a, const K: usize> Outs<'a, K> {
+    fn len(&self) -> usize {
+        self.anc.len()
+    }
+
+    /// The first `mid` outputs and the rest.
+    fn split_at(self, mid: usize) -> (Self, Self) {
+        let (a, b) = self.anc.split_at_mut(mid);
+        let mut pairs = self.cols.map(|c| Some(c.split_at_mut(mid)));
+        let mut hi: [Option<&'a mut [f64]>; K] = std::array::from_fn(|_| None);
+        let lo = std::array::from_fn(|j| {
+            let (l, h) = pairs[j].take().expect("each column split once");
+            hi[j] = Some(h);
+            l
+        });
+        let hi = hi.map(|h| h.expect("each column split once"));
+        (Outs { anc: a, cols: lo }, Outs { anc: b, cols: hi })
+    }
+}
+
+/// Runs `task(c, outputs of c)` for each chunk of `chunks`, chunk `c` owning outputs
+/// `[bounds[c], bounds[c + 1])` (relative to `outs`, which starts at `bounds[chunks.start]`):
+/// recursive halving with `rayon::join` when `par`, so that nothing is allocated.
+fn split_outputs<const K: usize, T>(
+    exec: &Execution,
+    par: bool,
+    chunks: Range<usize>,
+    bounds: &[usize],
+    outs: Outs<'_, K>,
+    task: &T,
+) where
+    T: Fn(usize, Outs<'_, K>) + Sync,
+{
+    #[cfg(feature = "parallel")]
+    if par && chunks.len() > 1 {
+        let mid = chunks.start + chunks.len() / 2;
+        let (lo, hi) = outs.split_at(bounds[mid] - bounds[chunks.start]);
+        rayon::join(
+            || split_outputs(exec, par, chunks.start..mid, bounds, lo, task),
+            || split_outputs(exec, par, mid..chunks.end, bounds, hi, task),
+        );
+        return;
+    }
+    let _ = (exec, par);
+    let mut outs = outs;
+    for c in chunks {
+        let (mine, rest) = outs.split_at(bounds[c + 1] - bounds[c]);
+        task(c, mine);
+        outs = rest;
+    }
+}
+
+/// Outputs written unconditionally per input by [`Cdf::merge_counts`].
 const RUN: usize = 4;
 
 /// Whether cumulative weight `c` has not yet reached point `p` under the selection rule.
@@ -339,31 +473,48 @@ mod tests {
     }
 
     #[test]
-    fn fill_by_counts_by_hand_and_past_the_total() {
+    fn merge_counts_by_hand_and_past_the_total() {
         // Weights (1, 0, 2, 0) → C = (1, 1, 3, 3); points m = 0, 1, 2, … go to the first i with
         // C_i > m (count form: count_upto(c) = ⌊c⌋).
-        let w = [1.0, 0.0, 2.0, 0.0];
         let count = |c: f64| c as usize;
-        for chunk_len in [1, 2, 4] {
+        let merge = |w: &[f64], chunk_len: usize, m: usize, par: bool| {
+            let exec = Execution::new()
+                .with_chunk_len(chunk_len)
+                .unwrap()
+                .with_parallel_threshold(0);
             let mut off = Vec::new();
-            let cdf = cdf_of(&w, chunk_len, &mut off);
-            let mut out = [9u32; 3];
-            cdf.fill_by_counts(&count, 0, &mut out);
-            assert_eq!(out, [0, 2, 2], "chunk_len {chunk_len}");
-            // Outputs past the total (3) go to the last positive input, never the trailing 0.
-            let mut out = [9u32; 7];
-            cdf.fill_by_counts(&count, 1, &mut out);
-            assert_eq!(out, [2, 2, 2, 2, 2, 2, 2]);
-            let mut out = [9u32; 2];
-            cdf.fill_by_counts(&count, 5, &mut out);
-            assert_eq!(out, [2, 2]);
-            // Runs longer than the fixed stores.
-            let w = [0.0, 7.0, 0.0, 1.0];
-            let mut off = Vec::new();
-            let cdf = cdf_of(&w, chunk_len, &mut off);
-            let mut out = [9u32; 8];
-            cdf.fill_by_counts(&count, 0, &mut out);
-            assert_eq!(out, [1, 1, 1, 1, 1, 1, 1, 3]);
+            let cdf = cdf_of(w, chunk_len, &mut off);
+            let mut out = vec![9u32; m];
+            let mut col = vec![f64::NAN; m];
+            let src: Vec<f64> = (0..w.len()).map(|i| 10.0 * i as f64).collect();
+            let outs = Outs {
+                anc: &mut out,
+                cols: [&mut col],
+            };
+            cdf.merge_counts(&exec, par, &count, &mut Vec::new(), [&src], outs);
+            let expect: Vec<f64> = out.iter().map(|&a| 10.0 * f64::from(a)).collect();
+            assert_eq!(col, expect, "the fused column follows the ancestors");
+            out
+        };
+        for chunk_len in [1, 2, 3, 4] {
+            for par in [false, true] {
+                let w = [1.0, 0.0, 2.0, 0.0];
+                assert_eq!(
+                    merge(&w, chunk_len, 3, par),
+                    [0, 2, 2],
+                    "chunk_len {chunk_len}"
+                );
+                // Outputs past the total (3) go to the last positive input, never the trailing 0.
+                assert_eq!(merge(&w, chunk_len, 7, par), [0, 2, 2, 2, 2, 2, 2]);
+                // Fewer outputs than the total: the counts are clipped.
+                assert_eq!(merge(&w, chunk_len, 2, par), [0, 2]);
+                // Runs longer than the fixed stores, and a leading zero weight.
+                let w = [0.0, 7.0, 0.0, 1.0];
+                assert_eq!(merge(&w, chunk_len, 8, par), [1, 1, 1, 1, 1, 1, 1, 3]);
+                // Runs shorter than the fixed stores next to the end of a chunk's share.
+                let w = [1.0, 1.0, 0.0, 3.0, 1.0, 0.0, 0.0];
+                assert_eq!(merge(&w, chunk_len, 6, par), [0, 1, 3, 3, 3, 4]);
+            }
         }
     }
 

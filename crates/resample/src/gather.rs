@@ -31,6 +31,9 @@ use crate::scheme::AncestorError;
 #[derive(Clone, Debug, Default)]
 pub struct SoaGather {
     spare: Vec<f64>,
+    /// The further spare columns of [`crate::Resampler::resample_gather`] (one per column
+    /// beyond the first).
+    more: Vec<Vec<f64>>,
     exec: Execution,
 }
 
@@ -44,13 +47,40 @@ impl SoaGather {
     pub fn with_capacity(capacity: usize) -> Self {
         Self {
             spare: Vec::with_capacity(capacity),
+            more: Vec::new(),
             exec: Execution::default(),
         }
     }
 
-    /// Values the spare column can hold without reallocating (its share of the memory budget).
+    /// Values the spare columns can hold without reallocating, summed over the columns (their
+    /// share of the memory budget): one column after [`gather_columns`](Self::gather_columns),
+    /// one per column after [`crate::Resampler::resample_gather`].
     pub fn spare_capacity(&self) -> usize {
-        self.spare.capacity()
+        self.spare.capacity() + self.more.iter().map(Vec::capacity).sum::<usize>()
+    }
+
+    /// `K` spare columns of `n` values each (the kept ones first, new ones allocated).
+    pub(crate) fn take_spares<const K: usize>(&mut self, n: usize) -> [Vec<f64>; K] {
+        std::array::from_fn(|j| {
+            let mut v = if j == 0 {
+                std::mem::take(&mut self.spare)
+            } else {
+                self.more.pop().unwrap_or_default()
+            };
+            v.resize(n, 0.0);
+            v
+        })
+    }
+
+    /// Keeps the spare columns of [`take_spares`](Self::take_spares) for the next call.
+    pub(crate) fn return_spares<const K: usize>(&mut self, spares: [Vec<f64>; K]) {
+        for (j, v) in spares.into_iter().enumerate() {
+            if j == 0 {
+                self.spare = v;
+            } else {
+                self.more.push(v);
+            }
+        }
     }
 
     /// Sets how the chunked passes run (speed only).

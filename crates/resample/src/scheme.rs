@@ -4,8 +4,9 @@ use std::fmt;
 
 use rand::Rng;
 
-use crate::core::{Cdf, ResidualTotals, Scratch, Totals, chunk_totals, prefix, totals_of};
+use crate::core::{Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_totals, prefix, totals_of};
 use crate::exec::{Execution, for_each_chunk_mut, map_chunks, map_chunks_mut};
+use crate::gather::SoaGather;
 use crate::stream::{stream_rng, unit_f64};
 use crate::weights::{Bad, LogWeights, WeightError};
 
@@ -135,6 +136,15 @@ pub enum ResampleError {
         /// The number of inputs.
         len: usize,
     },
+    /// A column given to [`Resampler::resample_gather`] does not hold one value per weight.
+    ColumnLength {
+        /// The column's position in the call.
+        column: usize,
+        /// Its length.
+        len: usize,
+        /// The number of weights.
+        expected: usize,
+    },
 }
 
 impl fmt::Display for ResampleError {
@@ -146,6 +156,14 @@ impl fmt::Display for ResampleError {
                 f,
                 "weights: {len} particles, more than u32 ancestor indices address ({})",
                 u64::from(u32::MAX) + 1
+            ),
+            Self::ColumnLength {
+                column,
+                len,
+                expected,
+            } => write!(
+                f,
+                "columns: column {column} holds {len} values, but there are {expected} weights"
             ),
         }
     }
@@ -257,13 +275,97 @@ impl Resampler {
         ancestors: &mut [u32],
         key: u64,
     ) -> Result<(), ResampleError> {
+        let outs = Outs {
+            anc: ancestors,
+            cols: [],
+        };
+        self.resample_outs(weights, outs, [], key)
+    }
+
+    /// Resamples and gathers in one pass: writes `ancestors.len()` ancestors, as
+    /// [`resample`](Self::resample) does, and replaces each column by its values at the
+    /// ancestors, as [`SoaGather::gather_columns`] does; the same ancestors and the same columns
+    /// as the two calls, bit for bit. Draws one `u64` from `rng`.
+    ///
+    /// # Why
+    /// The systematic merge knows, input by input, which outputs each input owns; writing the
+    /// columns there reads each particle once, in order, and needs no second pass over the
+    /// ancestors (`Cdf::merge_counts`). The other schemes merge first and then gather each
+    /// output chunk while its ancestors are in cache. Either way there is one parallel region
+    /// instead of one per column.
+    ///
+    /// # Memory
+    /// `gather` keeps one spare column per column here (allocated on the first call for a
+    /// given particle count, reused after); with `(x, y, θ)` a filter holds 60 bytes per
+    /// particle in all (columns 24, spares 24, log-weight 8, ancestor 4).
+    ///
+    /// # Errors
+    /// As [`resample`](Self::resample), and [`ResampleError::ColumnLength`] if a column does not
+    /// hold one value per weight (then nothing has changed and `rng` is not used).
+    pub fn resample_gather<R: Rng + ?Sized, const K: usize>(
+        &self,
+        weights: &mut LogWeights,
+        ancestors: &mut [u32],
+        gather: &mut SoaGather,
+        columns: [&mut Vec<f64>; K],
+        rng: &mut R,
+    ) -> Result<(), ResampleError> {
+        check_sizes(weights.len(), ancestors.len())?;
+        if let Some((column, c)) = columns
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.len() != weights.len())
+        {
+            return Err(ResampleError::ColumnLength {
+                column,
+                len: c.len(),
+                expected: weights.len(),
+            });
+        }
+        if !weights.is_normalized() {
+            weights.normalize()?;
+        }
+        let key = rng.next_u64();
+        let n_out = ancestors.len();
+        let mut spares = gather.take_spares::<K>(n_out);
+        {
+            let src: [&[f64]; K] = std::array::from_fn(|j| columns[j].as_slice());
+            let mut it = spares.iter_mut();
+            let cols: [&mut [f64]; K] =
+                std::array::from_fn(|_| it.next().expect("K spares").as_mut_slice());
+            let outs = Outs {
+                anc: ancestors,
+                cols,
+            };
+            if let Err(e) = self.resample_outs(weights, outs, src, key) {
+                gather.return_spares(spares);
+                return Err(e);
+            }
+        }
+        for (column, spare) in columns.into_iter().zip(spares.iter_mut()) {
+            std::mem::swap(column, spare);
+        }
+        gather.return_spares(spares);
+        Ok(())
+    }
+
+    /// [`resample_keyed`](Self::resample_keyed) writing `outs` (ancestors and the columns `src`
+    /// gathered by them).
+    fn resample_outs<const K: usize>(
+        &self,
+        weights: &mut LogWeights,
+        outs: Outs<'_, K>,
+        src: [&[f64]; K],
+        key: u64,
+    ) -> Result<(), ResampleError> {
         let n = weights.len();
-        check_sizes(n, ancestors.len())?;
+        let n_out = outs.anc.len();
+        check_sizes(n, n_out)?;
         if !weights.is_normalized() {
             weights.normalize()?;
         }
         let exec = self.exec;
-        let par = exec.parallel_for(n.max(ancestors.len()));
+        let par = exec.parallel_for(n.max(n_out));
         {
             let (buf, scratch) = weights.parts_mut();
             // Normalised log-weights are ≤ 0 up to round-off, so exp cannot overflow, and the
@@ -287,9 +389,9 @@ impl Resampler {
             });
             scratch.totals = totals;
             let buf: &[f64] = buf;
-            self.run(&|i| buf[i], n, par, scratch, ancestors, key);
+            self.run(&|i| buf[i], n, par, scratch, outs, src, key);
         }
-        weights.reset_uniform(ancestors.len());
+        weights.reset_uniform(n_out);
         Ok(())
     }
 
@@ -406,24 +508,46 @@ impl Resampler {
         let mut scratch = Scratch::default();
         let w = |i: usize| weights[i] * scale;
         totals_of(&exec, par, n, &w, &mut scratch.totals);
-        self.run(&w, n, par, &mut scratch, ancestors, key);
+        let outs = Outs {
+            anc: ancestors,
+            cols: [],
+        };
+        self.run(&w, n, par, &mut scratch, outs, [], key);
     }
 
-    /// The scheme's merge, given the per-chunk totals of `w` in `scratch.totals`.
-    fn run<W>(
+    /// The scheme's merge, given the per-chunk totals of `w` in `scratch.totals`: the ancestors
+    /// into `outs.anc`, and the columns `src` gathered by them into `outs.cols`.
+    #[allow(clippy::too_many_arguments)]
+    fn run<W, const K: usize>(
         &self,
         w: &W,
         n: usize,
         par: bool,
         scratch: &mut Scratch,
-        ancestors: &mut [u32],
+        outs: Outs<'_, K>,
+        src: [&[f64]; K],
         key: u64,
     ) where
         W: Fn(usize) -> f64 + Sync,
     {
         let exec = self.exec;
         let b = exec.chunk_len();
-        let n_out = ancestors.len();
+        let n_out = outs.anc.len();
+        if self.scheme != Scheme::Systematic && K > 0 {
+            // Merge, then gather each output chunk while its ancestors are in cache.
+            let Outs { anc, cols } = outs;
+            let none = Outs {
+                anc: &mut *anc,
+                cols: [],
+            };
+            self.run(w, n, par, scratch, none, [], key);
+            gather_chunks(&exec, par, anc, &src, cols);
+            return;
+        }
+        let Outs {
+            anc: ancestors,
+            cols,
+        } = outs;
         let Some(last) = prefix(scratch.totals.iter().copied(), &mut scratch.off_w) else {
             // Unreachable: both entry points reject an all-zero weight vector.
             debug_assert!(false, "run() on weights without a positive entry");
@@ -442,10 +566,12 @@ impl Resampler {
                 // s ∈ (0, 1]: the book's offset r = s/M is drawn from (0, 1/M] (§5.1).
                 let s = 1.0 - unit_f64(key);
                 let per_weight = n_out as f64 / total;
-                let count_upto = |c: f64| systematic_count(c * per_weight, s);
-                for_each_chunk_mut(&exec, par, ancestors, |_, m0, out| {
-                    cdf.fill_by_counts(&count_upto, m0, out);
-                });
+                let count_upto = move |c: f64| systematic_count(c * per_weight, s);
+                let outs = Outs {
+                    anc: ancestors,
+                    cols,
+                };
+                cdf.merge_counts(&exec, par, &count_upto, &mut scratch.bounds, src, outs);
             }
             Scheme::Stratified => stratified(&exec, par, &cdf, total, ancestors, key),
             Scheme::Multinomial => {
@@ -514,9 +640,8 @@ impl Resampler {
                     // counts, exact integers): the count form of the strict rule with the
                     // points 0, 1, …, branch-free like the systematic merge.
                     let count_upto = |c: f64| c as usize;
-                    for_each_chunk_mut(&exec, par, det, |_, m0, out| {
-                        floors.fill_by_counts(&count_upto, m0, out);
-                    });
+                    let outs = Outs { anc: det, cols: [] };
+                    floors.merge_counts(&exec, par, &count_upto, &mut scratch.bounds, [], outs);
                 }
                 if rest.is_empty() {
                     return;
@@ -539,6 +664,25 @@ impl Resampler {
                 }
             }
         }
+    }
+}
+
+/// `cols[j][m] = src[j][anc[m]]`, column by column over output chunks (in parallel when
+/// `par`). The ancestors come from a merge, so they are in range of every column.
+fn gather_chunks<const K: usize>(
+    exec: &Execution,
+    par: bool,
+    anc: &[u32],
+    src: &[&[f64]; K],
+    cols: [&mut [f64]; K],
+) {
+    for (col, s) in cols.into_iter().zip(src) {
+        for_each_chunk_mut(exec, par, col, |_, m0, out| {
+            let anc = &anc[m0..m0 + out.len()];
+            for (o, &a) in out.iter_mut().zip(anc) {
+                *o = s[a as usize];
+            }
+        });
     }
 }
 
@@ -590,7 +734,11 @@ fn systematic_count(x: f64, s: f64) -> usize {
     // x ≥ 0, so truncation is the floor; through i64 it is one instruction each way on
     // baseline x86-64 (`f64::floor` is a libm call there, and u64 conversions are branchy).
     // x < 2⁶³ since it is at most about M.
-    let k = x as i64;
+    debug_assert!((0.0..9.2e18).contains(&x), "systematic count of {x}");
+    // SAFETY: x is finite and in [0, 2⁶³): a cumulative weight times M / total, so at most about
+    // M ≤ 2³² (the callers' invariant: finite non-negative weights with a positive total). The
+    // unchecked conversion is one `cvttsd2si`; `as` would add the saturation's compares.
+    let k: i64 = unsafe { x.to_int_unchecked() };
     (k + i64::from(x - k as f64 >= s)) as usize
 }
 
