@@ -54,8 +54,9 @@ fn json_has_one_run_per_configuration_with_the_issue_keys() {
             assert!(x.is_finite() && x > 0.0, "{k} = {x}");
         }
         assert_eq!(r["landmarks"].as_u64(), Some(3));
-        // The filter's buffers: x, y, θ, log-weight, gather column (8 bytes each), ancestor (4).
-        assert_eq!(r["bytes_per_particle"].as_f64(), Some(44.0));
+        // The filter's buffers: x, y, θ, log-weight, one gather spare per column (8 bytes each),
+        // ancestor (4).
+        assert_eq!(r["bytes_per_particle"].as_f64(), Some(60.0));
         configs.push((r["particles"].as_u64(), r["threads"].as_u64()));
     }
     assert_eq!(

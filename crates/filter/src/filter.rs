@@ -222,8 +222,8 @@ pub struct StepReport {
 /// `parallel` feature off.
 ///
 /// # Memory
-/// `(x, y, θ)`, one log-weight, one `u32` ancestor and the gather's spare column: 44 bytes per
-/// particle, allocated once ([`ParticleFilter::buffer_bytes`]). KLD-sampling adds a second
+/// `(x, y, θ)`, one log-weight, one `u32` ancestor and the fused resample-gather's three spare
+/// columns: 60 bytes per particle, allocated once ([`ParticleFilter::buffer_bytes`]). KLD-sampling adds a second
 /// particle set of `max_particles` for its adaptive draw.
 ///
 /// # Notes
@@ -636,17 +636,20 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         self.ancestors.resize(n, 0);
         let mut rng = stream_rng(self.config.seed, self.step, Stage::Resample, 0);
         // The weights are normalised and non-degenerate here (a degenerate update reset them
-        // to uniform), so neither call can fail; if one did, the set stays as it is.
+        // to uniform), and the columns hold one value per weight, so this cannot fail; if it
+        // did, the set stays as it is. Resample and gather in one pass (the same bits as the
+        // two calls, `mcl-resample`'s tests/fused.rs).
+        let p = &mut self.particles;
         let resampled = self
             .resampler
-            .resample(&mut self.weights, &mut self.ancestors, &mut rng)
-            .is_ok()
-            && {
-                let p = &mut self.particles;
-                self.gather
-                    .gather_columns(&self.ancestors, &mut [&mut p.x, &mut p.y, &mut p.theta])
-                    .is_ok()
-            };
+            .resample_gather(
+                &mut self.weights,
+                &mut self.ancestors,
+                &mut self.gather,
+                [&mut p.x, &mut p.y, &mut p.theta],
+                &mut rng,
+            )
+            .is_ok();
         if !resampled {
             self.weights.reset_uniform(n);
         }

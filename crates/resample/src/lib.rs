@@ -10,7 +10,8 @@
 //!   O(N)), [`Stratified`](Scheme::Stratified), [`Systematic`](Scheme::Systematic) (the book's
 //!   low-variance sampler, offset in (0, 1/M]) and [`Residual`](Scheme::Residual), writing `u32`
 //!   ancestor indices (`probrob.md` §5).
-//! * [`SoaGather`]: applies ancestors to `(x, y, θ)` columns through one reusable spare column.
+//! * [`SoaGather`]: applies ancestors to `(x, y, θ)` columns through reusable spare columns;
+//!   [`Resampler::resample_gather`] resamples and gathers in one pass (what a filter runs).
 //! * [`ResamplePolicy`]: ESS below a fraction of N (default 0.5), every k updates, or always.
 //! * [`stream_rng`]: the per-chunk random stream derivation that the whole project uses.
 //!
@@ -23,8 +24,10 @@
 //!
 //! # Memory
 //! A filter keeps one [`LogWeights`] (8 bytes per particle, resampled in place) and one
-//! ancestors `Vec<u32>` (4 bytes), plus one spare column for the gather (8 bytes): with
-//! `(x, y, θ)` that is 44 bytes per particle, allocated once.
+//! ancestors `Vec<u32>` (4 bytes), plus spare columns for the gather: one (8 bytes) for
+//! [`SoaGather::gather_columns`], which gathers column by column, or one per column for
+//! [`Resampler::resample_gather`], which resamples and gathers in one pass. With `(x, y, θ)`
+//! that is 44 or 60 bytes per particle, allocated once.
 //!
 //! # Example: one MCL resampling step
 //! ```
