@@ -75,6 +75,34 @@ pub(crate) fn chunk_totals(w: &impl Fn(usize) -> f64, range: Range<usize>) -> To
     t
 }
 
+/// Chunks whose totals one task sums at once ([`chunk_totals_4`]).
+pub(crate) const TOTALS_GROUP: usize = 4;
+
+/// [`chunk_totals`] of four consecutive chunks of length `b` (`data.len() = 4b`, the first at
+/// index `start`), in one loop: the same additions in the same order per chunk, so the same
+/// bits, but four independent add chains, where one chain is bound by the add's latency.
+pub(crate) fn chunk_totals_4(data: &[f64], b: usize, start: usize) -> [Totals; TOTALS_GROUP] {
+    let (c0, rest) = data.split_at(b);
+    let (c1, rest) = rest.split_at(b);
+    let (c2, c3) = rest.split_at(b);
+    let c3 = &c3[..b];
+    let mut t = [0.0; TOTALS_GROUP];
+    let mut last = [usize::MAX; TOTALS_GROUP];
+    for j in 0..b {
+        let x = [c0[j], c1[j], c2[j], c3[j]];
+        for l in 0..TOTALS_GROUP {
+            t[l] += x[l];
+            if x[l] > 0.0 {
+                last[l] = j;
+            }
+        }
+    }
+    std::array::from_fn(|l| Totals {
+        total: t[l],
+        last_positive: (last[l] != usize::MAX).then(|| start + l * b + last[l]),
+    })
+}
+
 /// Per-chunk totals of `w` over `n` inputs into `out`.
 pub(crate) fn totals_of<W>(exec: &Execution, par: bool, n: usize, w: &W, out: &mut Vec<Totals>)
 where
@@ -516,6 +544,28 @@ mod tests {
                 assert_eq!(merge(&w, chunk_len, 6, par), [0, 1, 3, 3, 3, 4]);
             }
         }
+    }
+
+    #[test]
+    fn four_chunk_totals_equal_one_at_a_time() {
+        // Weights with zeros (leading, trailing, a whole zero chunk) and a wide dynamic range,
+        // where any change of the addition order would show in the low bits.
+        let b = 37;
+        let mut w: Vec<f64> = (0..4 * b)
+            .map(|i| match i % 11 {
+                0 | 5 => 0.0,
+                k => (k as f64 * 0.37).exp() * 1e-3 + 1e-17 * i as f64,
+            })
+            .collect();
+        w[2 * b..3 * b].fill(0.0);
+        let four = chunk_totals_4(&w, b, 1000);
+        for (l, t) in four.iter().enumerate() {
+            let one = chunk_totals(&|i| w[i - 1000], 1000 + l * b..1000 + (l + 1) * b);
+            assert_eq!(t.total.to_bits(), one.total.to_bits(), "chunk {l}");
+            assert_eq!(t.last_positive, one.last_positive, "chunk {l}");
+        }
+        assert_eq!(four[2].last_positive, None);
+        assert_eq!(four[3].last_positive, Some(1000 + 4 * b - 1));
     }
 
     #[test]

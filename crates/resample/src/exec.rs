@@ -181,32 +181,36 @@ where
     }
 }
 
-/// `out[c] = f(c, start index, chunk c of data)` for every chunk of `data`, with the chunk
-/// mutable; `out.len()` must be the chunk count.
-pub(crate) fn map_chunks_mut<D, T, F>(
+/// `f(start index, group g of data, out[g·G..(g + 1)·G])` for every group of `group`
+/// consecutive chunks of `data` (the last group may hold fewer), with the data mutable;
+/// `out.len()` must be the chunk count. Chunk boundaries are the execution's, so per-chunk
+/// results do not depend on `group`; a group only lets one task work on several chunks at
+/// once (several independent add chains in flight instead of one).
+pub(crate) fn map_chunk_groups_mut<D, T, F>(
     exec: &Execution,
     par: bool,
+    group: usize,
     data: &mut [D],
     out: &mut [T],
     f: F,
 ) where
     D: Send,
     T: Send,
-    F: Fn(usize, usize, &mut [D]) -> T + Sync,
+    F: Fn(usize, &mut [D], &mut [T]) + Sync,
 {
     debug_assert_eq!(out.len(), exec.chunks(data.len()));
-    let b = exec.chunk_len;
+    let g = exec.chunk_len * group;
     #[cfg(feature = "parallel")]
     if par {
-        data.par_chunks_mut(b)
-            .zip(out.par_iter_mut())
+        data.par_chunks_mut(g)
+            .zip(out.par_chunks_mut(group))
             .enumerate()
-            .for_each(|(c, (d, o))| *o = f(c, c * b, d));
+            .for_each(|(k, (d, o))| f(k * g, d, o));
         return;
     }
     let _ = par;
-    for (c, (d, o)) in data.chunks_mut(b).zip(out.iter_mut()).enumerate() {
-        *o = f(c, c * b, d);
+    for (k, (d, o)) in data.chunks_mut(g).zip(out.chunks_mut(group)).enumerate() {
+        f(k * g, d, o);
     }
 }
 

@@ -4,8 +4,11 @@ use std::fmt;
 
 use rand::Rng;
 
-use crate::core::{Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_totals, prefix, totals_of};
-use crate::exec::{Execution, for_each_chunk_mut, map_chunks, map_chunks_mut};
+use crate::core::{
+    Cdf, Outs, ResidualTotals, Scratch, TOTALS_GROUP, Totals, chunk_totals, chunk_totals_4, prefix,
+    totals_of,
+};
+use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::SoaGather;
 use crate::stream::{stream_rng, unit_f64};
 use crate::weights::{Bad, LogWeights, WeightError};
@@ -375,18 +378,38 @@ impl Resampler {
             let mut totals = std::mem::take(&mut scratch.totals);
             totals.clear();
             totals.resize(exec.chunks(n), Totals::default());
-            map_chunks_mut(&exec, par, buf, &mut totals, |_, start, chunk| {
-                mcl_math::dispatch(
-                    #[inline(always)]
-                    || {
-                        for l in chunk.iter_mut() {
-                            *l = mcl_math::exp(*l);
+            let b = exec.chunk_len();
+            map_chunk_groups_mut(
+                &exec,
+                par,
+                TOTALS_GROUP,
+                buf,
+                &mut totals,
+                |start, data, out| {
+                    mcl_math::dispatch(
+                        #[inline(always)]
+                        || {
+                            for l in data.iter_mut() {
+                                *l = mcl_math::exp(*l);
+                            }
+                        },
+                    );
+                    // Each chunk's total in index order from 0, as the merge's running sum adds it
+                    // up; four chunks at once when the group is full (four add chains in flight).
+                    let data: &[f64] = data;
+                    if let (Ok(out), true) = (
+                        <&mut [Totals; TOTALS_GROUP]>::try_from(&mut *out),
+                        data.len() == TOTALS_GROUP * b,
+                    ) {
+                        *out = chunk_totals_4(data, b, start);
+                    } else {
+                        for (k, (o, chunk)) in out.iter_mut().zip(data.chunks(b)).enumerate() {
+                            let s = start + k * b;
+                            *o = chunk_totals(&|i| chunk[i - s], s..s + chunk.len());
                         }
-                    },
-                );
-                // The total in index order from 0, as the merge's running sum adds it up.
-                chunk_totals(&|i| chunk[i - start], start..start + chunk.len())
-            });
+                    }
+                },
+            );
             scratch.totals = totals;
             let buf: &[f64] = buf;
             self.run(&|i| buf[i], n, par, scratch, outs, src, key);
