@@ -75,24 +75,18 @@ pub(crate) fn chunk_totals(w: &impl Fn(usize) -> f64, range: Range<usize>) -> To
     t
 }
 
-/// Chunks whose totals one task sums at once ([`chunk_totals_4`]).
-pub(crate) const TOTALS_GROUP: usize = 4;
-
-/// [`chunk_totals`] of four consecutive chunks of length `b` (`data.len() = 4b`, the first at
-/// index `start`), in one loop: the same additions in the same order per chunk, so the same
-/// bits, but four independent add chains, where one chain is bound by the add's latency.
-pub(crate) fn chunk_totals_4(data: &[f64], b: usize, start: usize) -> [Totals; TOTALS_GROUP] {
-    let (c0, rest) = data.split_at(b);
-    let (c1, rest) = rest.split_at(b);
-    let (c2, c3) = rest.split_at(b);
-    let c3 = &c3[..b];
-    let mut t = [0.0; TOTALS_GROUP];
-    let mut last = [usize::MAX; TOTALS_GROUP];
+/// [`chunk_totals`] of `G` consecutive chunks of length `b` (`data.len() = G·b`, the first
+/// at index `start`), in one loop: the same additions in the same order per chunk, so the same
+/// bits, but `G` independent add chains, where one chain is bound by the add's latency.
+pub(crate) fn chunk_totals_n<const G: usize>(data: &[f64], b: usize, start: usize) -> [Totals; G] {
+    let chunks: [&[f64]; G] = std::array::from_fn(|l| &data[l * b..(l + 1) * b]);
+    let mut t = [0.0; G];
+    let mut last = [usize::MAX; G];
     for j in 0..b {
-        let x = [c0[j], c1[j], c2[j], c3[j]];
-        for l in 0..TOTALS_GROUP {
-            t[l] += x[l];
-            if x[l] > 0.0 {
+        for l in 0..G {
+            let x = chunks[l][j];
+            t[l] += x;
+            if x > 0.0 {
                 last[l] = j;
             }
         }
@@ -101,6 +95,19 @@ pub(crate) fn chunk_totals_4(data: &[f64], b: usize, start: usize) -> [Totals; T
         total: t[l],
         last_positive: (last[l] != usize::MAX).then(|| start + l * b + last[l]),
     })
+}
+
+/// Chunks per task for [`chunk_totals_n`] with `nc` chunks: four when there are many, fewer
+/// when four would leave too few tasks to share between two threads evenly (13 chunks at
+/// N = 1e5 in groups of four give 8 + 5 chunks; in groups of two, 6 + 7).
+pub(crate) fn totals_group(nc: usize) -> usize {
+    if nc >= 32 {
+        4
+    } else if nc >= 8 {
+        2
+    } else {
+        1
+    }
 }
 
 /// Per-chunk totals of `w` over `n` inputs into `out`.
@@ -558,7 +565,9 @@ mod tests {
             })
             .collect();
         w[2 * b..3 * b].fill(0.0);
-        let four = chunk_totals_4(&w, b, 1000);
+        let four = chunk_totals_n::<4>(&w, b, 1000);
+        let two = chunk_totals_n::<2>(&w[2 * b..], b, 1000 + 2 * b);
+        assert_eq!(&four[2..], &two[..]);
         for (l, t) in four.iter().enumerate() {
             let one = chunk_totals(&|i| w[i - 1000], 1000 + l * b..1000 + (l + 1) * b);
             assert_eq!(t.total.to_bits(), one.total.to_bits(), "chunk {l}");

@@ -5,7 +5,7 @@ use std::fmt;
 use rand::Rng;
 
 use crate::core::{
-    Cdf, Outs, ResidualTotals, Scratch, TOTALS_GROUP, Totals, chunk_totals, chunk_totals_4, prefix,
+    Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_totals, chunk_totals_n, prefix, totals_group,
     totals_of,
 };
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
@@ -379,37 +379,31 @@ impl Resampler {
             totals.clear();
             totals.resize(exec.chunks(n), Totals::default());
             let b = exec.chunk_len();
-            map_chunk_groups_mut(
-                &exec,
-                par,
-                TOTALS_GROUP,
-                buf,
-                &mut totals,
-                |start, data, out| {
-                    mcl_math::dispatch(
-                        #[inline(always)]
-                        || {
-                            for l in data.iter_mut() {
-                                *l = mcl_math::exp(*l);
-                            }
-                        },
-                    );
-                    // Each chunk's total in index order from 0, as the merge's running sum adds it
-                    // up; four chunks at once when the group is full (four add chains in flight).
-                    let data: &[f64] = data;
-                    if let (Ok(out), true) = (
-                        <&mut [Totals; TOTALS_GROUP]>::try_from(&mut *out),
-                        data.len() == TOTALS_GROUP * b,
-                    ) {
-                        *out = chunk_totals_4(data, b, start);
-                    } else {
-                        for (k, (o, chunk)) in out.iter_mut().zip(data.chunks(b)).enumerate() {
-                            let s = start + k * b;
-                            *o = chunk_totals(&|i| chunk[i - s], s..s + chunk.len());
+            let group = totals_group(totals.len());
+            map_chunk_groups_mut(&exec, par, group, buf, &mut totals, |start, data, out| {
+                mcl_math::dispatch(
+                    #[inline(always)]
+                    || {
+                        for l in data.iter_mut() {
+                            *l = mcl_math::exp(*l);
                         }
+                    },
+                );
+                // Each chunk's total in index order from 0, as the merge's running sum adds it
+                // up; a full group's chunks at once (several add chains in flight).
+                let data: &[f64] = data;
+                let full = data.len() == out.len() * b;
+                if let (Ok(out), true) = (<&mut [Totals; 4]>::try_from(&mut *out), full) {
+                    *out = chunk_totals_n::<4>(data, b, start);
+                } else if let (Ok(out), true) = (<&mut [Totals; 2]>::try_from(&mut *out), full) {
+                    *out = chunk_totals_n::<2>(data, b, start);
+                } else {
+                    for (k, (o, chunk)) in out.iter_mut().zip(data.chunks(b)).enumerate() {
+                        let s = start + k * b;
+                        *o = chunk_totals(&|i| chunk[i - s], s..s + chunk.len());
                     }
-                },
-            );
+                }
+            });
             scratch.totals = totals;
             let buf: &[f64] = buf;
             self.run(&|i| buf[i], n, par, scratch, outs, src, key);
