@@ -99,3 +99,41 @@ fn bad_flags_exit_2_naming_them() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/folder"));
 }
+
+/// `--horizons`: a good list adds one header line per horizon (frame intervals first) and
+/// names itself in the command line of the header; a bad value (non-numeric, ≤ 0,
+/// non-finite, or longer than the run allows) exits 2 naming the option and the value.
+#[test]
+fn horizons_are_reported_and_bad_ones_exit_2_naming_them() {
+    let dir = bundled();
+    let d = dir.to_str().unwrap();
+    let out = mcl(&["calibrate", d, "--horizons", "1,2.5"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("--horizons 1,2.5`"), "{text}");
+    for h in ["horizon 0 s:", "horizon 1 s:", "horizon 2.5 s:"] {
+        assert!(text.contains(h), "{h}: {text}");
+    }
+    mcl::run::RunConfig::from_toml(&text).unwrap();
+    // (given, what the message must show): clap names a value it cannot parse; the checks
+    // print the parsed number.
+    for (bad, shown) in [
+        ("abc", "abc"),
+        ("1,0", "0"),
+        ("-1", "-1"),
+        ("inf", "inf"),
+        ("NaN", "NaN"),
+        ("1,,2", "''"),
+        ("1000", "1000"),
+    ] {
+        let out = mcl(&["calibrate", d, &format!("--horizons={bad}")]);
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--horizons"), "{bad}: {err}");
+        assert!(err.contains(shown), "{bad}: {err}");
+    }
+}

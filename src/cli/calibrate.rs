@@ -42,6 +42,14 @@ pub(crate) struct CalibrateArgs {
     /// (fit both and keep the higher likelihood of the residuals).
     #[arg(long, value_enum, default_value_t = MotionArg::Odometry)]
     motion_model: MotionArg,
+    /// Fit the motion model by a multi-horizon (composite) likelihood: besides the frame
+    /// intervals, the residuals summed over the overlapping spans of consecutive intervals
+    /// that last at least each of these horizons (seconds, comma-separated, each finite and
+    /// above 0; e.g. `1,2,5,10,20,40`). Each span's variance is the sum of its intervals'.
+    /// For command errors correlated over seconds, which a frame-to-frame fit sizes for the
+    /// shortest horizon only, not for the long stretches of dead reckoning.
+    #[arg(long, value_name = "SECONDS,...", value_delimiter = ',')]
+    horizons: Vec<f64>,
     /// Write the config here (atomically) instead of stdout.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -67,6 +75,9 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
             a.window
         );
     }
+    if let Some(h) = a.horizons.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
+        anyhow::bail!("--horizons {h}: every horizon must be a finite number of seconds > 0");
+    }
     let (dataset, source) = a
         .input
         .load()?
@@ -78,6 +89,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         fit_turn_asymmetry: a.turn_asymmetry,
         fit_command_lag: a.command_lag,
         window: a.window,
+        horizons: a.horizons.clone(),
         motion_model: match a.motion_model {
             MotionArg::Odometry => MotionChoice::Odometry,
             MotionArg::Velocity => MotionChoice::Velocity,
@@ -95,7 +107,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         text.push('\n');
     };
     line(format!(
-        "Fitted by `mcl calibrate {source} --window {}{}{}{}{}` on {}",
+        "Fitted by `mcl calibrate {source} --window {}{}{}{}{}{}` on {}",
         a.window,
         match a.motion_model {
             MotionArg::Odometry => "",
@@ -113,6 +125,12 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
             ""
         },
         if a.command_lag { " --command-lag" } else { "" },
+        if a.horizons.is_empty() {
+            String::new()
+        } else {
+            let h: Vec<String> = a.horizons.iter().map(f64::to_string).collect();
+            format!(" --horizons {}", h.join(","))
+        },
         dataset.name
     ));
     line(format!(
@@ -141,6 +159,12 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
                 ""
             }
         ));
+        for h in &f.horizons {
+            line(format!(
+                "  horizon {} s: {} spans, mean log-likelihood {:.4}, mean z² (e_t, e_θ) {:.2}, {:.2}",
+                h.horizon, h.spans, h.mean_log_likelihood, h.mean_squared_z[0], h.mean_squared_z[1]
+            ));
+        }
     }
     text.push_str(&c.config.to_toml());
     match &a.out {

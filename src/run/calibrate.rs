@@ -32,6 +32,24 @@
 //! intervals the α then predict too little spread over the seconds between informative
 //! detections. Merging intervals to `window` seconds fits the α to the spread over that horizon
 //! (the linear law makes α comparable across interval lengths).
+//!
+//! # Multi-horizon (composite) likelihood (`horizons`, `--horizons 1,2,5,10,20,40`)
+//! A second answer to the same problem, which keeps the frame intervals. Besides each frame
+//! interval's residual, the likelihood takes, for every horizon `h` and from every interval,
+//! the residual summed over the shortest run of consecutive intervals lasting at least `h`
+//! (overlapping spans; [`horizon_spans`]). Under the model the interval errors are
+//! independent, so a span's residual is Gaussian with the *sum* of its intervals' covariances
+//! (still linear in the α). The fit maximises the sum of all these log-densities: a
+//! *composite* likelihood (Lindsay 1988; Varin, Reid & Firth 2011), which treats its terms
+//! as independent although they are not. It is a standard estimator when the joint model is
+//! misspecified in its correlation, as here: the parameters are fitted to the spread at every
+//! horizon at once, not only at the shortest. Its value is not a likelihood of the data, so it
+//! is comparable only between fits with the same horizons, and its likelihood-ratio (or BIC)
+//! is not χ²-calibrated: a choice by it needs a margin well beyond the penalty. With horizons
+//! the translation residual is signed ([`span_rows`]). The estimate assumes the commands do
+//! not react to the true errors within a span (open-loop driving, or steering from the
+//! robot's own odometry); a controller steering from the true pose biases it (see the test
+//! `multi_horizon_fit_recovers_simulated_alphas`).
 
 use super::config::{Growth, MotionKind, RangeKind, RunConfig};
 use mcl_data::{CommandIntegrator, Controls, Dataset, GroundTruthTrack, VelocityCommand};
@@ -63,6 +81,12 @@ pub struct CalibrateOptions {
     pub window: f64,
     /// Which motion model to fit and put in the config.
     pub motion_model: MotionChoice,
+    /// Horizons (s) of the multi-horizon (composite) motion likelihood (`--horizons`): besides
+    /// the frame intervals, the residuals summed over the overlapping spans of consecutive
+    /// intervals that first reach each horizon enter the likelihood (see [`horizon_spans`]).
+    /// Empty = the frame intervals only (today's fit, bit for bit). Each must be finite and
+    /// above 0.
+    pub horizons: Vec<f64>,
 }
 
 /// Which motion model `mcl calibrate` fits (`--motion-model`).
@@ -89,6 +113,7 @@ impl Default for CalibrateOptions {
             fit_command_lag: false,
             window: 0.0,
             motion_model: MotionChoice::Odometry,
+            horizons: Vec::new(),
         }
     }
 }
@@ -134,8 +159,29 @@ pub struct MotionFit {
     pub scale_right_turn: Option<f64>,
     /// The command lag's time constant (s): fitted, or the base config's.
     pub command_lag: f64,
-    /// Mean log-likelihood per interval at the optimum.
+    /// Mean log-likelihood per interval at the optimum. With horizons it is the composite
+    /// likelihood's mean per term (every interval and every span counted once), and
+    /// [`MotionFit::horizons`] has it per horizon.
     pub mean_log_likelihood: f64,
+    /// The composite likelihood per horizon at the optimum: the frame intervals first, then
+    /// each of [`CalibrateOptions::horizons`]. Empty without horizons.
+    pub horizons: Vec<HorizonFit>,
+}
+
+/// One horizon's part of the composite motion likelihood at the optimum.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HorizonFit {
+    /// The horizon (s); 0 for the frame intervals themselves.
+    pub horizon: f64,
+    /// Spans (residuals) of this horizon.
+    pub spans: usize,
+    /// Mean log-likelihood per span.
+    pub mean_log_likelihood: f64,
+    /// Mean of `e_t² / var e_t` and of `e_θ² / var e_θ` over the spans (the model's variances,
+    /// floored as in the likelihood): both 1 if the model's spread is right at this horizon.
+    /// A ratio that grows with the horizon is error with memory, which the sum of
+    /// independent interval variances cannot follow.
+    pub mean_squared_z: [f64; 2],
 }
 
 /// A calibration: the fits and the config built from them.
@@ -229,6 +275,16 @@ pub fn calibrate(
         return Err(CalibrateError::Config {
             key: "--window".into(),
             message: format!("{}; must be finite and ≥ 0 (s)", options.window),
+        });
+    }
+    if let Some(h) = options
+        .horizons
+        .iter()
+        .find(|h| !(h.is_finite() && **h > 0.0))
+    {
+        return Err(CalibrateError::Config {
+            key: "--horizons".into(),
+            message: format!("{h}; every horizon must be a finite number of seconds > 0"),
         });
     }
     dataset.validate().map_err(CalibrateError::Data)?;
@@ -477,12 +533,14 @@ fn fit_measurement(
     })
 }
 
-/// One motion interval: the true increment's `(δtrans, Δθ)` and the commanded increment.
+/// One motion interval: the true increment's `(δtrans, Δθ)` and displacement `(x, y)` in
+/// the frame of its start.
 struct Interval {
     t_a: f64,
     t_b: f64,
     true_trans: f64,
     true_dtheta: f64,
+    true_xy: (f64, f64),
 }
 
 /// Where the commanded increments come from.
@@ -523,8 +581,93 @@ fn nll_normal2(e: [f64; 2], s: [f64; 3]) -> f64 {
 }
 
 /// The residual covariance of one interval is linear in the α: `S(α) = Σ_k α_k B_k`. This
-/// holds the commanded `(δtrans, Δθ)` and the four `B_k` as `[s_tt, s_tθ, s_θθ]`.
+/// holds the residual `(e_t, e_θ)` and the four `B_k` as `[s_tt, s_tθ, s_θθ]`. A span of
+/// consecutive intervals has the same form: its residual and its `B_k` are the sums of its
+/// intervals' ([`span_rows`]).
 type IntervalBasis = [f64; 14];
+
+/// The odometry model's `B_k` for one commanded increment `u`, as `[s_tt, s_tθ, s_θθ]`:
+/// `var e_t = α3 g(δtrans) + α4 (g(δrot1) + g(δrot2))`, `var e_θ = α1 (g(δrot1) + g(δrot2))
+/// + 2 α2 g(δtrans)`, independent.
+fn odometry_basis(g: Growth, u: &OdometryControl) -> [[f64; 3]; 4] {
+    let (r1, r2) = u.noise_rotations();
+    let (gr, gt) = (growth(g, r1) + growth(g, r2), growth(g, u.trans()));
+    [
+        [0.0, 0.0, gr],
+        [0.0, 0.0, 2.0 * gt],
+        [gt, 0.0, 0.0],
+        [gr, 0.0, 0.0],
+    ]
+}
+
+/// The spans of the multi-horizon likelihood: for each horizon `h` (s), from every interval
+/// `i`, the shortest run `[i, j)` of consecutive, contiguous intervals (each starting where
+/// the previous ended, so no truth gap inside) that lasts at least `h`. Starts whose run ends
+/// before reaching `h` have no span. `intervals` are `(t_a, t_b)`; returns the index ranges
+/// per horizon, in the order of `horizons`.
+///
+/// The spans of one horizon overlap (one per start), and those of different horizons nest.
+/// The likelihood summed over them is a *composite* likelihood (Lindsay 1988; Varin, Reid &
+/// Firth 2011): each term is a correct marginal density under the model, their dependence is
+/// ignored. Maximising it is a consistent estimator when the model holds, and under a
+/// misspecified correlation (the real command errors are correlated over seconds, the model's
+/// are not) it fits the α and the scale to the spread at every horizon at once instead of
+/// only the shortest.
+fn horizon_spans(intervals: &[(f64, f64)], horizons: &[f64]) -> Vec<Vec<(usize, usize)>> {
+    // End (exclusive) of the contiguous run that holds each interval.
+    let n = intervals.len();
+    let mut run_end = vec![n; n];
+    for i in (0..n.saturating_sub(1)).rev() {
+        let contiguous = (intervals[i + 1].0 - intervals[i].1).abs() <= 1e-9;
+        run_end[i] = if contiguous { run_end[i + 1] } else { i + 1 };
+    }
+    horizons
+        .iter()
+        .map(|&h| {
+            let mut spans = Vec::new();
+            let mut j = 0;
+            for i in 0..n {
+                // j only moves forward with i within a run; restart it at a new run.
+                j = j.max(i + 1).min(run_end[i]);
+                while j < run_end[i] && intervals[j - 1].1 - intervals[i].0 < h {
+                    j += 1;
+                }
+                if intervals[j - 1].1 - intervals[i].0 >= h {
+                    spans.push((i, j));
+                }
+            }
+            spans
+        })
+        .collect()
+}
+
+/// The translation residual of a span is the sum of its intervals' *signed* residuals (the
+/// true displacement projected on the commanded direction, minus the commanded δtrans), which
+/// has mean 0 under the model even for moves smaller than the noise; with horizons the
+/// frame intervals use it too. (The frame-to-frame fit without horizons keeps the chord's
+/// length, as before.)
+///
+/// The rows of `spans` over the interval rows `rows`: each the sum of its intervals' residuals
+/// and covariance bases, the odometry model's (or velocity model's) variance of a sum of
+/// independent interval errors. By prefix sums.
+fn span_rows(rows: &[IntervalBasis], spans: &[(usize, usize)], out: &mut Vec<IntervalBasis>) {
+    let mut prefix = Vec::with_capacity(rows.len() + 1);
+    let mut acc = [0.0; 14];
+    prefix.push(acc);
+    for r in rows {
+        for (a, v) in acc.iter_mut().zip(r) {
+            *a += v;
+        }
+        prefix.push(acc);
+    }
+    for &(i, j) in spans {
+        let mut row = [0.0; 14];
+        for (k, v) in row.iter_mut().enumerate() {
+            *v = prefix[j][k] - prefix[i][k];
+        }
+        out.push(row);
+    }
+}
 
 /// The velocity model's `B_k` for the controls of one interval, by the linearised
 /// propagation `Σ' = G Σ Gᵀ + V M Vᵀ` (`VelocityModel::jacobians`) from a zero covariance at
@@ -626,6 +769,7 @@ fn fit_motion(
             t_b: w[1],
             true_trans: inc.x().hypot(inc.y()),
             true_dtheta: inc.theta(),
+            true_xy: (inc.x(), inc.y()),
         });
     }
     if intervals.len() < MIN_INTERVALS {
@@ -633,6 +777,21 @@ fn fit_motion(
             what: "motion intervals",
             found: intervals.len(),
             needed: MIN_INTERVALS,
+        });
+    }
+    let bounds: Vec<(f64, f64)> = intervals.iter().map(|iv| (iv.t_a, iv.t_b)).collect();
+    let spans = horizon_spans(&bounds, &options.horizons);
+    if let Some((h, _)) = options
+        .horizons
+        .iter()
+        .zip(&spans)
+        .find(|(_, s)| s.len() < MIN_INTERVALS)
+    {
+        return Err(CalibrateError::Config {
+            key: "--horizons".into(),
+            message: format!(
+                "{h}: fewer than {MIN_INTERVALS} spans of consecutive intervals reach it"
+            ),
         });
     }
     let g = base.motion.growth;
@@ -678,16 +837,7 @@ fn fit_motion(
             let basis = match kind {
                 // var e_t = α3 g(δtrans) + α4 (g(δrot1) + g(δrot2)),
                 // var e_θ = α1 (g(δrot1) + g(δrot2)) + 2 α2 g(δtrans), independent.
-                MotionKind::Odometry => {
-                    let (r1, r2) = u.noise_rotations();
-                    let (gr, gt) = (growth(g, r1) + growth(g, r2), growth(g, u.trans()));
-                    [
-                        [0.0, 0.0, gr],
-                        [0.0, 0.0, 2.0 * gt],
-                        [gt, 0.0, 0.0],
-                        [gr, 0.0, 0.0],
-                    ]
-                }
+                MotionKind::Odometry => odometry_basis(g, &u),
                 MotionKind::Velocity => {
                     held.clear();
                     // The scaled commands were validated with the dataset (finite).
@@ -696,28 +846,42 @@ fn fit_motion(
                 }
             };
             let mut row = [0.0; 14];
-            row[0] = u.trans();
-            row[1] = inc.theta();
+            row[0] = if spans.is_empty() {
+                iv.true_trans - u.trans()
+            } else {
+                // Signed: the true displacement along the commanded direction δrot1. The
+                // chord's length |·| folds a noisy near-zero move to a positive residual,
+                // which a sum over a span would accumulate into a bias.
+                let (s, c) = u.rot1().sin_cos();
+                iv.true_xy.0 * c + iv.true_xy.1 * s - u.trans()
+            };
+            row[1] = angle_diff(iv.true_dtheta, inc.theta());
             for (j, b) in basis.iter().enumerate() {
                 row[2 + 3 * j..5 + 3 * j].copy_from_slice(b);
             }
             out.push(row);
         }
+        // The spans' rows follow the intervals', horizon by horizon.
+        let n = out.len();
+        let mut extra = Vec::new();
+        for sp in &spans {
+            span_rows(&out[..n], sp, &mut extra);
+        }
+        out.extend(extra);
     };
-    // `a` = α1..α4.
+    // `a` = α1..α4; the mean −ln N over the rows (intervals, then spans).
     let nll_alphas = |d: &[IntervalBasis], a: &[f64]| -> f64 {
         let mut s = 0.0;
-        for (iv, u) in intervals.iter().zip(d) {
+        for u in d {
             let mut cov = [0.0; 3];
             for (j, ak) in a.iter().enumerate() {
                 for (c, b) in cov.iter_mut().zip(&u[2 + 3 * j..5 + 3 * j]) {
                     *c += ak * b;
                 }
             }
-            let e = [iv.true_trans - u[0], angle_diff(iv.true_dtheta, u[1])];
-            s += nll_normal2(e, cov);
+            s += nll_normal2([u[0], u[1]], cov);
         }
-        s / intervals.len() as f64
+        s / d.len() as f64
     };
     let k0 = [
         base.motion.scale[0],
@@ -787,6 +951,42 @@ fn fit_motion(
     decompose(k, &mut d);
     let (p, nll) = fit_alphas(&d);
     let mut alphas: Vec<f64> = p.iter().map(|v| v.exp()).collect();
+    // The composite likelihood's parts: the frame intervals, then each horizon's spans.
+    let horizons = if options.horizons.is_empty() {
+        Vec::new()
+    } else {
+        let mut parts = vec![(0.0, intervals.len())];
+        parts.extend(
+            options
+                .horizons
+                .iter()
+                .zip(&spans)
+                .map(|(h, s)| (*h, s.len())),
+        );
+        let mut at = 0;
+        parts
+            .into_iter()
+            .map(|(horizon, n)| {
+                let part = &d[at..at + n];
+                at += n;
+                let mut z2 = [0.0; 2];
+                for u in part {
+                    let var = |c: usize| {
+                        let v: f64 = (0..4).map(|j| alphas[j] * u[2 + 3 * j + c]).sum();
+                        v.max(MOTION_VARIANCE_FLOOR)
+                    };
+                    z2[0] += u[0] * u[0] / var(0) / n as f64;
+                    z2[1] += u[1] * u[1] / var(2) / n as f64;
+                }
+                HorizonFit {
+                    horizon,
+                    spans: n,
+                    mean_log_likelihood: -nll_alphas(part, &alphas[..4]),
+                    mean_squared_z: z2,
+                }
+            })
+            .collect()
+    };
     if kind == MotionKind::Velocity {
         alphas.extend([0.0, 0.0]);
     }
@@ -804,6 +1004,7 @@ fn fit_motion(
             .then_some(k[2]),
         command_lag: k[3],
         mean_log_likelihood: -nll,
+        horizons,
     })
 }
 
@@ -954,6 +1155,61 @@ mod tests {
         // The first command's ε_ω turns the second's displacement sideways: no first-order
         // change of the chord's length, but a lateral one that couples to the heading.
         assert!(b2[2][0].abs() < 1e-15, "{b2:?}");
+    }
+
+    /// The spans by hand: intervals [0, 0.5], [0.5, 1], [1, 1.5] and, after a truth gap,
+    /// [2, 2.5]. A 1 s horizon gives [0, 2) and [1, 3) only (from interval 2 the run ends
+    /// after 0.5 s; the gap is not crossed); 0.4 s gives every interval alone; 1.5 s only
+    /// [0, 3). Then the span's variance is the sum of its intervals' odometry variances: with
+    /// linear growth, interval 0 (δrot1 0.1, δtrans 0.2, δrot2 −0.05: g_rot 0.15, g_trans 0.2)
+    /// and interval 1 (0.2, 0.3, 0: 0.2, 0.3), α = (0.1, 0.01, 0.02, 0.001):
+    /// var e_θ = 0.1 · 0.35 + 2 · 0.01 · 0.5 = 0.045, var e_t = 0.02 · 0.5 + 0.001 · 0.35 =
+    /// 0.01035, and the span's residual is the sum (0.01 + 0.04, −0.03 − 0.07).
+    #[test]
+    fn span_variance_is_the_sum_of_the_intervals_by_hand() {
+        let iv = [(0.0, 0.5), (0.5, 1.0), (1.0, 1.5), (2.0, 2.5)];
+        assert_eq!(horizon_spans(&iv, &[1.0]), vec![vec![(0, 2), (1, 3)]]);
+        assert_eq!(
+            horizon_spans(&iv, &[0.4, 1.5]),
+            vec![vec![(0, 1), (1, 2), (2, 3), (3, 4)], vec![(0, 3)]]
+        );
+        let row = |u: OdometryControl, e: [f64; 2]| {
+            let mut r = [0.0; 14];
+            r[..2].copy_from_slice(&e);
+            for (j, b) in odometry_basis(Growth::Linear, &u).iter().enumerate() {
+                r[2 + 3 * j..5 + 3 * j].copy_from_slice(b);
+            }
+            r
+        };
+        let rows = [
+            row(
+                OdometryControl::from_increments(0.1, 0.2, -0.05).unwrap(),
+                [0.01, -0.03],
+            ),
+            row(
+                OdometryControl::from_increments(0.2, 0.3, 0.0).unwrap(),
+                [0.04, -0.07],
+            ),
+        ];
+        let mut out = Vec::new();
+        span_rows(&rows, &[(0, 2), (1, 2)], &mut out);
+        assert_eq!(out.len(), 2);
+        assert_eq!(out[1], rows[1]);
+        let a = [0.1, 0.01, 0.02, 0.001];
+        let mut cov = [0.0; 3];
+        for (j, ak) in a.iter().enumerate() {
+            for (c, b) in cov.iter_mut().zip(&out[0][2 + 3 * j..5 + 3 * j]) {
+                *c += ak * b;
+            }
+        }
+        // 1e-15: sums and products of a few numbers below 1.
+        assert!((cov[0] - 0.01035).abs() < 1e-15, "{cov:?}");
+        assert_eq!(cov[1], 0.0);
+        assert!((cov[2] - 0.045).abs() < 1e-15, "{cov:?}");
+        assert!((out[0][0] - 0.05).abs() < 1e-15 && (out[0][1] + 0.1).abs() < 1e-15);
+        let nll = nll_normal2([out[0][0], out[0][1]], cov);
+        let want = nll_normal(0.05, 0.01035) + nll_normal(-0.1, 0.045);
+        assert!((nll - want).abs() < 1e-13, "{nll} vs {want}");
     }
 
     /// Depth readings: residual u − b w with w = 1 / cos φ. By hand: u = (0.1, 0.5),
@@ -1292,6 +1548,127 @@ sigma_bearing = 0.05
         )
         .unwrap_err();
         assert!(e.to_string().contains("--motion-model"), "{e}");
+    }
+
+    /// The multi-horizon fit on data whose model it is (independent odometry noise per
+    /// interval, quadratic growth, α = (0.02, 0.01, 0.01, 0.002), unscaled odometry):
+    /// horizons of 1, 2, 5 and 10 s over the 0.2 s intervals must recover the α and the scale
+    /// as the frame-to-frame fit does, the composite likelihood being consistent when the
+    /// model holds. Bad horizons are errors naming the option.
+    ///
+    /// The robot is driven open loop (a control script, as `simulated()` but without the
+    /// waypoint controller). Under the controller, which steers from the true pose, a heading
+    /// error is followed by corrective turns: over a span the commands then depend on the
+    /// span's own residual, and the composite estimates are biased (measured on `simulated()`
+    /// with these horizons: α1 0.046 against 0.02, k_ω 0.95 against 1; docs/accuracy.md).
+    /// Here the fit gives α = (0.0195, 0.0112, 0.0090, 0.0020) and scale (1.003, 0.999); the
+    /// frame-to-frame fit of the same data (0.0184, 0.0103, 0.0091, 0.0020), (1.003, 1.003).
+    #[test]
+    fn multi_horizon_fit_recovers_simulated_alphas() {
+        // A 10 s cycle of straight runs, turns both ways at several speeds and a turn on the
+        // spot, 24 times.
+        let cycle = "{ duration = 3.0, v = 0.5, omega = 0.0 }, \
+                     { duration = 2.0, v = 0.3, omega = 0.6 }, \
+                     { duration = 2.0, v = 0.2, omega = -0.5 }, \
+                     { duration = 2.0, v = 0.0, omega = 0.8 }, \
+                     { duration = 1.0, v = 0.4, omega = 0.2 }";
+        let script = vec![cycle; 24].join(", ");
+        let text = format!(
+            r#"
+name = "calib-open-loop"
+seed = 7
+duration = 240.0
+control_rate = 5.0
+measurement_rate = 5.0
+[map]
+random = {{ count = 25, x = [-10.0, 10.0], y = [-10.0, 10.0], first_id = 1 }}
+[trajectory]
+start = [0.0, 0.0, 0.0]
+script = [{script}]
+[motion]
+model = "odometry"
+alpha = [0.02, 0.01, 0.01, 0.002]
+[sensor]
+max_range = 8.0
+field_of_view = 3.141592653589793
+sigma_range = 0.1
+sigma_bearing = 0.05
+"#
+        );
+        let d = mcl_sim::simulate(&mcl_sim::Scenario::from_toml_str(&text).unwrap()).unwrap();
+        let mut base = RunConfig::default();
+        base.motion.growth = Growth::Quadratic;
+        let opts = CalibrateOptions {
+            fit_latency: false,
+            fit_mount: false,
+            horizons: vec![1.0, 2.0, 5.0, 10.0],
+            ..CalibrateOptions::default()
+        };
+        let c = calibrate(&d, &base, &opts).unwrap();
+        let mo = &c.motion;
+        let h: Vec<f64> = mo.horizons.iter().map(|h| h.horizon).collect();
+        assert_eq!(h, [0.0, 1.0, 2.0, 5.0, 10.0]);
+        assert_eq!(mo.horizons[0].spans, mo.intervals);
+        assert!(mo.horizons.iter().all(|h| h.spans > 1000), "{mo:?}");
+        // The bounds of `recovers_simulated_parameters`, 5 sd of the frame-to-frame estimator
+        // for the same 1,200 intervals (this script turns more, so α1 and α4 are, if anything,
+        // better resolved). The composite estimator uses the same data, its overlapping spans
+        // add no information, so it is not claimed to be tighter.
+        assert!((mo.scale[0] - 1.0).abs() < 0.015, "{mo:?}");
+        assert!((mo.scale[1] - 1.0).abs() < 0.05, "{mo:?}");
+        let a = &mo.alphas;
+        assert!((a[0] / 0.02 - 1.0).abs() < 0.45, "{a:?}");
+        assert!((a[2] / 0.01 - 1.0).abs() < 0.2, "{a:?}");
+        assert!(a[1] > 0.005 && a[1] < 0.02, "{a:?}");
+        assert!(a[3] > 0.001 && a[3] < 0.004, "{a:?}");
+
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e6] {
+            let o = CalibrateOptions {
+                horizons: vec![1.0, bad],
+                ..opts.clone()
+            };
+            let e = calibrate(&d, &base, &o).unwrap_err().to_string();
+            assert!(
+                e.contains("--horizons") && e.contains(&bad.to_string()),
+                "{e}"
+            );
+        }
+    }
+
+    /// The multi-horizon fit recovers an injected scale: the bow-tie of
+    /// `recovers_an_asymmetric_turn_scale` (commands overstating v by 1/0.95 and right turns
+    /// by 1/0.8), horizons 1, 2, 5, 10 s.
+    #[test]
+    fn multi_horizon_fit_recovers_an_injected_scale() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/default.toml");
+        let text = std::fs::read_to_string(path).unwrap().replace(
+            "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, 6.0], [-6.0, -6.0]]",
+            "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, -6.0], [-6.0, 6.0]]",
+        );
+        let mut d = mcl_sim::simulate(&mcl_sim::Scenario::from_toml_str(&text).unwrap()).unwrap();
+        let Controls::Velocity(c) = &mut d.controls else {
+            panic!("the default scenario records velocity commands")
+        };
+        for r in c.iter_mut() {
+            r.v /= 0.95;
+            if r.omega < 0.0 {
+                r.omega /= 0.8;
+            }
+        }
+        let opts = CalibrateOptions {
+            fit_latency: false,
+            fit_mount: false,
+            fit_turn_asymmetry: true,
+            horizons: vec![1.0, 2.0, 5.0, 10.0],
+            ..CalibrateOptions::default()
+        };
+        let mo = calibrate(&d, &RunConfig::default(), &opts).unwrap().motion;
+        // The bounds of `recovers_an_asymmetric_turn_scale` (> 3 sd of the frame-to-frame
+        // estimator); a swapped left/right (0.8 vs 1.0) fails.
+        assert!((mo.scale[0] - 0.95).abs() < 0.03, "{mo:?}");
+        assert!((mo.scale[1] - 1.0).abs() < 0.03, "{mo:?}");
+        assert!((mo.scale_right_turn.unwrap() - 0.8).abs() < 0.03, "{mo:?}");
     }
 
     #[test]
