@@ -37,7 +37,7 @@
 //! A second answer to the same problem, which keeps the frame intervals. Besides each frame
 //! interval's residual, the likelihood takes, for every horizon `h` and from every interval,
 //! the residual summed over the shortest run of consecutive intervals lasting at least `h`
-//! (overlapping spans; [`horizon_spans`]). Under the model the interval errors are
+//! (overlapping spans; `horizon_spans`). Under the model the interval errors are
 //! independent, so a span's residual is Gaussian with the *sum* of its intervals' covariances
 //! (still linear in the α). The fit maximises the sum of all these log-densities: a
 //! *composite* likelihood (Lindsay 1988; Varin, Reid & Firth 2011), which treats its terms
@@ -46,7 +46,7 @@
 //! horizon at once, not only at the shortest. Its value is not a likelihood of the data, so it
 //! is comparable only between fits with the same horizons, and its likelihood-ratio (or BIC)
 //! is not χ²-calibrated: a choice by it needs a margin well beyond the penalty. With horizons
-//! the translation residual is signed ([`span_rows`]). The estimate assumes the commands do
+//! the translation residual is signed (`span_rows`). The estimate assumes the commands do
 //! not react to the true errors within a span (open-loop driving, or steering from the
 //! robot's own odometry); a controller steering from the true pose biases it (see the test
 //! `multi_horizon_fit_recovers_simulated_alphas`).
@@ -83,7 +83,7 @@ pub struct CalibrateOptions {
     pub motion_model: MotionChoice,
     /// Horizons (s) of the multi-horizon (composite) motion likelihood (`--horizons`): besides
     /// the frame intervals, the residuals summed over the overlapping spans of consecutive
-    /// intervals that first reach each horizon enter the likelihood (see [`horizon_spans`]).
+    /// intervals that first reach each horizon enter the likelihood (see `horizon_spans`).
     /// Empty = the frame intervals only (today's fit, bit for bit). Each must be finite and
     /// above 0.
     pub horizons: Vec<f64>,
@@ -583,7 +583,7 @@ fn nll_normal2(e: [f64; 2], s: [f64; 3]) -> f64 {
 /// The residual covariance of one interval is linear in the α: `S(α) = Σ_k α_k B_k`. This
 /// holds the residual `(e_t, e_θ)` and the four `B_k` as `[s_tt, s_tθ, s_θθ]`. A span of
 /// consecutive intervals has the same form: its residual and its `B_k` are the sums of its
-/// intervals' ([`span_rows`]).
+/// intervals' (`span_rows`).
 type IntervalBasis = [f64; 14];
 
 /// The odometry model's `B_k` for one commanded increment `u`, as `[s_tt, s_tθ, s_θθ]`:
