@@ -25,6 +25,9 @@ use crate::scheme::AncestorError;
 /// # Ok::<(), mcl_resample::AncestorError>(())
 /// ```
 ///
+/// [`crate::Resampler::resample_gather`] resamples and gathers in one pass instead; it keeps
+/// one spare column per column in the same `SoaGather`.
+///
 /// # Notes
 /// The number of outputs (`ancestors.len()`) may differ from the column length (KLD-sampling
 /// changes the particle count); the columns then take the new length.

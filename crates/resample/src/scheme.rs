@@ -293,9 +293,10 @@ impl Resampler {
     /// # Why
     /// The systematic merge knows, input by input, which outputs each input owns; writing the
     /// columns there reads each particle once, in order, and needs no second pass over the
-    /// ancestors (`Cdf::merge_counts`). The other schemes merge first and then gather each
-    /// output chunk while its ancestors are in cache. Either way there is one parallel region
-    /// instead of one per column.
+    /// ancestors (`Cdf::merge_counts`), and the whole call has one parallel region for the
+    /// merge instead of one per column. The other schemes merge first and then gather column
+    /// by column, as [`SoaGather::gather_columns`] does (without its ancestor check: the
+    /// merge's ancestors are in range).
     ///
     /// # Memory
     /// `gather` keeps one spare column per column here (allocated on the first call for a
@@ -551,7 +552,7 @@ impl Resampler {
         let b = exec.chunk_len();
         let n_out = outs.anc.len();
         if self.scheme != Scheme::Systematic && K > 0 {
-            // Merge, then gather each output chunk while its ancestors are in cache.
+            // Merge, then gather column by column.
             let Outs { anc, cols } = outs;
             let none = Outs {
                 anc: &mut *anc,
