@@ -300,7 +300,8 @@ impl Resampler {
     ///
     /// # Memory
     /// `gather` keeps one spare column per column here (allocated on the first call for a
-    /// given particle count, reused after); with `(x, y, θ)` a filter holds 60 bytes per
+    /// given particle count, reused after; the resampler's [`Execution`] runs the passes,
+    /// `gather`'s own is not used); with `(x, y, θ)` a filter holds 60 bytes per
     /// particle in all (columns 24, spares 24, log-weight 8, ancestor 4).
     ///
     /// # Errors
