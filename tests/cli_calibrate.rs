@@ -137,3 +137,35 @@ fn horizons_are_reported_and_bad_ones_exit_2_naming_them() {
         assert!(err.contains(shown), "{bad}: {err}");
     }
 }
+
+/// `--depth-exact`: the header names it, the config says `range_kind = "depth_exact"` and
+/// parses; `--depth-ranges` prints the readings' log-likelihood (with the conversion's
+/// Jacobian) to compare by; the two flags together exit 2 naming both.
+#[test]
+fn depth_exact_is_reported_and_excludes_depth_ranges() {
+    let dir = bundled();
+    let d = dir.to_str().unwrap();
+    let out = mcl(&["calibrate", d, "--depth-exact"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains(" --depth-exact`"), "{text}");
+    assert!(text.contains("range_kind = \"depth_exact\""), "{text}");
+    assert!(!text.contains("of the readings as recorded"), "{text}");
+    let c = mcl::run::RunConfig::from_toml(&text).unwrap();
+    assert_eq!(c.measurement.range_kind, mcl::run::RangeKind::DepthExact);
+    let out = mcl(&["calibrate", d, "--depth-ranges"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("of the readings as recorded"), "{text}");
+    let out = mcl(&["calibrate", d, "--depth-ranges", "--depth-exact"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--depth-ranges") && err.contains("--depth-exact"),
+        "{err}"
+    );
+}

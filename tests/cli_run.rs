@@ -151,6 +151,35 @@ fn bad_input_exits_2_naming_it_and_leaves_no_output() {
         &d,
         "measurement.sigma_range",
     );
+    // A misspelt range kind names the key and the value.
+    let bad_kind = tmp.path().join("bad_kind.toml");
+    std::fs::write(&bad_kind, "[measurement]\nrange_kind = \"depth-exact\"\n").expect("write");
+    let bad_kind = bad_kind.to_str().expect("utf-8");
+    assert_fails(
+        &["run", "--config", bad_kind, "--out", out_s],
+        &d,
+        "measurement.range_kind",
+    );
+    assert_fails(
+        &["run", "--config", bad_kind, "--out", out_s],
+        &d,
+        "depth-exact",
+    );
+    // The bundled dataset's sensor sees 180°: some of its readings are at |φ| > 84°, which
+    // no depth reading can be; the run says so, naming the key.
+    let exact = tmp.path().join("exact.toml");
+    std::fs::write(&exact, "[measurement]\nrange_kind = \"depth_exact\"\n").expect("write");
+    assert_fails(
+        &[
+            "run",
+            "--config",
+            exact.to_str().expect("utf-8"),
+            "--out",
+            out_s,
+        ],
+        &d,
+        "measurement.range_kind",
+    );
     assert_fails(
         &["run", "--resampler", "bogus", "--out", out_s],
         &d,
@@ -169,8 +198,8 @@ fn bad_input_exits_2_naming_it_and_leaves_no_output() {
         .collect();
     assert_eq!(
         leftovers.len(),
-        2,
-        "only the two config files: {leftovers:?}"
+        4,
+        "only the four config files: {leftovers:?}"
     );
 }
 

@@ -38,6 +38,11 @@ pub(crate) struct CalibrateArgs {
     /// before the fit; a camera ranging by apparent size measures depth).
     #[arg(long)]
     depth_ranges: bool,
+    /// The ranges are depths along the sensor's axis, modelled exactly (sets
+    /// measurement.range_kind = "depth_exact": the model predicts the depth r̂ cos φ̂, and
+    /// sigma_range and range_bias are fitted in depth).
+    #[arg(long, conflicts_with = "depth_ranges")]
+    depth_exact: bool,
     /// The motion model to fit: `odometry`, `velocity` (needs velocity commands), or `best`
     /// (fit both and keep the higher likelihood of the residuals).
     #[arg(long, value_enum, default_value_t = MotionArg::Odometry)]
@@ -68,6 +73,9 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     let mut base = super::args::load_run_config(a.config.as_deref())?;
     if a.depth_ranges {
         base.measurement.range_kind = mcl::run::RangeKind::Depth;
+    }
+    if a.depth_exact {
+        base.measurement.range_kind = mcl::run::RangeKind::DepthExact;
     }
     if !(a.window.is_finite() && a.window >= 0.0) {
         anyhow::bail!(
@@ -107,7 +115,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         text.push('\n');
     };
     line(format!(
-        "Fitted by `mcl calibrate {source} --window {}{}{}{}{}{}` on {}",
+        "Fitted by `mcl calibrate {source} --window {}{}{}{}{}{}{}` on {}",
         a.window,
         match a.motion_model {
             MotionArg::Odometry => "",
@@ -119,6 +127,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         } else {
             ""
         },
+        if a.depth_exact { " --depth-exact" } else { "" },
         if a.turn_asymmetry {
             " --turn-asymmetry"
         } else {
@@ -137,6 +146,12 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         "measurement: {} detections, mean log-likelihood {:.4}",
         m.detections, m.mean_log_likelihood
     ));
+    if base.measurement.range_kind == mcl::run::RangeKind::Depth {
+        line(format!(
+            "  of the readings as recorded (depth, bearing; with the Jacobian of the conversion): {:.4}",
+            m.readings_log_likelihood
+        ));
+    }
     line(format!(
         "  range residual quantiles 5/25/50/75/95 % (m): {}",
         fmt5(&m.range_residual_quantiles)

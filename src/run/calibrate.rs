@@ -9,7 +9,11 @@
 //!   `(L, m_x, m_y, m_θ, b, σ_r, σ_φ)` maximise the joint log-likelihood (Nelder–Mead on
 //!   `(L, m, b, ln σ_r, ln σ_φ)`, `L ≥ 0` enforced by a penalty). For fixed geometry the ML `b`
 //!   is the mean range residual and `σ²` the mean squared residual, so the optimiser only has
-//!   to find the geometry.
+//!   to find the geometry. Depth ranges: with `range_kind = "depth"` the residual is the
+//!   converted distance's, `(r − b) / cos φ − r̂` (the bias weighted by the secant); with
+//!   `"depth_exact"` it is the depth's, `r − b − r̂ cos φ̂` with φ̂ the predicted bearing in
+//!   the sensor frame, so `σ_r` and `b` are fitted in depth. The two are compared by the
+//!   log-density of the readings as recorded ([`MeasurementFit::readings_log_likelihood`]).
 //! * **Motion.** Over the intervals the filter uses (consecutive frame times minus the latency,
 //!   optionally merged to at least `window` seconds) the commanded increment — the velocity
 //!   commands scaled by `(k_v, k_ω)` and integrated exactly, or the odometry poses' increment
@@ -133,9 +137,16 @@ pub struct MeasurementFit {
     pub latency: f64,
     /// `robot_from_sensor` `(x, y, θ)`.
     pub robot_from_sensor: [f64; 3],
-    /// Mean log-likelihood per detection at the optimum.
+    /// Mean log-likelihood per detection at the optimum, in the model's own space (for
+    /// `range_kind = "depth"` the density of the converted distance `(d − b) / cos φ`).
     pub mean_log_likelihood: f64,
-    /// Quantiles 5, 25, 50, 75, 95 % of the range residual `r − b − r̂` (m) at the optimum.
+    /// Mean log-density per detection of the readings as recorded, `(range, bearing)`: the
+    /// figure to compare range kinds by. It equals [`MeasurementFit::mean_log_likelihood`]
+    /// except for `range_kind = "depth"`, whose distance density is taken back to the depth
+    /// reading by the Jacobian `|∂r/∂d| = 1 / cos φ`: `+ mean(−ln cos φ)`.
+    pub readings_log_likelihood: f64,
+    /// Quantiles 5, 25, 50, 75, 95 % of the range residual `r − b − r̂` (m) at the optimum (in
+    /// the model's space: for `"depth_exact"` the depth residual `d − b − r̂ cos φ̂`).
     pub range_residual_quantiles: [f64; 5],
     /// The same for the bearing residual (rad).
     pub bearing_residual_quantiles: [f64; 5],
@@ -390,15 +401,20 @@ fn residuals(
         let s = g.pose.compose(m);
         let (dx, dy) = (o.lx - s.x(), o.ly - s.y());
         let r_hat = dx.hypot(dy);
-        // The filter's range is (r − b) / c with c = cos φ for a depth reading, 1 otherwise
-        // (pipeline::euclidean_range): its residual is (r / c − r̂) − b / c, so the third
-        // entry is w = 1 / c, the bias's coefficient.
-        let w = match kind {
-            RangeKind::Euclidean => 1.0,
-            RangeKind::Depth => 1.0 / o.phi.cos().max(0.1),
+        // The filter's range is (r − b) / c with c = cos φ for a "depth" reading, 1 otherwise
+        // (pipeline::model_range): its residual is (r / c − r̂) − b / c, so the third entry
+        // is w = 1 / c, the bias's coefficient. A "depth_exact" reading is compared with the
+        // predicted depth r̂ cos φ̂ = dx cos θ + dy sin θ, bias coefficient 1.
+        let (w, predicted) = match kind {
+            RangeKind::Euclidean => (1.0, r_hat),
+            RangeKind::Depth => (1.0 / o.phi.cos().max(0.1), r_hat),
+            RangeKind::DepthExact => {
+                let (sn, c) = s.theta().sin_cos();
+                (1.0, dx * c + dy * sn)
+            }
         };
         out.push([
-            o.r * w - r_hat,
+            o.r * w - predicted,
             angle_diff(o.phi, angle_diff(dy.atan2(dx), s.theta())),
             w,
         ]);
@@ -431,11 +447,11 @@ fn quantiles(mut v: Vec<f64>) -> [f64; 5] {
 
 /// −ln N per residual pair for the profile (ML bias and σ for this geometry): with
 /// σ² = mean squared deviation, the mean −ln L is ln(2π σ_r σ_φ) + 1. For Euclidean ranges
-/// (w = 1) the bias is the mean residual; for depth readings the residual is `u − b w`, and
-/// least squares gives `b = Σ u w / Σ w²`.
+/// and exact depths (w = 1) the bias is the mean residual; for `"depth"` readings the
+/// residual is `u − b w`, and least squares gives `b = Σ u w / Σ w²`.
 fn profile_nll(res: &[[f64; 3]], kind: RangeKind) -> (f64, f64, f64, f64) {
     let (b, vr) = match kind {
-        RangeKind::Euclidean => mean_var(res.iter().map(|p| p[0])),
+        RangeKind::Euclidean | RangeKind::DepthExact => mean_var(res.iter().map(|p| p[0])),
         RangeKind::Depth => {
             let (uw, ww) = res
                 .iter()
@@ -520,6 +536,8 @@ fn fit_measurement(
         });
     }
     let (nll, b, sr, sb) = profile_nll(&res, kind);
+    // ln |∂r/∂d| = ln w: 0 unless the reading was converted (w = 1 / cos φ).
+    let jacobian = res.iter().map(|p| p[2].ln()).sum::<f64>() / res.len() as f64;
     Ok(MeasurementFit {
         detections: res.len(),
         sigma_range: sr,
@@ -528,6 +546,7 @@ fn fit_measurement(
         latency: lat,
         robot_from_sensor: [m.x(), m.y(), m.theta()],
         mean_log_likelihood: -nll,
+        readings_log_likelihood: -nll + jacobian,
         range_residual_quantiles: quantiles(res.iter().map(|p| p[0] - b * p[2]).collect()),
         bearing_residual_quantiles: quantiles(res.iter().map(|p| p[1]).collect()),
     })
@@ -1266,13 +1285,84 @@ mod tests {
     /// reading behind the sensor is an error naming the bearing, not a huge range.
     #[test]
     fn depth_readings_become_distances() {
-        let r = crate::run::pipeline::euclidean_range(RangeKind::Depth, 2.1, 0.5, 0.1);
+        let r = crate::run::pipeline::model_range(RangeKind::Depth, 2.1, 0.5, 0.1);
         // 1e-15: the same two operations as the conversion, up to 1-ulp differences in `cos`.
         assert!((r.unwrap() - 2.0 / 0.5f64.cos()).abs() < 1e-15);
-        let r = crate::run::pipeline::euclidean_range(RangeKind::Euclidean, 2.1, 0.5, 0.1);
+        let r = crate::run::pipeline::model_range(RangeKind::Euclidean, 2.1, 0.5, 0.1);
         assert_eq!(r, Ok(2.1 - 0.1));
-        let e = crate::run::pipeline::euclidean_range(RangeKind::Depth, 2.0, 1.5, 0.0);
+        let e = crate::run::pipeline::model_range(RangeKind::Depth, 2.0, 1.5, 0.0);
         assert!(e.unwrap_err().contains("1.5"));
+        // The exact kind keeps the depth (the model predicts depths), and rejects the same
+        // readings, naming its kind.
+        let r = crate::run::pipeline::model_range(RangeKind::DepthExact, 2.1, 0.5, 0.1);
+        assert_eq!(r, Ok(2.1 - 0.1));
+        let e = crate::run::pipeline::model_range(RangeKind::DepthExact, 2.0, -1.5, 0.0);
+        let e = e.unwrap_err();
+        assert!(e.contains("-1.5") && e.contains("depth_exact"), "{e}");
+    }
+
+    /// The exact depth residual by hand: truth (0, 0, 0.5) (two poses 0.4 s apart, within the
+    /// gap limit), no mount, landmark (3, 4), reading
+    /// 4.6 at bearing 0.4: d̂ = 3 cos 0.5 + 4 sin 0.5 = 4.55044984008793, residual
+    /// 0.04955015991206935 with bias coefficient 1; the "depth" kind's is 4.6 / cos 0.4 − 5.
+    #[test]
+    fn exact_depth_residual_by_hand() {
+        let track = GroundTruthTrack::new(
+            &[
+                mcl_data::TimedPose {
+                    t: 0.0,
+                    x: 0.0,
+                    y: 0.0,
+                    theta: 0.5,
+                },
+                mcl_data::TimedPose {
+                    t: 0.4,
+                    x: 0.0,
+                    y: 0.0,
+                    theta: 0.5,
+                },
+            ],
+            TRUTH_MAX_GAP,
+        )
+        .unwrap();
+        let obs = [Obs {
+            t: 0.2,
+            lx: 3.0,
+            ly: 4.0,
+            r: 4.6,
+            phi: 0.4,
+        }];
+        let mut out = Vec::new();
+        residuals(
+            &obs,
+            &track,
+            0.0,
+            &Pose2::IDENTITY,
+            RangeKind::DepthExact,
+            &mut out,
+        );
+        // 1e-14: a few operations on numbers of order 5.
+        assert!(
+            (out[0][0] - 0.049_550_159_912_069_35).abs() < 1e-14,
+            "{out:?}"
+        );
+        assert!(
+            (out[0][1] - (0.9 - 4f64.atan2(3.0))).abs() < 1e-14,
+            "{out:?}"
+        );
+        assert_eq!(out[0][2], 1.0);
+        residuals(
+            &obs,
+            &track,
+            0.0,
+            &Pose2::IDENTITY,
+            RangeKind::Depth,
+            &mut out,
+        );
+        assert!(
+            (out[0][0] - (4.6 / 0.4f64.cos() - 5.0)).abs() < 1e-14,
+            "{out:?}"
+        );
     }
 }
 
@@ -1284,7 +1374,12 @@ mod sim_tests {
     /// The default scenario with odometry motion (quadratic growth, α known), frames at the
     /// control rate (so the filter's frame intervals are the simulator's steps), no clutter.
     fn simulated() -> Dataset {
-        let text = r#"
+        let scenario = mcl_sim::Scenario::from_toml_str(SIMULATED).unwrap();
+        mcl_sim::simulate(&scenario).unwrap()
+    }
+
+    /// The scenario of [`simulated`].
+    const SIMULATED: &str = r#"
 name = "calib"
 seed = 7
 duration = 240.0
@@ -1308,8 +1403,96 @@ field_of_view = 3.141592653589793
 sigma_range = 0.1
 sigma_bearing = 0.05
 "#;
-        let scenario = mcl_sim::Scenario::from_toml_str(text).unwrap();
-        mcl_sim::simulate(&scenario).unwrap()
+
+    /// Exact depth readings (`range_kind = "depth_exact"`). The scenario of [`simulated`] with
+    /// a camera-like field of view of 1.2 rad, σ_φ = 0.02 and σ = 0.03 m; each detection's
+    /// range noise (the simulated distance minus the true distance) is moved onto the true
+    /// depth r̂ cos φ̂, plus a depth bias of +0.07 m. Then the mount (0.12, −0.04, 0.03) and the
+    /// latency 0.05 s of [`recovers_simulated_parameters`] are applied. The fit must recover
+    /// σ_d, σ_φ, b, the mount and the latency; and the readings' likelihood must prefer the
+    /// exact model to the `"depth"` conversion on these data.
+    #[test]
+    fn recovers_simulated_depth_parameters() {
+        let text = SIMULATED
+            .replace("field_of_view = 3.141592653589793", "field_of_view = 1.2")
+            .replace("sigma_range = 0.1\n", "sigma_range = 0.03\n")
+            .replace("sigma_bearing = 0.05\n", "sigma_bearing = 0.02\n");
+        assert!(text.contains("field_of_view = 1.2") && text.contains("sigma_range = 0.03"));
+        assert!(text.contains("sigma_bearing = 0.02"));
+        let mut d = mcl_sim::simulate(&mcl_sim::Scenario::from_toml_str(&text).unwrap()).unwrap();
+        let truth = GroundTruthTrack::new(d.ground_truth.as_ref().unwrap(), TRUTH_MAX_GAP).unwrap();
+        let landmarks = d.landmarks.clone();
+        let mut n = 0usize;
+        for f in &mut d.frames {
+            // The simulator's sensor sits at the robot origin; the truth has a pose at every
+            // frame time.
+            let s = truth.at(f.t).unwrap().pose;
+            let (sn, c) = s.theta().sin_cos();
+            for det in &mut f.detections {
+                let Some(id) = det.landmark_id else { continue };
+                let l = landmarks.iter().find(|l| l.id == id).unwrap();
+                let (dx, dy) = (l.x - s.x(), l.y - s.y());
+                let noise = det.range - dx.hypot(dy);
+                det.range = dx * c + dy * sn + noise + 0.07;
+                n += 1;
+            }
+        }
+        assert!(n > 1000, "{n} detections");
+        let mount = Pose2::new(0.12, -0.04, 0.03).unwrap();
+        let inv = mount.inverse();
+        for g in d.ground_truth.as_mut().unwrap() {
+            let p = Pose2::new_unchecked(g.x, g.y, g.theta).compose(&inv);
+            *g = TimedPose {
+                t: g.t,
+                x: p.x(),
+                y: p.y(),
+                theta: p.theta(),
+            };
+        }
+        for f in &mut d.frames {
+            f.t += 0.05;
+        }
+        let mut base = RunConfig::default();
+        base.motion.growth = Growth::Quadratic;
+        base.measurement.range_kind = RangeKind::DepthExact;
+        let c = calibrate(&d, &base, &CalibrateOptions::default()).unwrap();
+        assert_eq!(c.config.measurement.range_kind, RangeKind::DepthExact);
+        let m = &c.measurement;
+        let n = m.detections as f64;
+        // As in recovers_simulated_parameters: 5 sd of σ̂ plus 2 % for the geometry.
+        let tol_rel = 5.0 / (2.0 * n).sqrt() + 0.02;
+        assert!((m.sigma_range / 0.03 - 1.0).abs() < tol_rel, "{m:?}");
+        assert!((m.sigma_bearing / 0.02 - 1.0).abs() < tol_rel, "{m:?}");
+        // Moving the camera back along its axis adds the same amount to every depth, exactly
+        // as a bias does: the ranges fix only b − m_x (sd σ_d/√n ≈ 0.6 mm; 5 mm is > 5 sd).
+        // m_x itself comes from the bearings (φ̂ moves by about m_x sin φ̂ / r̂: sd ≈ σ_φ /
+        // (√n · rms(sin φ̂ / r̂)) ≈ 4 mm here); 2 cm is 5 of those.
+        let [mx, my, mt] = m.robot_from_sensor;
+        assert!(((m.range_bias - mx) - (0.07 - 0.12)).abs() < 0.005, "{m:?}");
+        assert!((m.range_bias - 0.07).abs() < 0.02, "{m:?}");
+        assert!((mx - 0.12).abs() < 0.02, "{m:?}");
+        assert!((my + 0.04).abs() < 0.015, "{m:?}");
+        assert!((mt - 0.03).abs() < 0.005, "{m:?}");
+        assert!((m.latency - 0.05).abs() < 0.01, "{m:?}");
+        // No conversion, no Jacobian.
+        assert_eq!(m.readings_log_likelihood, m.mean_log_likelihood);
+        // The "depth" conversion on the same readings: its distance residual carries the
+        // bearing noise (r̂ tan φ σ_φ, about σ_d here) and its depth noise varies as σ_r cos φ.
+        // By the readings' likelihood it must lose clearly.
+        base.measurement.range_kind = RangeKind::Depth;
+        let a = calibrate(&d, &base, &CalibrateOptions::default())
+            .unwrap()
+            .measurement;
+        assert!(
+            a.readings_log_likelihood > a.mean_log_likelihood,
+            "the Jacobian −ln cos φ is > 0: {a:?}"
+        );
+        assert!(
+            m.readings_log_likelihood > a.readings_log_likelihood + 0.05,
+            "exact {} vs converted {}",
+            m.readings_log_likelihood,
+            a.readings_log_likelihood
+        );
     }
 
     /// Known truth: mount (0.12, −0.04, 0.03), range bias +0.07 m, latency 0.05 s, applied to

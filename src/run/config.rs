@@ -69,15 +69,30 @@ pub enum RangeKind {
     Euclidean,
     /// The distance along the sensor's optical axis, `r cos φ` (a camera that ranges by a
     /// landmark's apparent size measures depth, not distance). `mcl run` turns it into a
-    /// distance, `(range − range_bias) / cos(bearing)`, before the model sees it.
+    /// distance, `(range − range_bias) / cos(bearing)`, before the model sees it: an
+    /// approximation (the noise is constant in distance, and the measured bearing converts).
     Depth,
+    /// `"depth_exact"`: the same reading as [`RangeKind::Depth`], modelled exactly: the model
+    /// predicts the depth, `range − range_bias ~ N(r̂ cos φ̂, sigma_range²)` with r̂ and φ̂ the
+    /// predicted distance and bearing in the sensor frame, so `sigma_range` is the depth
+    /// noise. The bearing term is unchanged.
+    #[serde(rename = "depth_exact")]
+    DepthExact,
+}
+
+impl RangeKind {
+    /// Whether the ranges are depths along the sensor's axis (either depth kind).
+    pub fn is_depth(self) -> bool {
+        matches!(self, Self::Depth | Self::DepthExact)
+    }
 }
 
 /// The measurement model section.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MeasurementConfig {
-    /// Range noise standard deviation (m).
+    /// Range noise standard deviation (m): of the distance, or with `range_kind =
+    /// "depth_exact"` of the depth.
     pub sigma_range: f64,
     /// Bearing noise standard deviation (rad).
     pub sigma_bearing: f64,
@@ -85,8 +100,9 @@ pub struct MeasurementConfig {
     pub sigma_signature: Option<f64>,
     /// Subtracted from every measured range (m): a calibrated range bias.
     pub range_bias: f64,
-    /// What the ranges measure: `"euclidean"` (the default) or `"depth"` (along the sensor's
-    /// axis; see [`RangeKind::Depth`]).
+    /// What the ranges measure: `"euclidean"` (the default), `"depth"` (along the sensor's
+    /// axis, converted to a distance; see [`RangeKind::Depth`]) or `"depth_exact"` (the same,
+    /// modelled as a depth; see [`RangeKind::DepthExact`]).
     pub range_kind: RangeKind,
     /// Sensor latency (s): a frame stamped `t` is the scene at `t − latency`.
     pub latency: f64,
@@ -293,6 +309,34 @@ fn bad(key: &str, message: impl Into<String>) -> ConfigError {
     }
 }
 
+/// The dotted key (`table.name`) of the `name = value` line that holds byte `at` of a TOML
+/// document, for an error message; `None` when that line is not a plain assignment (a table
+/// header, a continuation line of a multi-line array).
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let before = text.get(..at)?;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text.get(at..)?.find('\n').map_or(text.len(), |i| at + i);
+    let line = text.get(line_start..line_end)?.trim();
+    let (name, _) = line.split_once('=')?;
+    let name = name.trim();
+    if name.is_empty() || name.starts_with('#') || name.starts_with('[') {
+        return None;
+    }
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .and_then(|l| l.trim_start_matches('[').split(']').next())
+        .map(str::trim)
+        .unwrap_or("");
+    Some(if table.is_empty() {
+        name.to_string()
+    } else {
+        format!("{table}.{name}")
+    })
+}
+
 impl RunConfig {
     /// Parses a TOML document; unknown keys are errors, absent keys take their defaults.
     ///
@@ -300,9 +344,9 @@ impl RunConfig {
     /// A [`ConfigError`] naming the key (toml's message carries the line and column).
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
         let config: RunConfig = toml::from_str(text).map_err(|e| {
-            let key = e
-                .span()
-                .map_or_else(String::new, |s| format!("at bytes {}..{}", s.start, s.end));
+            let key = e.span().map_or_else(String::new, |s| {
+                key_at(text, s.start).unwrap_or_else(|| format!("at bytes {}..{}", s.start, s.end))
+            });
             bad(&key, e.message().to_string())
         })?;
         config.validate()?;
@@ -487,7 +531,45 @@ mod tests {
         assert_eq!(e.key, "motion.command_lag");
         let e = RunConfig::from_toml("[measurement]\nrange_kind = \"tof\"\n").unwrap_err();
         assert!(e.to_string().contains("tof"), "{e}");
+        assert_eq!(e.key, "measurement.range_kind", "{e}");
         let c = RunConfig::from_toml("[measurement]\nrange_kind = \"depth\"\n").unwrap();
         assert_eq!(c.measurement.range_kind, RangeKind::Depth);
+        let c = RunConfig::from_toml("[measurement]\nrange_kind = \"depth_exact\"\n").unwrap();
+        assert_eq!(c.measurement.range_kind, RangeKind::DepthExact);
+        assert!(c.measurement.range_kind.is_depth() && RangeKind::Depth.is_depth());
+        assert!(!RangeKind::Euclidean.is_depth());
+        // The name as written round-trips.
+        assert!(
+            c.to_toml().contains("range_kind = \"depth_exact\""),
+            "{}",
+            c.to_toml()
+        );
+        assert_eq!(RunConfig::from_toml(&c.to_toml()).unwrap(), c);
+        // The other spellings are errors naming the key and the value.
+        for v in ["depthexact", "depth-exact", "exact"] {
+            let text =
+                format!("seed = 2\n[measurement]\nsigma_range = 0.1\nrange_kind = \"{v}\"\n");
+            let e = RunConfig::from_toml(&text).unwrap_err();
+            assert_eq!(e.key, "measurement.range_kind", "{e}");
+            assert!(e.to_string().contains(v), "{e}");
+        }
+        // A σ of the depth model that is not a standard deviation.
+        let e = RunConfig::from_toml(
+            "[measurement]\nrange_kind = \"depth_exact\"\nsigma_range = 0.0\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "measurement.sigma_range");
+    }
+
+    /// The key of an assignment line, with its table; none for other lines.
+    #[test]
+    fn key_at_names_the_assignment() {
+        let text = "seed = 1\n[filter.kld]\nepsilon = 2\n[init]\nsigma = [\n  1,\n]\n";
+        assert_eq!(key_at(text, 3).as_deref(), Some("seed"));
+        let at = text.find("2").unwrap();
+        assert_eq!(key_at(text, at).as_deref(), Some("filter.kld.epsilon"));
+        let at = text.find("  1").unwrap();
+        assert_eq!(key_at(text, at), None);
+        assert_eq!(key_at(text, 10_000), None);
     }
 }

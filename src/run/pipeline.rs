@@ -7,7 +7,9 @@ use mcl_filter::{
     ParticleFilter, Region, ResamplePolicy, UpdateStatus,
 };
 use mcl_geometry::{Pose2, PoseGaussian, angle_diff};
-use mcl_likelihood::{Detection, Landmark, LandmarkMap, LandmarkModel, RangeBearing, SensorSpec};
+use mcl_likelihood::{
+    Detection, Landmark, LandmarkMap, LandmarkModel, RangeBearing, RangeMeasure, SensorSpec,
+};
 use mcl_sampling::{
     MotionModel, OdometryControl, OdometryModel, VarianceGrowth, VelocityControl, VelocityModel,
 };
@@ -22,29 +24,35 @@ const TRUTH_MAX_GAP: f64 = 0.5;
 /// sensor, and dividing by a cosine near 0 would turn noise into kilometres.
 const DEPTH_MIN_COS: f64 = 0.1;
 
-/// A detection's range as the Euclidean distance the model expects: `range − bias`, or for
-/// a depth reading `(range − bias) / cos φ` (`measurement.range_kind`).
+/// A detection's range as the model expects it (`measurement.range_kind`): the Euclidean
+/// distance `range − bias`; for a `"depth"` reading the distance `(range − bias) / cos φ`; for
+/// a `"depth_exact"` reading the depth `range − bias` itself (the model predicts depths).
 ///
 /// # Errors
-/// A depth reading with `cos φ` < [`DEPTH_MIN_COS`].
-pub(crate) fn euclidean_range(
+/// A depth reading (either kind) with `cos φ` < [`DEPTH_MIN_COS`]: both depth kinds accept
+/// the same readings.
+pub(crate) fn model_range(
     kind: RangeKind,
     range: f64,
     bearing: f64,
     bias: f64,
 ) -> Result<f64, String> {
-    match kind {
-        RangeKind::Euclidean => Ok(range - bias),
-        RangeKind::Depth => {
-            let c = bearing.cos();
-            if c < DEPTH_MIN_COS {
-                return Err(format!(
-                    "\"depth\": a detection at bearing {bearing} rad is not ahead of the sensor"
-                ));
-            }
-            Ok((range - bias) / c)
+    if kind.is_depth() {
+        let c = bearing.cos();
+        if c < DEPTH_MIN_COS {
+            let name = match kind {
+                RangeKind::DepthExact => "depth_exact",
+                _ => "depth",
+            };
+            return Err(format!(
+                "\"{name}\": a detection at bearing {bearing} rad is not ahead of the sensor"
+            ));
+        }
+        if kind == RangeKind::Depth {
+            return Ok((range - bias) / c);
         }
     }
+    Ok(range - bias)
 }
 
 /// The velocity commands as the robot executes them through a first-order lag of time
@@ -494,6 +502,9 @@ fn sensor_model(config: &RunConfig) -> Result<LandmarkModel, RunError> {
             .with_robust(m.robust)
             .map_err(|e| config_error("measurement.robust", e))?;
     }
+    if m.range_kind == RangeKind::DepthExact {
+        model = model.with_range_measure(RangeMeasure::Depth);
+    }
     let [x, y, t] = m.robot_from_sensor;
     let mount =
         Pose2::new(x, y, t).map_err(|e| config_error("measurement.robot_from_sensor", e))?;
@@ -642,7 +653,7 @@ where
         }
         detections.clear();
         for d in &frame.detections {
-            let range = euclidean_range(range_kind, d.range, d.bearing, bias)
+            let range = model_range(range_kind, d.range, d.bearing, bias)
                 .map_err(|e| config_error("measurement.range_kind", format!("frame {i}: {e}")))?;
             let mut m = RangeBearing::new(range, d.bearing);
             if let Some(s) = d.signature {

@@ -26,16 +26,24 @@
 //! Unknown-id detections go through the scalar association per particle (grid lookups do not
 //! vectorise); the robust mixture adds one `exp` and one `ln` per pair.
 //!
+//! # Depth ranges
+//! With [`RangeMeasure::Depth`] the predicted range is the depth `d̂ = dx cos θ + dy sin θ`
+//! (`= r̂ cos φ̂`), so a block also keeps the cosine and sine of its sensor headings (one more
+//! `sin_cos` per particle, shared by the frame's detections), and the depth kernels skip the
+//! square root (`r̂ > 0` is tested as `dx² + dy² > 0`, the same predicate). The distance
+//! kernels are untouched, bit for bit.
+//!
 //! No allocation: the block buffers live on the stack.
 
 use crate::map::LandmarkMap;
-use crate::measurement::Detection;
+use crate::measurement::{Detection, RangeMeasure};
 use crate::model::{LandmarkModel, LikelihoodError};
 use mcl_geometry::DVec2;
 use std::f64::consts::TAU;
 
 /// Particles per block: 4 slices × 256 × 8 bytes = 8 KiB of the block's data, plus 6 KiB of
-/// sensor-pose scratch, well inside a 32 KiB L1.
+/// sensor-pose scratch (and 4 KiB of heading cosines and sines for depth ranges), well inside
+/// a 32 KiB L1.
 pub(crate) const BLOCK: usize = 256;
 
 /// 1.5·2⁵²: `(v + M) − M` rounds v to the nearest integer (ties to even) for |v| < 2⁵¹.
@@ -64,6 +72,9 @@ pub(crate) fn accumulate(
     let mut sx = [0.0f64; BLOCK];
     let mut sy = [0.0f64; BLOCK];
     let mut st = [0.0f64; BLOCK];
+    let depth = model.range_measure() == RangeMeasure::Depth;
+    let mut hc = [0.0f64; BLOCK];
+    let mut hs = [0.0f64; BLOCK];
     let mut start = 0;
     while start < n {
         let end = (start + BLOCK).min(n);
@@ -89,6 +100,10 @@ pub(crate) fn accumulate(
         } else {
             (bx, by, bt)
         };
+        if depth {
+            headings(pt, &mut hc[..len], &mut hs[..len]);
+        }
+        let (pc, ps) = (&hc[..len], &hs[..len]);
         let lw = &mut log_weights[start..end];
         for d in frame {
             let m = &d.measurement;
@@ -105,20 +120,16 @@ pub(crate) fn accumulate(
                         k_bearing: model.k.k_bearing,
                         bearing_undefined: model.k.bearing_undefined,
                     };
-                    match model.k.robust {
-                        None => kernel_gaussian(&p, px, py, pt, lw),
-                        Some((ln_in, ln_out)) => kernel_robust(
-                            &p,
-                            &Robust {
-                                signature: c,
-                                ln_in,
-                                ln_out,
-                            },
-                            px,
-                            py,
-                            pt,
-                            lw,
-                        ),
+                    let robust = model.k.robust.map(|(ln_in, ln_out)| Robust {
+                        signature: c,
+                        ln_in,
+                        ln_out,
+                    });
+                    match (&robust, depth) {
+                        (None, false) => kernel_gaussian(&p, px, py, pt, lw),
+                        (Some(r), false) => kernel_robust(&p, r, px, py, pt, lw),
+                        (None, true) => kernel_depth(&p, px, py, pt, pc, ps, lw),
+                        (Some(r), true) => kernel_robust_depth(&p, r, px, py, pt, pc, ps, lw),
                     }
                 }
                 // Validated: a detection with an id not in the map was rejected above, so this
@@ -168,6 +179,24 @@ impl Pair {
         };
         bearing - self.k_range * er * er
     }
+
+    /// The Gaussian (d, φ) log-term of a depth reading at one sensor pose with heading
+    /// cosine and sine `(c, s)`, without c0: `r` is the measured depth, `d̂ = dx c + dy s`.
+    #[inline(always)]
+    fn quad_depth(&self, sx: f64, sy: f64, st: f64, c: f64, s: f64) -> f64 {
+        let dx = self.mx - sx;
+        let dy = self.my - sy;
+        let ed = self.r - (dx * c + dy * s);
+        let e = self.phi + st - mcl_math::atan2(dy, dx);
+        let k = e * INV_TAU;
+        let eb = e - TAU * ((k + ROUND_MAGIC) - ROUND_MAGIC);
+        let bearing = if dx * dx + dy * dy > 0.0 {
+            -self.k_bearing * eb * eb
+        } else {
+            self.bearing_undefined
+        };
+        bearing - self.k_range * ed * ed
+    }
 }
 
 /// The widest vector build of the Gaussian pair loop ([`mcl_math::dispatch`]: AVX-512F, AVX2 or
@@ -188,6 +217,59 @@ fn gaussian_body(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
     let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
     for i in 0..n {
         lw[i] += p.c0 + p.quad(px[i], py[i], pt[i]);
+    }
+}
+
+/// The Gaussian pair loop for depth readings (see [`kernel_gaussian`] for the dispatch).
+fn kernel_depth(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    pc: &[f64],
+    ps: &[f64],
+    lw: &mut [f64],
+) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || depth_body(p, px, py, pt, pc, ps, lw),
+    )
+}
+
+#[inline(always)]
+fn depth_body(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    pc: &[f64],
+    ps: &[f64],
+    lw: &mut [f64],
+) {
+    let n = lw.len();
+    let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
+    for i in 0..n {
+        lw[i] += p.c0 + p.quad_depth(px[i], py[i], pt[i], pc[i], ps[i]);
+    }
+}
+
+/// The cosines and sines of a block's sensor headings, for the depth kernels, through the
+/// widest vector build.
+fn headings(t: &[f64], c: &mut [f64], s: &mut [f64]) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || headings_body(t, c, s),
+    )
+}
+
+#[inline(always)]
+fn headings_body(t: &[f64], c: &mut [f64], s: &mut [f64]) {
+    let n = c.len();
+    let (t, s) = (&t[..n], &mut s[..n]);
+    for i in 0..n {
+        let (sn, cs) = mcl_math::sin_cos(t[i]);
+        c[i] = cs;
+        s[i] = sn;
     }
 }
 
@@ -249,19 +331,62 @@ fn robust_body(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mu
     let n = lw.len();
     let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
     let g0 = p.c0 - r.signature + r.ln_in;
-    let ln_out = r.ln_out;
     for i in 0..n {
-        let a = g0 + p.quad(px[i], py[i], pt[i]);
-        // ln(eᵃ + eᵇ) = max + ln(1 + e^(min − max)), branch-free with mcl-math's exp and ln:
-        // the argument of ln is in [1, 2], where ln(1 + u) and ln_1p(u) differ by < 1 ulp of 1.
-        let hi = a.max(ln_out);
-        let lo = a.min(ln_out);
-        // Clamped at −50: e⁻⁵⁰ = 2e-22 is below any log-weight's resolution, and a subnormal
-        // exp result (from a far-off particle, lo − hi ≪ −700) would be slow.
-        let u = mcl_math::exp((lo - hi).max(-50.0));
-        let t = hi + mcl_math::ln(1.0 + u);
-        // Both −∞ (a particle with −∞ Gaussian term and z_rand = 0): −∞, not NaN.
-        lw[i] += if hi == f64::NEG_INFINITY { hi } else { t } + r.signature;
+        lw[i] += mix(g0 + p.quad(px[i], py[i], pt[i]), r);
+    }
+}
+
+/// The robust mixture of a Gaussian log-term `a` (already with `ln(1 − z_rand)`), plus the
+/// signature factor: `ln(eᵃ + e^ln_out) + signature`.
+#[inline(always)]
+fn mix(a: f64, r: &Robust) -> f64 {
+    let ln_out = r.ln_out;
+    // ln(eᵃ + eᵇ) = max + ln(1 + e^(min − max)), branch-free with mcl-math's exp and ln:
+    // the argument of ln is in [1, 2], where ln(1 + u) and ln_1p(u) differ by < 1 ulp of 1.
+    let hi = a.max(ln_out);
+    let lo = a.min(ln_out);
+    // Clamped at −50: e⁻⁵⁰ = 2e-22 is below any log-weight's resolution, and a subnormal
+    // exp result (from a far-off particle, lo − hi ≪ −700) would be slow.
+    let u = mcl_math::exp((lo - hi).max(-50.0));
+    let t = hi + mcl_math::ln(1.0 + u);
+    // Both −∞ (a particle with −∞ Gaussian term and z_rand = 0): −∞, not NaN.
+    let m = if hi == f64::NEG_INFINITY { hi } else { t };
+    m + r.signature
+}
+
+/// The robust pair loop for depth readings (see [`kernel_gaussian`] for the dispatch).
+fn kernel_robust_depth(
+    p: &Pair,
+    r: &Robust,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    pc: &[f64],
+    ps: &[f64],
+    lw: &mut [f64],
+) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || robust_depth_body(p, r, px, py, pt, pc, ps, lw),
+    )
+}
+
+#[inline(always)]
+fn robust_depth_body(
+    p: &Pair,
+    r: &Robust,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    pc: &[f64],
+    ps: &[f64],
+    lw: &mut [f64],
+) {
+    let n = lw.len();
+    let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
+    let g0 = p.c0 - r.signature + r.ln_in;
+    for i in 0..n {
+        lw[i] += mix(g0 + p.quad_depth(px[i], py[i], pt[i], pc[i], ps[i]), r);
     }
 }
 
@@ -274,7 +399,7 @@ mod tests {
         a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
     }
 
-    /// Every vector build of the three loops gives the bits of the baseline build: the
+    /// Every vector build of the six loops gives the bits of the baseline build: the
     /// dispatched kernels (the widest level) and each level this CPU has, forced. Elsewhere the
     /// levels the CPU lacks are skipped, and the dispatched kernel is the baseline itself.
     #[test]
@@ -299,17 +424,25 @@ mod tests {
             ln_out: -4.0,
         };
         let m = [-0.117, 0.029, 0.012];
-        // All three loops at one level: the Gaussian and robust log-weights, the sensor poses.
+        // All six loops at one level: the Gaussian and robust log-weights, the sensor poses,
+        // the heading cosines and sines, and the depth kernels' log-weights (on the headings
+        // computed at that level).
         let at = |level: SimdLevel| {
             let mut g = vec![0.25; n];
             let mut rb = vec![0.25; n];
             let [mut sx, mut sy, mut st] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+            let [mut hc, mut hs] = [vec![0.0; n], vec![0.0; n]];
+            let mut gd = vec![0.25; n];
+            let mut rd = vec![0.25; n];
             let ran = dispatch_at(level, || {
                 gaussian_body(&p, &px, &py, &pt, &mut g);
                 robust_body(&p, &r, &px, &py, &pt, &mut rb);
                 poses_body(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
+                headings_body(&pt, &mut hc, &mut hs);
+                depth_body(&p, &px, &py, &pt, &hc, &hs, &mut gd);
+                robust_depth_body(&p, &r, &px, &py, &pt, &hc, &hs, &mut rd);
             });
-            ran.ok().map(|()| [g, rb, sx, sy, st])
+            ran.ok().map(|()| [g, rb, sx, sy, st, hc, hs, gd, rd])
         };
         let base = at(SimdLevel::Baseline).expect("the baseline always runs");
         // Power: the poses moved (a no-op would pass the comparisons).
@@ -334,5 +467,47 @@ mod tests {
         let [mut sx, mut sy, mut st] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         sensor_poses(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
         assert!(same_bits(&sx, &base[2]) && same_bits(&sy, &base[3]) && same_bits(&st, &base[4]));
+        let [mut hc, mut hs] = [vec![0.0; n], vec![0.0; n]];
+        headings(&pt, &mut hc, &mut hs);
+        assert!(same_bits(&hc, &base[5]) && same_bits(&hs, &base[6]));
+        // Power: the depth term differs from the distance term.
+        assert!(base[7].iter().zip(&base[0]).any(|(d, g)| d != g));
+        let mut gd = vec![0.25; n];
+        kernel_depth(&p, &px, &py, &pt, &hc, &hs, &mut gd);
+        assert!(same_bits(&gd, &base[7]));
+        let mut rd = vec![0.25; n];
+        kernel_robust_depth(&p, &r, &px, &py, &pt, &hc, &hs, &mut rd);
+        assert!(same_bits(&rd, &base[8]));
+    }
+
+    /// The depth kernel by hand, one particle: sensor at (0, 0) heading 0.5, landmark (3, 4),
+    /// measured depth 4.6 and bearing 0.4. d̂ = 3 cos 0.5 + 4 sin 0.5 = 4.55044984008793,
+    /// e_d = 0.04955015991206935; e_φ = 0.4 + 0.5 − atan2(4, 3) = −0.027295218001612165.
+    /// With k_range = 1/(2·0.2²) = 12.5, k_bearing = 1/(2·0.05²) = 200 and c0 = 0: the term is
+    /// −12.5 e_d² − 200 e_φ² = −0.030690229341395554 − 0.14900578515110655
+    /// = −0.1796960144925021.
+    #[test]
+    fn depth_kernel_hand_computed() {
+        let p = Pair {
+            mx: 3.0,
+            my: 4.0,
+            r: 4.6,
+            phi: 0.4,
+            c0: 0.0,
+            k_range: 12.5,
+            k_bearing: 200.0,
+            bearing_undefined: -1.0,
+        };
+        let (px, py, pt) = ([0.0], [0.0], [0.5]);
+        let [mut hc, mut hs] = [[0.0], [0.0]];
+        headings(&pt, &mut hc, &mut hs);
+        let mut lw = [0.0];
+        kernel_depth(&p, &px, &py, &pt, &hc, &hs, &mut lw);
+        // 1e-14: mcl-math's transcendentals are within 2 ulp of std.
+        assert!((lw[0] + 0.179_696_014_492_502_1).abs() < 1e-14, "{}", lw[0]);
+        // The distance kernel on the same numbers reads 4.6 as a distance (r̂ = 5): different.
+        let mut lg = [0.0];
+        kernel_gaussian(&p, &px, &py, &pt, &mut lg);
+        assert!((lg[0] - lw[0]).abs() > 1.0, "{}", lg[0]);
     }
 }

@@ -33,6 +33,23 @@ impl RangeBearing {
     }
 }
 
+/// What the range component of a measurement measures ([`crate::LandmarkModel::with_range_measure`]).
+///
+/// The range noise σ_r of the model is the noise of that quantity: metres of distance for
+/// [`RangeMeasure::Distance`], metres of depth for [`RangeMeasure::Depth`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum RangeMeasure {
+    /// The Euclidean distance from the sensor to the landmark, `r̂ = |m − t|` (the book's model
+    /// and the default).
+    #[default]
+    Distance,
+    /// The depth along the sensor's optical axis, `d̂ = r̂ cos φ̂ = (m − t) · (cos θ, sin θ)` for
+    /// the sensor pose `(t, θ)` (a camera that ranges by a landmark's apparent size). Negative
+    /// for a landmark behind the sensor.
+    Depth,
+}
+
 /// One detection of a frame: a feature and, for known correspondence, the landmark it is of.
 ///
 /// `id: Some(j)` is the main mode (known correspondence: the sensor identifies the landmark,

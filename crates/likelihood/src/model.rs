@@ -3,7 +3,7 @@
 
 use crate::MeasurementModel;
 use crate::map::{Landmark, LandmarkId, LandmarkMap};
-use crate::measurement::{Detection, RangeBearing, measurement_jacobian, predict};
+use crate::measurement::{Detection, RangeBearing, RangeMeasure, measurement_jacobian, predict};
 use crate::noise::{RangeBearingNoise, SamplePoseError, check_sigma};
 use crate::sensor::{ModelError, SensorSpec};
 use mcl_geometry::{DMat3, DVec2, Pose2, angle_diff};
@@ -29,6 +29,7 @@ const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 /// world_from_sensor = world_from_robot ∘ robot_from_sensor,   (x, y, θ) = world_from_sensor
 /// r̂ = √((m_x − x)² + (m_y − y)²),   φ̂ = angle_diff(atan2(m_y − y, m_x − x), θ)
 /// ln q = ln N(r − r̂; σ_r²) + ln N(angle_diff(φ, φ̂); σ_φ²) [+ ln N(s − s_j; σ_s²)]
+/// depth ranges (RangeMeasure::Depth): r − r̂ becomes d − d̂,  d̂ = r̂ cos φ̂ = (m − t)·(cos θ, sin θ)
 /// ln N(e; σ²) = −ln(σ √(2π)) − e² / (2σ²)
 /// robust:  ln q' = ln((1 − z_rand)·q_rφ + z_rand / (max_range · fov)) [+ ln N(s − s_j; σ_s²)]
 /// a frame: ln p(z | x, m) = Σ_i ln q_i
@@ -42,6 +43,8 @@ const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 /// * `gate_probability` ∈ (0, 1), default 0.99: association gate, a χ² quantile with 2 degrees
 ///   of freedom (3 with the signature term).
 /// * `robot_from_sensor`: the sensor's mounting pose on the robot, default identity.
+/// * `range_measure`: what the range measures, [`RangeMeasure::Distance`] (default) or
+///   [`RangeMeasure::Depth`] (the depth along the sensor's axis; σ_r is then the depth noise).
 ///
 /// # Example
 /// ```
@@ -85,6 +88,7 @@ pub struct LandmarkModel {
     robot_from_sensor: Pose2,
     z_rand: Option<f64>,
     gate_probability: f64,
+    range_measure: RangeMeasure,
     pub(crate) k: Derived,
 }
 
@@ -187,6 +191,7 @@ impl LandmarkModel {
             robot_from_sensor: Pose2::IDENTITY,
             z_rand: None,
             gate_probability: 0.99,
+            range_measure: RangeMeasure::Distance,
             k: Derived {
                 k_range: 0.0,
                 k_bearing: 0.0,
@@ -272,6 +277,16 @@ impl LandmarkModel {
         Ok(self)
     }
 
+    /// The same model with the range measuring `range_measure`: the distance (the default) or
+    /// the depth along the sensor's optical axis. With [`RangeMeasure::Depth`] the range term
+    /// is `ln N(d − d̂; σ_r²)` with `d̂ = r̂ cos φ̂`, the predicted distance times the cosine of the
+    /// predicted bearing relative to the sensor's axis, and σ_r is the depth noise; the bearing
+    /// and signature terms are unchanged.
+    pub fn with_range_measure(mut self, range_measure: RangeMeasure) -> Self {
+        self.range_measure = range_measure;
+        self
+    }
+
     fn rebuild(&mut self) {
         let (sr, sb) = (self.noise.sigma_range(), self.noise.sigma_bearing());
         let log_norm_b = -(sb.ln() + LN_SQRT_2PI);
@@ -336,6 +351,11 @@ impl LandmarkModel {
         &self.robot_from_sensor
     }
 
+    /// What the range measures.
+    pub fn range_measure(&self) -> RangeMeasure {
+        self.range_measure
+    }
+
     /// `world_from_robot ∘ robot_from_sensor`.
     #[inline]
     pub fn world_from_sensor(&self, world_from_robot: &Pose2) -> Pose2 {
@@ -392,7 +412,14 @@ impl LandmarkModel {
         let dx = landmark_in_world.x - sx;
         let dy = landmark_in_world.y - sy;
         let r_hat = (dx * dx + dy * dy).sqrt();
-        let er = m.range - r_hat;
+        let er = match self.range_measure {
+            RangeMeasure::Distance => m.range - r_hat,
+            // d̂ = r̂ cos(atan2(dy, dx) − θ) = dx cos θ + dy sin θ.
+            RangeMeasure::Depth => {
+                let (s, c) = stheta.sin_cos();
+                m.range - (dx * c + dy * s)
+            }
+        };
         let mut d2k = self.k.k_range * er * er;
         let mut ll = self.k.log_norm_rb;
         if r_hat > 0.0 {
@@ -453,7 +480,7 @@ impl LandmarkModel {
     ) -> Association {
         let with_sig = self.k.k_signature.is_some() && m.signature.is_some();
         let gate = if with_sig { self.k.gate3 } else { self.k.gate2 };
-        let radius = m.range + gate.sqrt() * self.noise.sigma_range();
+        let radius = self.candidate_radius(m, gate);
         let mut best = Association {
             landmark_index: None,
             mahalanobis_squared: f64::INFINITY,
@@ -495,6 +522,29 @@ impl LandmarkModel {
         Association {
             log_likelihood,
             ..best
+        }
+    }
+
+    /// The distance within which every landmark that can pass the gate lies. A landmark passes
+    /// only if `|e_r| ≤ √gate σ_r` and `|e_φ| ≤ √gate σ_φ`. For a distance that bounds `r̂` by
+    /// `r + √gate σ_r`. For a depth it bounds `d̂ = r̂ cos φ̂` by `d + √gate σ_r` and `|φ̂|` by
+    /// `|φ| + √gate σ_φ`, so `r̂ ≤ (d + √gate σ_r) / cos(|φ| + √gate σ_φ)` while that angle is
+    /// below π/2, and the whole map otherwise (a landmark near ±90° can be far at any depth).
+    fn candidate_radius(&self, m: &RangeBearing, gate: f64) -> f64 {
+        let g = gate.sqrt();
+        match self.range_measure {
+            RangeMeasure::Distance => m.range + g * self.noise.sigma_range(),
+            RangeMeasure::Depth => {
+                let widest = m.bearing.abs() + g * self.noise.sigma_bearing();
+                let c = widest.cos();
+                if widest < std::f64::consts::FRAC_PI_2 && c > 0.0 {
+                    // A relative 1e-9 margin so that round-off cannot drop a landmark that
+                    // sits on the bound.
+                    (m.range + g * self.noise.sigma_range()) / c * (1.0 + 1e-9)
+                } else {
+                    f64::INFINITY
+                }
+            }
         }
     }
 
@@ -562,19 +612,27 @@ impl LandmarkModel {
     }
 
     /// A noisy feature of `landmark` seen from `world_from_robot` (eq. 30–31, through the sensor
-    /// mount): h plus Gaussian noise, the signature noisy too when the landmark has one.
+    /// mount): h plus Gaussian noise, the signature noisy too when the landmark has one. With
+    /// [`RangeMeasure::Depth`] the range is the depth `d̂ = r̂ cos φ̂` plus the noise (the same
+    /// random stream as for a distance).
     pub fn sample<R: Rng + ?Sized>(
         &self,
         world_from_robot: &Pose2,
         landmark: &Landmark,
         rng: &mut R,
     ) -> RangeBearing {
-        self.noise.sample_measurement(
-            &self.world_from_sensor(world_from_robot),
-            landmark.landmark_in_world,
-            landmark.signature,
-            rng,
-        )
+        let s = self.world_from_sensor(world_from_robot);
+        let mut z =
+            self.noise
+                .sample_measurement(&s, landmark.landmark_in_world, landmark.signature, rng);
+        if self.range_measure == RangeMeasure::Depth {
+            let d = landmark.landmark_in_world - s.translation();
+            let (sn, c) = s.theta().sin_cos();
+            let (r_hat, _) = predict(&s, landmark.landmark_in_world);
+            // The noise drawn on r̂, moved onto d̂.
+            z.range = (d.x * c + d.y * sn) + (z.range - r_hat);
+        }
+        z
     }
 
     /// One simulated frame, appended to `out`: a known-id detection (noisy, by
@@ -625,27 +683,57 @@ impl LandmarkModel {
     /// r̂ ≤ 0, see [`RangeBearingNoise::sample_sensor_pose`]), mapped through the sensor
     /// mount: `world_from_robot = world_from_sensor ∘ robot_from_sensor⁻¹`.
     ///
+    /// With [`RangeMeasure::Depth`] the depth `d` is first read as the distance `d / cos φ` at
+    /// the measured bearing, with the range noise `σ_r / cos φ` (to first order in the
+    /// noise): a proposal for sensor resetting, not the exact inverse of the depth model.
+    ///
     /// # Errors
-    /// [`SamplePoseError`] for a range ≤ 0 or non-finite inputs.
+    /// [`SamplePoseError`] for a range ≤ 0 or non-finite inputs; for a depth, also a bearing
+    /// not ahead of the sensor (`cos φ ≤ 0`, reported as [`SamplePoseError::InvalidBearing`]).
     pub fn sample_pose_from<R: Rng + ?Sized>(
         &self,
         landmark: &Landmark,
         measurement: &RangeBearing,
         rng: &mut R,
     ) -> Result<Pose2, SamplePoseError> {
-        let world_from_sensor =
-            self.noise
-                .sample_sensor_pose(landmark.landmark_in_world, measurement, rng)?;
+        let world_from_sensor = match self.range_measure {
+            RangeMeasure::Distance => {
+                self.noise
+                    .sample_sensor_pose(landmark.landmark_in_world, measurement, rng)?
+            }
+            RangeMeasure::Depth => {
+                let c = measurement.bearing.cos();
+                if c.is_nan() || c <= 0.0 {
+                    return Err(SamplePoseError::InvalidBearing {
+                        bearing: measurement.bearing,
+                    });
+                }
+                let as_distance = RangeBearing {
+                    range: measurement.range / c,
+                    ..*measurement
+                };
+                let noise = RangeBearingNoise::new(
+                    self.noise.sigma_range() / c,
+                    self.noise.sigma_bearing(),
+                )
+                .map_err(|_| SamplePoseError::InvalidRange {
+                    range: measurement.range,
+                })?;
+                noise.sample_sensor_pose(landmark.landmark_in_world, &as_distance, rng)?
+            }
+        };
         Ok(world_from_sensor.compose(&self.robot_from_sensor.inverse()))
     }
 
-    /// Whether a detection can seed a pose: known id in the map, finite, range > 0.
-    fn usable_for_pose(d: &Detection, map: &LandmarkMap) -> bool {
+    /// Whether a detection can seed a pose: known id in the map, finite, range > 0, and for a
+    /// depth a bearing ahead of the sensor.
+    fn usable_for_pose(&self, d: &Detection, map: &LandmarkMap) -> bool {
         let m = &d.measurement;
         d.id.is_some_and(|id| map.index_of(id).is_some())
             && m.range > 0.0
             && m.range.is_finite()
             && m.bearing.is_finite()
+            && (self.range_measure == RangeMeasure::Distance || m.bearing.cos() > 0.0)
     }
 }
 
@@ -702,7 +790,7 @@ impl MeasurementModel for LandmarkModel {
     ) -> Option<Pose2> {
         let usable = frame
             .iter()
-            .filter(|d| Self::usable_for_pose(d, map))
+            .filter(|d| self.usable_for_pose(d, map))
             .count();
         if usable == 0 {
             return None;
@@ -710,7 +798,7 @@ impl MeasurementModel for LandmarkModel {
         let k = rng.random_range(0..usable);
         let d = frame
             .iter()
-            .filter(|d| Self::usable_for_pose(d, map))
+            .filter(|d| self.usable_for_pose(d, map))
             .nth(k)?;
         let l = map.get(d.id?)?;
         self.sample_pose_from(l, &d.measurement, rng).ok()
@@ -812,6 +900,113 @@ mod tests {
         // σ passed where a variance belongs (σ² = 0.04 as σ) gives a clearly different value.
         let wrong = LandmarkModel::new(0.04, 0.0025).unwrap();
         assert!((wrong.log_likelihood_known(&pose, &z, &l) - want).abs() > 1.0);
+    }
+
+    /// The depth model by hand. Robot at (0, 0, 0.5), landmark (3, 4): d̂ = r̂ cos φ̂ =
+    /// 3 cos 0.5 + 4 sin 0.5 = 4.55044984008793. Measurement (4.6, 0.4): e_d =
+    /// 0.04955015991206935, e_φ = −0.027295218001612165. σ_d = 0.2, σ_φ = 0.05: ln q =
+    /// −ln(2π·0.2·0.05) − e_d²/0.08 − e_φ²/0.005 = 2.767293119578746 − 0.030690229341395554
+    /// − 0.14900578515110655 = 2.587597105086244. The batch path gives the same value.
+    #[test]
+    fn depth_known_correspondence_hand_computed() {
+        let m = LandmarkModel::new(0.2, 0.05)
+            .unwrap()
+            .with_range_measure(RangeMeasure::Depth);
+        assert_eq!(m.range_measure(), RangeMeasure::Depth);
+        let pose = Pose2::new(0.0, 0.0, 0.5).unwrap();
+        let l = Landmark::new(6, 3.0, 4.0);
+        let z = RangeBearing::new(4.6, 0.4);
+        let r_hat = 5.0f64;
+        let phi_hat = 4f64.atan2(3.0) - 0.5;
+        let ed = 4.6 - r_hat * phi_hat.cos();
+        let eb = 0.4 - phi_hat;
+        let want = -(TAU * 0.2 * 0.05).ln() - ed * ed / 0.08 - eb * eb / 0.005;
+        // 1e-12: a handful of operations on O(1) values.
+        assert!((want - 2.587_597_105_086_244).abs() < 1e-12, "{want}");
+        let got = m.log_likelihood_known(&pose, &z, &l);
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        let map = LandmarkMap::new(vec![l]).unwrap();
+        let frame = [Detection::known(6, z)];
+        let mut lw = [0.0];
+        m.accumulate_log_likelihood(&frame, &map, &[0.0], &[0.0], &[0.5], &mut lw)
+            .unwrap();
+        assert!((lw[0] - want).abs() < 1e-12, "{} vs {want}", lw[0]);
+        // Read as a distance the same reading scores e_r = −0.4: clearly different.
+        let plain = LandmarkModel::new(0.2, 0.05).unwrap();
+        assert!((plain.log_likelihood_known(&pose, &z, &l) - want).abs() > 1.0);
+        // A mount turns the axis: the sensor turned by +0.5 on a robot at heading 0 is the
+        // same sensor pose.
+        let mounted = m
+            .clone()
+            .with_robot_from_sensor(Pose2::new(0.0, 0.0, 0.5).unwrap())
+            .unwrap();
+        let got = mounted.log_likelihood_known(&Pose2::IDENTITY, &z, &l);
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+    }
+
+    /// Depth sampling and its inverse at zero noise: the sampled range is d̂ = r̂ cos φ̂, and the
+    /// pose sampled from it reproduces the reading; a depth reading behind the sensor cannot
+    /// seed a pose.
+    #[test]
+    fn depth_sampling_round_trips() {
+        let m = LandmarkModel::new(1e-300, 1e-300)
+            .unwrap()
+            .with_range_measure(RangeMeasure::Depth)
+            .with_robot_from_sensor(Pose2::new(0.1, -0.05, 0.2).unwrap())
+            .unwrap();
+        let l = Landmark::new(1, 3.0, 1.0);
+        let robot = Pose2::new(0.5, 0.2, -0.1).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let z = m.sample(&robot, &l, &mut rng);
+        let (r_hat, phi_hat) = predict(&m.world_from_sensor(&robot), l.landmark_in_world);
+        assert!((z.range - r_hat * phi_hat.cos()).abs() < 1e-12, "{z:?}");
+        assert!((z.bearing - phi_hat).abs() < 1e-12, "{z:?}");
+        for _ in 0..50 {
+            let p = m.sample_pose_from(&l, &z, &mut rng).unwrap();
+            let back = m.sample(&p, &l, &mut rng);
+            assert!((back.range - z.range).abs() < 1e-9, "{back:?} vs {z:?}");
+            assert!(angle_diff(back.bearing, z.bearing).abs() < 1e-9);
+        }
+        let behind = RangeBearing::new(1.0, 2.0);
+        assert!(matches!(
+            m.sample_pose_from(&l, &behind, &mut rng),
+            Err(SamplePoseError::InvalidBearing { .. })
+        ));
+        let map = LandmarkMap::new(vec![l]).unwrap();
+        assert_eq!(
+            m.sample_pose(&[Detection::known(1, behind)], &map, &mut rng),
+            None
+        );
+    }
+
+    /// Association of depth readings: the candidate radius covers a landmark far off-axis (a
+    /// small depth, a large distance), and ML picks the landmark that generated the reading.
+    #[test]
+    fn depth_association_reaches_off_axis_landmarks() {
+        let map = LandmarkMap::new(vec![
+            Landmark::new(1, 1.0, 0.0),
+            // At bearing 1.3 rad and 6 m: depth 1.6 m, distance 6 m.
+            Landmark::new(2, 6.0 * 1.3f64.cos(), 6.0 * 1.3f64.sin()),
+            Landmark::new(3, 1.6, 0.3),
+        ])
+        .unwrap();
+        let m = LandmarkModel::new(0.05, 0.01)
+            .unwrap()
+            .with_range_measure(RangeMeasure::Depth);
+        for j in 0..3 {
+            let l = &map.landmarks()[j];
+            let (r_hat, phi_hat) = predict(&Pose2::IDENTITY, l.landmark_in_world);
+            let z = RangeBearing::new(r_hat * phi_hat.cos() + 0.01, phi_hat - 0.002);
+            let a = m.associate(&Pose2::IDENTITY, &z, &map);
+            assert_eq!(a.landmark_index, Some(j), "{z:?}");
+            assert_eq!(
+                a.log_likelihood,
+                m.log_likelihood_known(&Pose2::IDENTITY, &z, l)
+            );
+        }
+        // Near ±90° the radius is the whole map.
+        let wide = RangeBearing::new(0.5, 1.55);
+        assert_eq!(m.candidate_radius(&wide, m.k.gate2), f64::INFINITY);
     }
 
     /// Bearing residual across ±π: landmark behind the robot, measured at +3.13 and predicted

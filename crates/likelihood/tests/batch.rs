@@ -3,7 +3,7 @@
 use mcl_geometry::Pose2;
 use mcl_likelihood::{
     Detection, Landmark, LandmarkId, LandmarkMap, LandmarkModel, LikelihoodError, MeasurementModel,
-    RangeBearing, SensorSpec,
+    RangeBearing, RangeMeasure, SensorSpec,
 };
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -100,14 +100,17 @@ fn models() -> Vec<LandmarkModel> {
             Pose2::new(0.0, 0.0, 0.3).unwrap(),
             Pose2::new(0.2, -0.1, -0.4).unwrap(),
         ] {
-            out.push(m.clone().with_robot_from_sensor(mount).unwrap());
+            let mounted = m.clone().with_robot_from_sensor(mount).unwrap();
+            // The same model reading the ranges as depths along the sensor's axis.
+            out.push(mounted.clone().with_range_measure(RangeMeasure::Depth));
+            out.push(mounted);
         }
     }
     out
 }
 
 /// Every particle's accumulated value equals the scalar log_likelihood at its pose, for every
-/// model variant, with known, unknown and wrong ids, r̂ = 0 particles and headings at π, and N
+/// model variant (distance and depth ranges), with known, unknown and wrong ids, r̂ = 0 particles and headings at π, and N
 /// not a multiple of the block size.
 #[test]
 fn batch_matches_scalar() {
