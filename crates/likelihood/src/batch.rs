@@ -169,15 +169,22 @@ impl Pair {
         let dy = self.my - sy;
         let r_hat = (dx * dx + dy * dy).sqrt();
         let er = self.r - r_hat;
+        self.bearing_term(dx, dy, st, r_hat > 0.0) - self.k_range * er * er
+    }
+
+    /// The bearing log-term at one sensor pose (`dx, dy` from the sensor to the landmark,
+    /// heading `st`): wrapped residual squared, or `bearing_undefined` at the landmark itself
+    /// (`defined` false, i.e. `dx = dy = 0`).
+    #[inline(always)]
+    fn bearing_term(&self, dx: f64, dy: f64, st: f64, defined: bool) -> f64 {
         let e = self.phi + st - mcl_math::atan2(dy, dx);
         let k = e * INV_TAU;
         let eb = e - TAU * ((k + ROUND_MAGIC) - ROUND_MAGIC);
-        let bearing = if r_hat > 0.0 {
+        if defined {
             -self.k_bearing * eb * eb
         } else {
             self.bearing_undefined
-        };
-        bearing - self.k_range * er * er
+        }
     }
 
     /// The Gaussian (d, φ) log-term of a depth reading at one sensor pose with heading
@@ -187,15 +194,7 @@ impl Pair {
         let dx = self.mx - sx;
         let dy = self.my - sy;
         let ed = self.r - (dx * c + dy * s);
-        let e = self.phi + st - mcl_math::atan2(dy, dx);
-        let k = e * INV_TAU;
-        let eb = e - TAU * ((k + ROUND_MAGIC) - ROUND_MAGIC);
-        let bearing = if dx * dx + dy * dy > 0.0 {
-            -self.k_bearing * eb * eb
-        } else {
-            self.bearing_undefined
-        };
-        bearing - self.k_range * ed * ed
+        self.bearing_term(dx, dy, st, dx * dx + dy * dy > 0.0) - self.k_range * ed * ed
     }
 }
 
