@@ -124,27 +124,38 @@ impl SoaGather {
         }
         for column in columns.iter_mut() {
             self.spare.resize(n_out, 0.0);
-            let src: &[f64] = column;
-            for_each_chunk_mut(&exec, par, &mut self.spare, |_, m0, out| {
-                let anc = &ancestors[m0..m0 + out.len()];
-                let src = &src[..len];
-                // Every ancestor is < len (checked above), so the `min` changes nothing; it
-                // lets the compiler drop the bounds check, and the loop then vectorises
-                // (AVX-512/AVX2 gathers under `dispatch`; values are moved, never computed).
-                let last = len - 1;
-                mcl_math::dispatch(
-                    #[inline(always)]
-                    || {
-                        for (o, &a) in out.iter_mut().zip(anc) {
-                            *o = src[(a as usize).min(last)];
-                        }
-                    },
-                );
-            });
+            gather_into(&exec, par, ancestors, &column[..len], &mut self.spare);
             std::mem::swap(&mut self.spare, *column);
         }
         Ok(())
     }
+}
+
+/// `out[m] = src[ancestors[m]]` over output chunks (in parallel when `par`). Every ancestor
+/// must be `< src.len()` (the callers check it, or took the ancestors from a merge).
+pub(crate) fn gather_into(
+    exec: &Execution,
+    par: bool,
+    ancestors: &[u32],
+    src: &[f64],
+    out: &mut [f64],
+) {
+    // An empty `src` comes only with no outputs (nothing to gather, the closure never runs).
+    let last = src.len().saturating_sub(1);
+    for_each_chunk_mut(exec, par, out, |_, m0, out| {
+        let anc = &ancestors[m0..m0 + out.len()];
+        // Every ancestor is ≤ last, so the `min` changes nothing; it lets the compiler drop
+        // the bounds check, and the loop then vectorises (AVX-512/AVX2 gathers under
+        // `dispatch`; values are moved, never computed).
+        mcl_math::dispatch(
+            #[inline(always)]
+            || {
+                for (o, &a) in out.iter_mut().zip(anc) {
+                    *o = src[(a as usize).min(last)];
+                }
+            },
+        );
+    });
 }
 
 /// The first ancestor `≥ len`, if any.

@@ -9,7 +9,7 @@ use crate::core::{
     totals_of,
 };
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
-use crate::gather::SoaGather;
+use crate::gather::{SoaGather, gather_into};
 use crate::stream::{stream_rng, unit_f64};
 use crate::weights::{Bad, LogWeights, WeightError};
 
@@ -560,7 +560,9 @@ impl Resampler {
                 cols: [],
             };
             self.run(w, n, par, scratch, none, [], key);
-            gather_chunks(&exec, par, anc, &src, cols);
+            for (col, s) in cols.into_iter().zip(src) {
+                gather_into(&exec, par, anc, s, col);
+            }
             return;
         }
         let Outs {
@@ -683,25 +685,6 @@ impl Resampler {
                 }
             }
         }
-    }
-}
-
-/// `cols[j][m] = src[j][anc[m]]`, column by column over output chunks (in parallel when
-/// `par`). The ancestors come from a merge, so they are in range of every column.
-fn gather_chunks<const K: usize>(
-    exec: &Execution,
-    par: bool,
-    anc: &[u32],
-    src: &[&[f64]; K],
-    cols: [&mut [f64]; K],
-) {
-    for (col, s) in cols.into_iter().zip(src) {
-        for_each_chunk_mut(exec, par, col, |_, m0, out| {
-            let anc = &anc[m0..m0 + out.len()];
-            for (o, &a) in out.iter_mut().zip(anc) {
-                *o = s[a as usize];
-            }
-        });
     }
 }
 
