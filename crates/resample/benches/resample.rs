@@ -61,6 +61,27 @@ fn pool(threads: usize) -> rayon::ThreadPool {
         .expect("a thread pool")
 }
 
+/// Runs `f` `iters` times on `pool`, restoring `w` from `template` before each run, untimed;
+/// returns the time spent in `f`.
+fn timed_from(
+    pool: &rayon::ThreadPool,
+    iters: u64,
+    w: &mut LogWeights,
+    template: &LogWeights,
+    mut f: impl FnMut(&mut LogWeights) + Send,
+) -> Duration {
+    pool.install(|| {
+        let mut total = Duration::ZERO;
+        for _ in 0..iters {
+            w.clone_from(template);
+            let t0 = Instant::now();
+            f(w);
+            total += t0.elapsed();
+        }
+        total
+    })
+}
+
 fn resample(c: &mut Criterion) {
     let exec = execution();
     let mut g = c.benchmark_group("resample");
@@ -75,51 +96,37 @@ fn resample(c: &mut Criterion) {
                 let [mut x, mut y, mut t] = columns(n);
                 let mut gather = SoaGather::with_capacity(n).with_execution(exec);
                 let mut rng = stream_rng(1, 2, 3);
-                let id = BenchmarkId::new(format!("{scheme}+gather/{threads}t"), n);
                 let mut w = template.clone();
                 g.bench_function(
                     BenchmarkId::new(format!("{scheme}+gather-fused/{threads}t"), n),
                     |b| {
                         b.iter_custom(|iters| {
-                            pool.install(|| {
-                                let mut total = Duration::ZERO;
-                                for _ in 0..iters {
-                                    w.clone_from(&template); // restore the weights, untimed
-                                    let t0 = Instant::now();
-                                    resampler
-                                        .resample_gather(
-                                            &mut w,
-                                            &mut ancestors,
-                                            &mut gather,
-                                            [&mut x, &mut y, &mut t],
-                                            &mut rng,
-                                        )
-                                        .expect("valid weights");
-                                    black_box(&x);
-                                    total += t0.elapsed();
-                                }
-                                total
+                            timed_from(&pool, iters, &mut w, &template, |w| {
+                                resampler
+                                    .resample_gather(
+                                        w,
+                                        &mut ancestors,
+                                        &mut gather,
+                                        [&mut x, &mut y, &mut t],
+                                        &mut rng,
+                                    )
+                                    .expect("valid weights");
+                                black_box(&x);
                             })
                         })
                     },
                 );
+                let id = BenchmarkId::new(format!("{scheme}+gather/{threads}t"), n);
                 g.bench_function(id, |b| {
                     b.iter_custom(|iters| {
-                        pool.install(|| {
-                            let mut total = Duration::ZERO;
-                            for _ in 0..iters {
-                                w.clone_from(&template); // restore the weights, untimed
-                                let t0 = Instant::now();
-                                resampler
-                                    .resample(&mut w, &mut ancestors, &mut rng)
-                                    .expect("valid weights");
-                                gather
-                                    .gather_columns(&ancestors, &mut [&mut x, &mut y, &mut t])
-                                    .expect("in range");
-                                black_box(&x);
-                                total += t0.elapsed();
-                            }
-                            total
+                        timed_from(&pool, iters, &mut w, &template, |w| {
+                            resampler
+                                .resample(w, &mut ancestors, &mut rng)
+                                .expect("valid weights");
+                            gather
+                                .gather_columns(&ancestors, &mut [&mut x, &mut y, &mut t])
+                                .expect("in range");
+                            black_box(&x);
                         })
                     })
                 });
@@ -146,31 +153,17 @@ fn breakdown(c: &mut Criterion) {
             let fresh = LogWeights::from_log_weights(raw).with_execution(exec);
             g.bench_function(BenchmarkId::new(format!("normalize/{threads}t"), n), |b| {
                 b.iter_custom(|iters| {
-                    pool.install(|| {
-                        let mut total = Duration::ZERO;
-                        for _ in 0..iters {
-                            w.clone_from(&fresh);
-                            let t0 = Instant::now();
-                            black_box(w.normalize().expect("valid"));
-                            total += t0.elapsed();
-                        }
-                        total
+                    timed_from(&pool, iters, &mut w, &fresh, |w| {
+                        black_box(w.normalize().expect("valid"));
                     })
                 })
             });
             g.bench_function(BenchmarkId::new(format!("systematic/{threads}t"), n), |b| {
                 b.iter_custom(|iters| {
-                    pool.install(|| {
-                        let mut total = Duration::ZERO;
-                        for _ in 0..iters {
-                            w.clone_from(&template);
-                            let t0 = Instant::now();
-                            resampler
-                                .resample(&mut w, &mut ancestors, &mut rng)
-                                .expect("valid");
-                            total += t0.elapsed();
-                        }
-                        total
+                    timed_from(&pool, iters, &mut w, &template, |w| {
+                        resampler
+                            .resample(w, &mut ancestors, &mut rng)
+                            .expect("valid");
                     })
                 })
             });
