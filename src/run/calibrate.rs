@@ -1564,15 +1564,11 @@ sigma_bearing = 0.05
         assert!(a[3] > 0.001 && a[3] < 0.004, "{a:?}");
     }
 
-    /// Velocity commands that overstate the true motion: the bundled default scenario
-    /// (velocity model, driven as a bow-tie) with its recorded commands divided by k_v = 0.95 and, for right turns,
-    /// by k_right = 0.8. The fit must find (0.95, 1.0, 0.8), and without the asymmetry option
-    /// a single k_ω in between.
-    #[test]
-    fn recovers_an_asymmetric_turn_scale() {
+    /// The default scenario as a bow-tie instead of the square, so the robot turns both ways,
+    /// with commands overstating v by 1/0.95 and right turns by 1/0.8.
+    fn bow_tie_overstated() -> Dataset {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/default.toml");
-        // A bow-tie instead of the square, so the robot turns both ways.
         let text = std::fs::read_to_string(path).unwrap().replace(
             "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, 6.0], [-6.0, -6.0]]",
             "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, -6.0], [-6.0, 6.0]]",
@@ -1588,6 +1584,16 @@ sigma_bearing = 0.05
                 r.omega /= 0.8;
             }
         }
+        d
+    }
+
+    /// Velocity commands that overstate the true motion: the bundled default scenario
+    /// (velocity model, driven as a bow-tie) with its recorded commands divided by k_v = 0.95 and, for right turns,
+    /// by k_right = 0.8. The fit must find (0.95, 1.0, 0.8), and without the asymmetry option
+    /// a single k_ω in between.
+    #[test]
+    fn recovers_an_asymmetric_turn_scale() {
+        let d = bow_tie_overstated();
         let opts = CalibrateOptions {
             fit_latency: false,
             fit_mount: false,
@@ -1823,22 +1829,7 @@ sigma_bearing = 0.05
     /// by 1/0.8), horizons 1, 2, 5, 10 s.
     #[test]
     fn multi_horizon_fit_recovers_an_injected_scale() {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/default.toml");
-        let text = std::fs::read_to_string(path).unwrap().replace(
-            "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, 6.0], [-6.0, -6.0]]",
-            "waypoints = [[6.0, -6.0], [6.0, 6.0], [-6.0, -6.0], [-6.0, 6.0]]",
-        );
-        let mut d = mcl_sim::simulate(&mcl_sim::Scenario::from_toml_str(&text).unwrap()).unwrap();
-        let Controls::Velocity(c) = &mut d.controls else {
-            panic!("the default scenario records velocity commands")
-        };
-        for r in c.iter_mut() {
-            r.v /= 0.95;
-            if r.omega < 0.0 {
-                r.omega /= 0.8;
-            }
-        }
+        let d = bow_tie_overstated();
         let opts = CalibrateOptions {
             fit_latency: false,
             fit_mount: false,
