@@ -94,8 +94,14 @@ pub struct MeasurementConfig {
     /// Range noise standard deviation (m): of the distance, or with `range_kind =
     /// "depth_exact"` of the depth.
     pub sigma_range: f64,
-    /// Bearing noise standard deviation (rad).
+    /// Bearing noise standard deviation (rad). With `common_bearing > 0` it is the part of
+    /// the bearing noise that is independent between the detections of one frame.
     pub sigma_bearing: f64,
+    /// Standard deviation τ (rad) of a bearing error common to all the detections of one
+    /// frame (a heading offset between the camera and the robot that the frame's bearings
+    /// share), on top of the independent `sigma_bearing`; 0 = off (the default: bearings
+    /// independent). Needs `robust = 0`. See `mcl_likelihood::LandmarkModel::with_common_bearing`.
+    pub common_bearing: f64,
     /// Signature noise standard deviation (unitless), if signatures are used.
     pub sigma_signature: Option<f64>,
     /// Subtracted from every measured range (m): a calibrated range bias.
@@ -121,6 +127,7 @@ impl Default for MeasurementConfig {
         Self {
             sigma_range: 0.1,
             sigma_bearing: 0.03,
+            common_bearing: 0.0,
             sigma_signature: None,
             range_bias: 0.0,
             range_kind: RangeKind::Euclidean,
@@ -435,6 +442,22 @@ impl RunConfig {
             return Err(bad(
                 "measurement.robust",
                 format!("{}; must lie in [0, 1)", s.robust),
+            ));
+        }
+        if !(s.common_bearing.is_finite() && s.common_bearing >= 0.0) {
+            return Err(bad(
+                "measurement.common_bearing",
+                format!(
+                    "{}; a standard deviation must be finite and ≥ 0 (0 = off)",
+                    s.common_bearing
+                ),
+            ));
+        }
+        if s.common_bearing > 0.0 && s.robust > 0.0 {
+            return Err(bad(
+                "measurement.common_bearing",
+                "a common bearing error cannot be combined with the robust mixture \
+                 (measurement.robust > 0): the frame's joint density has no closed form then",
             ));
         }
         if s.robust > 0.0 && !s.max_range.is_finite() {
