@@ -502,6 +502,11 @@ fn sensor_model(config: &RunConfig) -> Result<LandmarkModel, RunError> {
             .with_robust(m.robust)
             .map_err(|e| config_error("measurement.robust", e))?;
     }
+    if m.common_bearing > 0.0 {
+        model = model
+            .with_common_bearing(m.common_bearing)
+            .map_err(|e| config_error("measurement.common_bearing", e))?;
+    }
     if m.range_kind == RangeKind::DepthExact {
         model = model.with_range_measure(RangeMeasure::Depth);
     }

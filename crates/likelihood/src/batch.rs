@@ -33,6 +33,15 @@
 //! square root (`r̂ > 0` is tested as `dx² + dy² > 0`, the same predicate). The distance
 //! kernels are untouched, bit for bit.
 //!
+//! # Common bearing error
+//! With `LandmarkModel::with_common_bearing` (τ > 0) the known-detection kernels also add
+//! each particle's bearing residual and a count of defined bearings into two block sums
+//! (`kernel_gaussian_common`, `kernel_depth_common`: the log-weights get the same bits as
+//! the plain kernels'), and after the frame's detections one pass adds the closed-form
+//! correction `τ² S₁² / (2σ²(σ² + kτ²)) − ½ ln(1 + kτ²/σ²)` (one `ln` and one division per
+//! particle per frame). Unknown-id detections are scored on their own with the marginal
+//! bearing noise.
+//!
 //! No allocation: the block buffers live on the stack.
 
 use crate::map::LandmarkMap;
@@ -75,6 +84,14 @@ pub(crate) fn accumulate(
     let depth = model.range_measure() == RangeMeasure::Depth;
     let mut hc = [0.0f64; BLOCK];
     let mut hs = [0.0f64; BLOCK];
+    // The common bearing error's sums (robust is off with it, by construction).
+    let common = (model.common_bearing() > 0.0).then(|| Common {
+        s2: model.sigma_bearing() * model.sigma_bearing(),
+        t2: model.common_bearing() * model.common_bearing(),
+    });
+    let mut cs1 = [0.0f64; BLOCK];
+    let mut ck = [0.0f64; BLOCK];
+    let alone = model.alone();
     let mut start = 0;
     while start < n {
         let end = (start + BLOCK).min(n);
@@ -105,6 +122,14 @@ pub(crate) fn accumulate(
         }
         let (pc, ps) = (&hc[..len], &hs[..len]);
         let lw = &mut log_weights[start..end];
+        let mut sums = CommonSums {
+            s1: &mut cs1[..len],
+            k: &mut ck[..len],
+        };
+        if common.is_some() {
+            sums.s1.fill(0.0);
+            sums.k.fill(0.0);
+        }
         for d in frame {
             let m = &d.measurement;
             match d.id.and_then(|id| map.get(id)) {
@@ -126,6 +151,12 @@ pub(crate) fn accumulate(
                         ln_out,
                     });
                     match (&robust, depth) {
+                        (None, false) if common.is_some() => {
+                            kernel_gaussian_common(&p, px, py, pt, lw, &mut sums)
+                        }
+                        (None, true) if common.is_some() => {
+                            kernel_depth_common(&p, px, py, pt, pc, ps, lw, &mut sums)
+                        }
                         (None, false) => kernel_gaussian(&p, px, py, pt, lw),
                         (Some(r), false) => kernel_robust(&p, r, px, py, pt, lw),
                         (None, true) => kernel_depth(&p, px, py, pt, pc, ps, lw),
@@ -134,14 +165,18 @@ pub(crate) fn accumulate(
                 }
                 // Validated: a detection with an id not in the map was rejected above, so this
                 // is an unknown-correspondence detection.
+                // With a common bearing error it is scored on its own (marginal noise).
                 None => {
                     for i in 0..len {
-                        lw[i] += model
+                        lw[i] += alone
                             .associate_sensor(px[i], py[i], pt[i], m, map)
                             .log_likelihood;
                     }
                 }
             }
+        }
+        if let Some(c) = common {
+            common_correction(c, sums.s1, sums.k, lw);
         }
         start = end;
     }
@@ -177,14 +212,56 @@ impl Pair {
     /// (`defined` false, i.e. `dx = dy = 0`).
     #[inline(always)]
     fn bearing_term(&self, dx: f64, dy: f64, st: f64, defined: bool) -> f64 {
+        self.bearing_term_and_residual(dx, dy, st, defined).0
+    }
+
+    /// [`Pair::bearing_term`], the wrapped bearing residual itself and 1, or where the
+    /// bearing is undefined the uniform term, 0 and 0 (for the common bearing error's sums).
+    #[inline(always)]
+    fn bearing_term_and_residual(
+        &self,
+        dx: f64,
+        dy: f64,
+        st: f64,
+        defined: bool,
+    ) -> (f64, f64, f64) {
         let e = self.phi + st - mcl_math::atan2(dy, dx);
         let k = e * INV_TAU;
         let eb = e - TAU * ((k + ROUND_MAGIC) - ROUND_MAGIC);
         if defined {
-            -self.k_bearing * eb * eb
+            (-self.k_bearing * eb * eb, eb, 1.0)
         } else {
-            self.bearing_undefined
+            (self.bearing_undefined, 0.0, 0.0)
         }
+    }
+
+    /// [`Pair::quad`] (same operations) with the bearing residual and its count (see
+    /// [`Pair::bearing_term_and_residual`]).
+    #[inline(always)]
+    fn quad_and_residual(&self, sx: f64, sy: f64, st: f64) -> (f64, f64, f64) {
+        let dx = self.mx - sx;
+        let dy = self.my - sy;
+        let r_hat = (dx * dx + dy * dy).sqrt();
+        let er = self.r - r_hat;
+        let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, r_hat > 0.0);
+        (b - self.k_range * er * er, eb, one)
+    }
+
+    /// [`Pair::quad_depth`] (same operations) with the bearing residual and its count.
+    #[inline(always)]
+    fn quad_depth_and_residual(
+        &self,
+        sx: f64,
+        sy: f64,
+        st: f64,
+        c: f64,
+        s: f64,
+    ) -> (f64, f64, f64) {
+        let dx = self.mx - sx;
+        let dy = self.my - sy;
+        let ed = self.r - (dx * c + dy * s);
+        let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, dx * dx + dy * dy > 0.0);
+        (b - self.k_range * ed * ed, eb, one)
     }
 
     /// The Gaussian (d, φ) log-term of a depth reading at one sensor pose with heading
@@ -249,6 +326,120 @@ fn depth_body(
     let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
     for i in 0..n {
         lw[i] += p.c0 + p.quad_depth(px[i], py[i], pt[i], pc[i], ps[i]);
+    }
+}
+
+/// The common bearing error's per-block sums: `s1[i]` the bearing residuals, `k[i]` the count
+/// of defined bearings (as f64), over the frame's known detections.
+struct CommonSums<'a> {
+    s1: &'a mut [f64],
+    k: &'a mut [f64],
+}
+
+/// The Gaussian pair loop that also adds each bearing residual to the common sums (see
+/// [`kernel_gaussian`] for the dispatch). The log-weights get the same bits as
+/// [`kernel_gaussian`]'s.
+fn kernel_gaussian_common(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    lw: &mut [f64],
+    c: &mut CommonSums<'_>,
+) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || gaussian_common_body(p, px, py, pt, lw, c),
+    )
+}
+
+#[inline(always)]
+fn gaussian_common_body(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    lw: &mut [f64],
+    c: &mut CommonSums<'_>,
+) {
+    let n = lw.len();
+    let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
+    let (s1, k) = (&mut c.s1[..n], &mut c.k[..n]);
+    for i in 0..n {
+        let (q, eb, one) = p.quad_and_residual(px[i], py[i], pt[i]);
+        lw[i] += p.c0 + q;
+        s1[i] += eb;
+        k[i] += one;
+    }
+}
+
+/// The depth pair loop with the common sums (see [`kernel_gaussian_common`]).
+#[allow(clippy::too_many_arguments)]
+fn kernel_depth_common(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    pc: &[f64],
+    ps: &[f64],
+    lw: &mut [f64],
+    c: &mut CommonSums<'_>,
+) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || depth_common_body(p, px, py, pt, pc, ps, lw, c),
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn depth_common_body(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    pc: &[f64],
+    ps: &[f64],
+    lw: &mut [f64],
+    c: &mut CommonSums<'_>,
+) {
+    let n = lw.len();
+    let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
+    let (s1, k) = (&mut c.s1[..n], &mut c.k[..n]);
+    for i in 0..n {
+        let (q, eb, one) = p.quad_depth_and_residual(px[i], py[i], pt[i], pc[i], ps[i]);
+        lw[i] += p.c0 + q;
+        s1[i] += eb;
+        k[i] += one;
+    }
+}
+
+/// The common bearing error's constants: σ_φ² (the independent part) and τ².
+#[derive(Clone, Copy)]
+struct Common {
+    s2: f64,
+    t2: f64,
+}
+
+/// Adds the common bearing error's correction `τ² S₁² / (2σ²(σ² + kτ²)) − ½ ln(1 + kτ²/σ²)`
+/// to each particle of a block (see `LandmarkModel::common_correction`, its scalar
+/// reference), through the widest vector build.
+fn common_correction(c: Common, s1: &[f64], k: &[f64], lw: &mut [f64]) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || correction_body(c, s1, k, lw),
+    )
+}
+
+#[inline(always)]
+fn correction_body(c: Common, s1: &[f64], k: &[f64], lw: &mut [f64]) {
+    let n = lw.len();
+    let (s1, k) = (&s1[..n], &k[..n]);
+    let inv_s2 = 1.0 / c.s2;
+    for i in 0..n {
+        let kt = k[i] * c.t2;
+        let gain = c.t2 * s1[i] * s1[i] / (2.0 * c.s2 * (c.s2 + kt));
+        lw[i] += gain - 0.5 * mcl_math::ln(1.0 + kt * inv_s2);
     }
 }
 
@@ -508,5 +699,110 @@ mod tests {
         let mut lg = [0.0];
         kernel_gaussian(&p, &px, &py, &pt, &mut lg);
         assert!((lg[0] - lw[0]).abs() > 1.0, "{}", lg[0]);
+    }
+
+    /// The common-bearing kernels: every vector build gives the baseline's bits (log-weights,
+    /// the residual sums and counts, the correction), and their log-weights are bit for bit
+    /// those of the plain kernels. The sums are checked against a scalar loop over the same
+    /// residual formula, and the counts skip the particle on the landmark.
+    #[test]
+    fn common_kernels_agree_bitwise_and_sum_the_residuals() {
+        let n = 1001;
+        let mut px: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect();
+        let py: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect();
+        let pt: Vec<f64> = (0..n).map(|i| (i as f64 * 0.73).sin() * 3.0).collect();
+        let p = Pair {
+            mx: 1.0,
+            my: py[17],
+            r: 3.0,
+            phi: 0.4,
+            c0: 1.5,
+            k_range: 12.5,
+            k_bearing: 200.0,
+            bearing_undefined: -1.0,
+        };
+        px[17] = 1.0; // particle 17 sits on the landmark: bearing undefined
+        let c = Common {
+            s2: 0.02 * 0.02,
+            t2: 0.03 * 0.03,
+        };
+        let at = |level: SimdLevel| {
+            let [mut hc, mut hs] = [vec![0.0; n], vec![0.0; n]];
+            let mut g = vec![0.25; n];
+            let mut d = vec![0.25; n];
+            let [mut s1, mut k] = [vec![0.0; n], vec![0.0; n]];
+            let ran = dispatch_at(level, || {
+                headings_body(&pt, &mut hc, &mut hs);
+                let mut sums = CommonSums {
+                    s1: &mut s1,
+                    k: &mut k,
+                };
+                gaussian_common_body(&p, &px, &py, &pt, &mut g, &mut sums);
+                depth_common_body(&p, &px, &py, &pt, &hc, &hs, &mut d, &mut sums);
+                correction_body(c, &s1, &k, &mut g);
+            });
+            ran.ok().map(|()| [g, d, s1, k, hc, hs])
+        };
+        let base = at(SimdLevel::Baseline).expect("the baseline always runs");
+        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+            match at(level) {
+                Some(v) => {
+                    for (j, (a, b)) in v.iter().zip(&base).enumerate() {
+                        assert!(same_bits(a, b), "{level:?}, output {j}");
+                    }
+                }
+                None => eprintln!("skipped: {level:?} not supported by this CPU"),
+            }
+        }
+        let [g, d, s1, k, hc, hs] = &base;
+        // The depth log-weights equal the plain depth kernel's, bit for bit.
+        let mut plain_d = vec![0.25; n];
+        kernel_depth(&p, &px, &py, &pt, hc, hs, &mut plain_d);
+        assert!(same_bits(d, &plain_d));
+        // The Gaussian log-weights minus the correction equal the plain kernel's (the
+        // correction is checked below): recompute both through the dispatched entry points.
+        let mut plain_g = vec![0.25; n];
+        kernel_gaussian(&p, &px, &py, &pt, &mut plain_g);
+        let mut common_g = vec![0.25; n];
+        let [mut s1b, mut kb] = [vec![0.0; n], vec![0.0; n]];
+        kernel_gaussian_common(
+            &p,
+            &px,
+            &py,
+            &pt,
+            &mut common_g,
+            &mut CommonSums {
+                s1: &mut s1b,
+                k: &mut kb,
+            },
+        );
+        assert!(same_bits(&common_g, &plain_g));
+        // Sums: two detections' residuals (the same pair twice), by a scalar loop with std.
+        for i in 0..n {
+            let (dx, dy) = (p.mx - px[i], p.my - py[i]);
+            let defined = dx * dx + dy * dy > 0.0;
+            let e = mcl_geometry::angle_diff(p.phi + pt[i] - dy.atan2(dx), 0.0);
+            let want_s1 = if defined { 2.0 * e } else { 0.0 };
+            let want_k = if defined { 2.0 } else { 0.0 };
+            // 1e-12: mcl-math's atan2 against std's, and the two wraps.
+            assert!(
+                (s1[i] - want_s1).abs() < 1e-12,
+                "{i}: {} vs {want_s1}",
+                s1[i]
+            );
+            assert_eq!(k[i], want_k, "{i}");
+            let kt = k[i] * c.t2;
+            let corr =
+                c.t2 * s1[i] * s1[i] / (2.0 * c.s2 * (c.s2 + kt)) - 0.5 * (kt / c.s2).ln_1p();
+            let want_g = plain_g[i] + corr;
+            assert!(
+                (g[i] - want_g).abs() <= 1e-12 * want_g.abs().max(1.0),
+                "{i}: {} vs {want_g}",
+                g[i]
+            );
+        }
+        assert_eq!(k[17], 0.0);
+        // Power: the correction moved the log-weights.
+        assert!(g.iter().zip(&plain_g).filter(|(a, b)| a != b).count() > n / 2);
     }
 }

@@ -8,7 +8,7 @@ use crate::noise::{RangeBearingNoise, SamplePoseError, check_sigma};
 use crate::sensor::{ModelError, SensorSpec};
 use mcl_geometry::{DMat3, DVec2, Pose2, angle_diff};
 use rand::{Rng, RngExt};
-use rand_distr::{Distribution, Poisson};
+use rand_distr::{Distribution, Poisson, StandardNormal};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::TAU;
 use std::fmt;
@@ -89,6 +89,11 @@ pub struct LandmarkModel {
     z_rand: Option<f64>,
     gate_probability: f64,
     range_measure: RangeMeasure,
+    /// τ (rad) of the bearing error common to a frame's known detections; 0 = off.
+    common_bearing: f64,
+    /// With τ > 0: this model with σ_φ replaced by the marginal √(σ_φ² + τ²) and τ = 0, which
+    /// scores and samples a detection on its own.
+    alone: Option<Box<LandmarkModel>>,
     pub(crate) k: Derived,
 }
 
@@ -192,6 +197,8 @@ impl LandmarkModel {
             z_rand: None,
             gate_probability: 0.99,
             range_measure: RangeMeasure::Distance,
+            common_bearing: 0.0,
+            alone: None,
             k: Derived {
                 k_range: 0.0,
                 k_bearing: 0.0,
@@ -215,7 +222,7 @@ impl LandmarkModel {
         check_sigma("sigma_signature", sigma_signature, false)?;
         self.noise = self.noise.with_sigma_signature(sigma_signature)?;
         self.rebuild();
-        Ok(self)
+        Ok(self.refresh_alone())
     }
 
     /// The same model with a sensor description.
@@ -228,7 +235,7 @@ impl LandmarkModel {
         }
         self.sensor = sensor;
         self.rebuild();
-        Ok(self)
+        Ok(self.refresh_alone())
     }
 
     /// The same model with the robust mixture `(1 − z_rand)·N + z_rand·uniform`, the uniform
@@ -245,6 +252,9 @@ impl LandmarkModel {
         if !self.sensor.max_range().is_finite() {
             return Err(ModelError::UnboundedSensor);
         }
+        if self.common_bearing > 0.0 {
+            return Err(ModelError::CommonBearingWithRobust);
+        }
         self.z_rand = Some(z_rand);
         self.rebuild();
         Ok(self)
@@ -260,7 +270,7 @@ impl LandmarkModel {
         }
         self.gate_probability = p;
         self.rebuild();
-        Ok(self)
+        Ok(self.refresh_alone())
     }
 
     /// The same model with the sensor mounted at `robot_from_sensor` on the robot
@@ -274,7 +284,7 @@ impl LandmarkModel {
             return Err(ModelError::NonFiniteMount);
         }
         self.robot_from_sensor = robot_from_sensor;
-        Ok(self)
+        Ok(self.refresh_alone())
     }
 
     /// The same model with the range measuring `range_measure`: the distance (the default) or
@@ -284,7 +294,85 @@ impl LandmarkModel {
     /// and signature terms are unchanged.
     pub fn with_range_measure(mut self, range_measure: RangeMeasure) -> Self {
         self.range_measure = range_measure;
+        self.refresh_alone()
+    }
+
+    /// The same model with a bearing error common to the detections of one frame: within a
+    /// frame, the bearing residual of known detection i is `e_i = c + n_i` with one
+    /// `c ~ N(0, τ²)` for the frame and independent `n_i ~ N(0, σ_φ²)`; σ_φ
+    /// ([`LandmarkModel::sigma_bearing`]) is then the independent part. `τ = 0` turns it off
+    /// (the default: independent bearings).
+    ///
+    /// # Formula
+    /// The frame's joint density marginalises `c` in closed form. With the k known detections
+    /// whose bearing is defined (r̂ > 0), `S₁ = Σ e_i`:
+    /// ```text
+    /// ln p(frame) = Σ_i ln q_i(σ_φ) − ½ ln(1 + k τ²/σ_φ²) + τ² S₁² / (2 σ_φ² (σ_φ² + k τ²))
+    /// ```
+    /// i.e. the independent terms plus a correction; for k = 1 it is the Gaussian with the
+    /// marginal variance σ_φ² + τ². The range (and signature) terms stay independent.
+    ///
+    /// # Notes
+    /// * A frame's detections of **unknown** correspondence are associated and scored on their
+    ///   own, with the marginal bearing noise √(σ_φ² + τ²); their share of `c` is not
+    ///   modelled (it would need the association of every detection jointly).
+    /// * So are single detections: [`LandmarkModel::log_likelihood_known`],
+    ///   [`LandmarkModel::log_likelihood_detection`], [`LandmarkModel::associate`],
+    ///   [`LandmarkModel::sample`] and [`LandmarkModel::sample_pose_from`] use the marginal
+    ///   noise; [`LandmarkModel::sample_frame`] draws one `c` per frame.
+    /// * `c` is drawn afresh for every frame: an offset that persists across frames is treated
+    ///   as independent between them.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidSigma`] (`"common_bearing"`) unless τ is finite and ≥ 0;
+    /// [`ModelError::CommonBearingWithRobust`] if the robust mixture is on and τ > 0.
+    pub fn with_common_bearing(mut self, tau: f64) -> Result<Self, ModelError> {
+        check_sigma("common_bearing", tau, true)?;
+        if tau > 0.0 && self.z_rand.is_some() {
+            return Err(ModelError::CommonBearingWithRobust);
+        }
+        self.common_bearing = tau;
+        Ok(self.refresh_alone())
+    }
+
+    /// Rebuilds [`LandmarkModel::alone`] from the current parameters (every setter ends here).
+    fn refresh_alone(mut self) -> Self {
+        self.alone = None;
+        if self.common_bearing > 0.0 {
+            let (sb, tau) = (self.noise.sigma_bearing(), self.common_bearing);
+            let mut alone = self.clone();
+            alone.common_bearing = 0.0;
+            alone.noise = RangeBearingNoise::new(self.noise.sigma_range(), sb.hypot(tau))
+                .expect("σ_r > 0 and √(σ_φ² + τ²) > 0 were checked");
+            if let Some(ss) = self.noise.sigma_signature() {
+                alone.noise = alone
+                    .noise
+                    .with_sigma_signature(ss)
+                    .expect("σ_s was checked");
+            }
+            alone.rebuild();
+            self.alone = Some(Box::new(alone));
+        }
         self
+    }
+
+    /// The model that scores and samples one detection on its own: `self`, or with a common
+    /// bearing error the marginal model (see [`LandmarkModel::with_common_bearing`]).
+    #[inline]
+    pub(crate) fn alone(&self) -> &LandmarkModel {
+        self.alone.as_deref().unwrap_or(self)
+    }
+
+    /// The common bearing error's correction to the sum of a frame's independent terms, for k
+    /// known detections with bearing residual sum `s1`:
+    /// `τ² s1² / (2σ²(σ² + kτ²)) − ½ ln(1 + kτ²/σ²)` (0 for k = 0 or τ = 0). The scalar
+    /// reference of the batch kernel's correction.
+    pub(crate) fn common_correction(&self, s1: f64, k: f64) -> f64 {
+        let (s2, t2) = (
+            self.noise.sigma_bearing().powi(2),
+            self.common_bearing.powi(2),
+        );
+        t2 * s1 * s1 / (2.0 * s2 * (s2 + k * t2)) - 0.5 * (k * t2 / s2).ln_1p()
     }
 
     fn rebuild(&mut self) {
@@ -354,6 +442,12 @@ impl LandmarkModel {
     /// What the range measures.
     pub fn range_measure(&self) -> RangeMeasure {
         self.range_measure
+    }
+
+    /// τ (rad), the standard deviation of the bearing error common to a frame's detections;
+    /// 0 when off (see [`LandmarkModel::with_common_bearing`]).
+    pub fn common_bearing(&self) -> f64 {
+        self.common_bearing
     }
 
     /// `world_from_robot ∘ robot_from_sensor`.
@@ -442,13 +536,23 @@ impl LandmarkModel {
     }
 
     /// ln q of a feature `m` of a known landmark (Table 6.4 in log space), robust mixture
-    /// included if on. The frame functions sum this over detections.
+    /// included if on. The frame functions sum this over detections. With a common bearing
+    /// error ([`LandmarkModel::with_common_bearing`]) it is the feature on its own, with the
+    /// marginal bearing noise.
     pub fn log_likelihood_known(
         &self,
         world_from_robot: &Pose2,
         m: &RangeBearing,
         landmark: &Landmark,
     ) -> f64 {
+        if let Some(alone) = &self.alone {
+            return alone.log_likelihood_known(world_from_robot, m, landmark);
+        }
+        self.known_term(world_from_robot, m, landmark)
+    }
+
+    /// ln q of a known feature with this model's own σ_φ (the independent part).
+    fn known_term(&self, world_from_robot: &Pose2, m: &RangeBearing, landmark: &Landmark) -> f64 {
         let s = self.world_from_sensor(world_from_robot);
         let (g, _) = self.gaussian_rb(s.x(), s.y(), s.theta(), landmark.landmark_in_world, m);
         let sig = self
@@ -467,7 +571,8 @@ impl LandmarkModel {
         map: &LandmarkMap,
     ) -> Association {
         let s = self.world_from_sensor(world_from_robot);
-        self.associate_sensor(s.x(), s.y(), s.theta(), m, map)
+        self.alone()
+            .associate_sensor(s.x(), s.y(), s.theta(), m, map)
     }
 
     pub(crate) fn associate_sensor(
@@ -615,11 +720,27 @@ impl LandmarkModel {
     /// mount): h plus Gaussian noise, the signature noisy too when the landmark has one. With
     /// [`RangeMeasure::Depth`] the range is the depth `d̂ = r̂ cos φ̂` plus the noise (the same
     /// random stream as for a distance).
+    ///
+    /// With a common bearing error it is the feature on its own: the marginal bearing noise
+    /// √(σ_φ² + τ²).
     pub fn sample<R: Rng + ?Sized>(
         &self,
         world_from_robot: &Pose2,
         landmark: &Landmark,
         rng: &mut R,
+    ) -> RangeBearing {
+        self.alone()
+            .sample_own(world_from_robot, landmark, rng, 0.0)
+    }
+
+    /// [`LandmarkModel::sample`] with this model's own σ_φ, the bearing moved by `common`
+    /// (and wrapped again) when it is not 0.
+    fn sample_own<R: Rng + ?Sized>(
+        &self,
+        world_from_robot: &Pose2,
+        landmark: &Landmark,
+        rng: &mut R,
+        common: f64,
     ) -> RangeBearing {
         let s = self.world_from_sensor(world_from_robot);
         let mut z =
@@ -632,6 +753,9 @@ impl LandmarkModel {
             // The noise drawn on r̂, moved onto d̂.
             z.range = (d.x * c + d.y * sn) + (z.range - r_hat);
         }
+        if common != 0.0 {
+            z.bearing = mcl_geometry::wrap_angle(z.bearing + common);
+        }
         z
     }
 
@@ -640,8 +764,10 @@ impl LandmarkModel {
     /// view, in map-index order, then Poisson(`false_detection_rate`) false detections, uniform
     /// over range × field of view, with `id: None`.
     ///
-    /// The random stream: the detections' noise in order, then the Poisson count, then two
-    /// uniforms per false detection.
+    /// The random stream: with a common bearing error (τ > 0) first one normal for the
+    /// frame's common offset `c = τ·N(0, 1)`, added to every known detection's bearing; then
+    /// the detections' noise in order (independent σ_φ), then the Poisson count, then two
+    /// uniforms per false detection (the stream with τ = 0 is the one without the option).
     pub fn sample_frame<R: Rng + ?Sized>(
         &self,
         world_from_robot: &Pose2,
@@ -662,10 +788,16 @@ impl LandmarkModel {
             }
         });
         out[first..].sort_unstable_by_key(|d| d.id);
+        let common = if self.common_bearing > 0.0 {
+            let z: f64 = StandardNormal.sample(rng);
+            self.common_bearing * z
+        } else {
+            0.0
+        };
         for d in &mut out[first..] {
             let l = &map.landmarks()[d.id.map_or(0, |id| id.0 as usize)];
             d.id = Some(l.id);
-            d.measurement = self.sample(world_from_robot, l, rng);
+            d.measurement = self.sample_own(world_from_robot, l, rng, common);
         }
         let rate = self.sensor.false_detection_rate();
         let fov = self.sensor.field_of_view();
@@ -687,6 +819,9 @@ impl LandmarkModel {
     /// the measured bearing, with the range noise `σ_r / cos φ` (to first order in the
     /// noise): a proposal for sensor resetting, not the exact inverse of the depth model.
     ///
+    /// With a common bearing error the measurement is taken on its own: the marginal bearing
+    /// noise √(σ_φ² + τ²).
+    ///
     /// # Errors
     /// [`SamplePoseError`] for a range ≤ 0 or non-finite inputs; for a depth, also a bearing
     /// not ahead of the sensor (`cos φ ≤ 0`, reported as [`SamplePoseError::InvalidBearing`]).
@@ -696,6 +831,9 @@ impl LandmarkModel {
         measurement: &RangeBearing,
         rng: &mut R,
     ) -> Result<Pose2, SamplePoseError> {
+        if let Some(alone) = &self.alone {
+            return alone.sample_pose_from(landmark, measurement, rng);
+        }
         let world_from_sensor = match self.range_measure {
             RangeMeasure::Distance => {
                 self.noise
@@ -761,10 +899,34 @@ impl MeasurementModel for LandmarkModel {
     ) -> Result<f64, LikelihoodError> {
         self.validate_frame(frame, map)?;
         let mut sum = 0.0;
-        for d in frame {
-            sum += self.log_likelihood_detection(pose, d, map)?;
+        if self.common_bearing == 0.0 {
+            for d in frame {
+                sum += self.log_likelihood_detection(pose, d, map)?;
+            }
+            return Ok(sum);
         }
-        Ok(sum)
+        // The common bearing error: independent terms with σ_φ for the known detections,
+        // the correction from S₁ and k (see `with_common_bearing`); unknown ones alone.
+        let s = self.world_from_sensor(pose);
+        let (mut s1, mut k) = (0.0, 0usize);
+        for (index, d) in frame.iter().enumerate() {
+            match d.id {
+                Some(id) => {
+                    let l = map
+                        .get(id)
+                        .ok_or(LikelihoodError::UnknownLandmark { index, id })?;
+                    sum += self.known_term(pose, &d.measurement, l);
+                    let (dx, dy) = (l.landmark_in_world.x - s.x(), l.landmark_in_world.y - s.y());
+                    if dx * dx + dy * dy > 0.0 {
+                        s1 +=
+                            angle_diff(d.measurement.bearing, angle_diff(dy.atan2(dx), s.theta()));
+                        k += 1;
+                    }
+                }
+                None => sum += self.associate(pose, &d.measurement, map).log_likelihood,
+            }
+        }
+        Ok(sum + self.common_correction(s1, k as f64))
     }
 
     fn accumulate_log_likelihood(
@@ -1272,5 +1434,156 @@ mod tests {
         }
         // Poisson(2) × 500 frames: mean 1000, sd √1000 = 31.6; 4 sd = 126.
         assert!((total_false as f64 - 1000.0).abs() < 126.0, "{total_false}");
+    }
+
+    /// A two-detection frame with a common bearing error, by hand. Robot at (0, 0, 0.5),
+    /// landmarks 6 at (3, 4) and 7 at (−2, 1), measurements (5.1, 0.4) and (2.2, 2.2):
+    /// e_r = (0.1, 2.2 − √5), e_φ = (−0.027295218001612165, 0.02205495541101321). σ_r = 0.2,
+    /// σ_φ = 0.02, τ = 0.03: the bearings are jointly Gaussian with covariance
+    /// [[σ² + τ², τ²], [τ², σ² + τ²]], here computed by its explicit inverse and determinant
+    /// (not the closed form the model uses). Pinned: 4.848262164817352 (Python, same formula);
+    /// the independent model on the same frame gives 5.686593985472594 (the two residuals
+    /// have opposite signs, which a shared offset makes less likely).
+    #[test]
+    fn common_bearing_frame_hand_computed() {
+        let (sr, sb, tau) = (0.2, 0.02, 0.03);
+        let model = LandmarkModel::new(sr, sb)
+            .unwrap()
+            .with_common_bearing(tau)
+            .unwrap();
+        let map = map2();
+        let pose = Pose2::new(0.0, 0.0, 0.5).unwrap();
+        let frame = [
+            Detection::known(6, RangeBearing::new(5.1, 0.4)),
+            Detection::known(7, RangeBearing::new(2.2, 2.2)),
+        ];
+        let er = [0.1f64, 2.2 - 5f64.sqrt()];
+        let eb = [
+            0.4 - (4f64.atan2(3.0) - 0.5),
+            angle_diff(2.2, 1f64.atan2(-2.0) - 0.5),
+        ];
+        let ln_n = |e: f64, s: f64| -(s * (TAU).sqrt()).ln() - e * e / (2.0 * s * s);
+        let (a, c) = (sb * sb + tau * tau, tau * tau);
+        let det = a * a - c * c;
+        let q = (a * eb[0] * eb[0] - 2.0 * c * eb[0] * eb[1] + a * eb[1] * eb[1]) / det;
+        let want = ln_n(er[0], sr) + ln_n(er[1], sr) - TAU.ln() - 0.5 * det.ln() - 0.5 * q;
+        // 1e-12: a few dozen operations on O(1) values.
+        assert!((want - 4.848_262_164_817_352).abs() < 1e-12, "{want}");
+        let got = model.log_likelihood(&pose, &frame, &map).unwrap();
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        // Power: the independent model (τ = 0) on the same frame is far off.
+        let indep = LandmarkModel::new(sr, sb)
+            .unwrap()
+            .log_likelihood(&pose, &frame, &map)
+            .unwrap();
+        assert!((indep - 5.686_593_985_472_594).abs() < 1e-12, "{indep}");
+        // The batch path on one particle.
+        let mut lw = [0.0];
+        model
+            .accumulate_log_likelihood(&frame, &map, &[0.0], &[0.0], &[0.5], &mut lw)
+            .unwrap();
+        // 1e-12: mcl-math's atan2 and ln are within 2 ulp of std.
+        assert!((lw[0] - want).abs() < 1e-12, "{} vs {want}", lw[0]);
+    }
+
+    /// One detection alone, with a common bearing error, is the Gaussian with the marginal
+    /// bearing noise √(σ_φ² + τ²): through the frame function, the single-detection
+    /// functions, the batch path, and with unknown correspondence.
+    #[test]
+    fn common_bearing_single_detection_is_the_marginal() {
+        let (sr, sb, tau) = (0.2, 0.02, 0.03);
+        let sensor = SensorSpec::new(20.0, PI, 0.0).unwrap();
+        let common = LandmarkModel::new(sr, sb)
+            .unwrap()
+            .with_common_bearing(tau)
+            .unwrap()
+            .with_sensor(sensor)
+            .unwrap();
+        let marginal = LandmarkModel::new(sr, sb.hypot(tau))
+            .unwrap()
+            .with_sensor(sensor)
+            .unwrap();
+        let map = map2();
+        let pose = Pose2::new(0.1, -0.2, 0.5).unwrap();
+        let z = RangeBearing::new(5.1, 0.45);
+        let l = map.get(LandmarkId(6)).unwrap();
+        let want = marginal.log_likelihood_known(&pose, &z, l);
+        // 1e-12: the closed form for k = 1 against the Gaussian with the summed variance.
+        for frame in [[Detection::known(6, z)], [Detection::unknown(z)]] {
+            let got = common.log_likelihood(&pose, &frame, &map).unwrap();
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+            let mut lw = [0.0];
+            common
+                .accumulate_log_likelihood(&frame, &map, &[0.1], &[-0.2], &[0.5], &mut lw)
+                .unwrap();
+            assert!((lw[0] - want).abs() < 1e-12, "{} vs {want}", lw[0]);
+        }
+        let single = common.log_likelihood_known(&pose, &z, l);
+        assert!((single - want).abs() < 1e-15, "{single} vs {want}");
+        assert_eq!(
+            common.associate(&pose, &z, &map),
+            marginal.associate(&pose, &z, &map)
+        );
+        // Power: the independent part alone (σ_φ = 0.02) scores it differently.
+        let own = LandmarkModel::new(sr, sb)
+            .unwrap()
+            .log_likelihood_known(&pose, &z, l);
+        assert!((own - want).abs() > 0.1, "{own} vs {want}");
+        // τ = 0 is the model without the option, and the setters keep the marginal model in
+        // step (a mount set after the option moves both).
+        assert_eq!(
+            LandmarkModel::new(sr, sb)
+                .unwrap()
+                .with_common_bearing(0.0)
+                .unwrap(),
+            LandmarkModel::new(sr, sb).unwrap()
+        );
+        let mount = Pose2::new(0.1, 0.0, 0.2).unwrap();
+        let a = common.clone().with_robot_from_sensor(mount).unwrap();
+        let b = marginal.clone().with_robot_from_sensor(mount).unwrap();
+        assert_eq!(
+            a.log_likelihood_known(&pose, &z, l),
+            b.log_likelihood_known(&pose, &z, l)
+        );
+    }
+
+    #[test]
+    fn common_bearing_rejects_bad_values() {
+        let m = LandmarkModel::new(0.1, 0.02).unwrap();
+        for tau in [-0.01, f64::NAN, f64::INFINITY] {
+            let e = m.clone().with_common_bearing(tau).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    ModelError::InvalidSigma {
+                        name: "common_bearing",
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+            assert!(e.to_string().starts_with("common_bearing"), "{e}");
+        }
+        let bounded = m
+            .with_sensor(SensorSpec::new(10.0, PI, 0.0).unwrap())
+            .unwrap();
+        assert_eq!(
+            bounded
+                .clone()
+                .with_robust(0.1)
+                .unwrap()
+                .with_common_bearing(0.02)
+                .unwrap_err(),
+            ModelError::CommonBearingWithRobust
+        );
+        assert_eq!(
+            bounded
+                .clone()
+                .with_common_bearing(0.02)
+                .unwrap()
+                .with_robust(0.1)
+                .unwrap_err(),
+            ModelError::CommonBearingWithRobust
+        );
     }
 }

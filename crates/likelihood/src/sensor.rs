@@ -74,6 +74,9 @@ pub enum ModelError {
         /// The value given.
         value: f64,
     },
+    /// A common bearing error (`common_bearing` τ > 0) and the robust mixture were both asked
+    /// for: the frame's joint density has no closed form then.
+    CommonBearingWithRobust,
 }
 
 impl fmt::Display for ModelError {
@@ -101,6 +104,10 @@ impl fmt::Display for ModelError {
             Self::InvalidGate { value } => {
                 write!(f, "gate probability is {value}; it must be in (0, 1)")
             }
+            Self::CommonBearingWithRobust => write!(
+                f,
+                "a common bearing error (common_bearing > 0) cannot be combined with the robust mixture"
+            ),
         }
     }
 }

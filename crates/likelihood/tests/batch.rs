@@ -109,8 +109,18 @@ fn models() -> Vec<LandmarkModel> {
     out
 }
 
+/// The models of [`models`] without the robust mixture, with a common bearing error
+/// (τ = 0.04): the frame is scored jointly, so these are not additive over detections.
+fn common_models() -> Vec<LandmarkModel> {
+    models()
+        .into_iter()
+        .filter(|m| m.z_rand().is_none())
+        .map(|m| m.with_common_bearing(0.04).unwrap())
+        .collect()
+}
+
 /// Every particle's accumulated value equals the scalar log_likelihood at its pose, for every
-/// model variant (distance and depth ranges), with known, unknown and wrong ids, r̂ = 0 particles and headings at π, and N
+/// model variant (distance and depth ranges, with and without a common bearing error), with known, unknown and wrong ids, r̂ = 0 particles and headings at π, and N
 /// not a multiple of the block size.
 #[test]
 fn batch_matches_scalar() {
@@ -121,7 +131,7 @@ fn batch_matches_scalar() {
         (4, 0, false),
     ] {
         let c = case(seed, n, unknown);
-        for model in models() {
+        for model in models().into_iter().chain(common_models()) {
             let init: Vec<f64> = (0..n).map(|i| -0.01 * i as f64).collect();
             let mut lw = init.clone();
             model

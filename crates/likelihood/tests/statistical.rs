@@ -418,3 +418,55 @@ fn measurement_covariance_matches_linearisation() {
         "the test has no power against a missing lever arm"
     );
 }
+
+/// Sampler against density for a common bearing error: frames of three detections drawn by
+/// `sample_frame` (one common offset per frame) scored by the frame density. The six
+/// residuals are jointly Gaussian, so ln p(frame) = −½ ln((2π)⁶ det Σ) − χ²₆/2 with
+/// det Σ = σ_r⁶ · σ_φ⁴ (σ_φ² + 3τ²): E = that constant − 3, Var = 3. n = 20000 frames: 4 SE of
+/// the mean = 4·√(3/n) = 0.049; of the sample variance, Y = χ²₆/2 has μ₄ = 5·Var² = 45, so
+/// SE ≈ √((45 − 9)/n) = 0.042 and 4 SE = 0.17.
+/// Power: frames drawn with independent bearings of the same marginal variance (the option
+/// ignored by the sampler) have E[Mahalanobis] = 3(σ²+τ²)(σ²+2τ²)/(σ²(σ²+3τ²)) = 6.92
+/// instead of 3, a mean lower by 1.96 (160 SE); the test asks for > 1.
+#[test]
+fn common_bearing_sampler_matches_density() {
+    let (sr, sb, tau) = (0.1, 0.02, 0.03);
+    let model = LandmarkModel::new(sr, sb)
+        .unwrap()
+        .with_common_bearing(tau)
+        .unwrap();
+    let independent = LandmarkModel::new(sr, sb.hypot(tau)).unwrap();
+    let map = LandmarkMap::new(vec![
+        Landmark::new(1, 3.0, 1.0),
+        Landmark::new(2, -2.0, 4.0),
+        Landmark::new(3, 1.0, -5.0),
+    ])
+    .unwrap();
+    let pose = Pose2::new(0.2, -0.1, 0.3).unwrap();
+    let n = 20_000;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(31);
+    let mut frame = Vec::new();
+    let mut score = |sampler: &LandmarkModel, rng: &mut Xoshiro256PlusPlus| -> (f64, f64) {
+        let mut lls = Vec::with_capacity(n);
+        for _ in 0..n {
+            frame.clear();
+            sampler.sample_frame(&pose, &map, rng, &mut frame);
+            assert_eq!(frame.len(), 3);
+            lls.push(model.log_likelihood(&pose, &frame, &map).unwrap());
+        }
+        let mean = lls.iter().sum::<f64>() / n as f64;
+        let var = lls.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        (mean, var)
+    };
+    let (mean, var) = score(&model, &mut rng);
+    let (s2, t2) = (sb * sb, tau * tau);
+    let ln_det = 3.0 * (sr * sr).ln() + 2.0 * s2.ln() + (s2 + 3.0 * t2).ln();
+    let want = -0.5 * (6.0 * TAU.ln() + ln_det) - 3.0;
+    assert!(
+        (mean - want).abs() < 4.0 * (3.0 / n as f64).sqrt(),
+        "{mean} vs {want}"
+    );
+    assert!((var - 3.0).abs() < 0.17, "{var}");
+    let (wrong, _) = score(&independent, &mut rng);
+    assert!(want - wrong > 1.0, "{wrong} vs {want}");
+}

@@ -40,6 +40,7 @@ use std::fmt;
 /// sigma_bearing = 0.05          # rad (standard deviation)
 /// false_detection_rate = 0.1    # expected false detections per frame (Poisson)
 /// # sigma_signature = 0.1       # optional, for landmarks with signatures
+/// # common_bearing = 0.02       # optional, rad: a bearing error shared by a frame's detections
 ///
 /// [[kidnap]]                    # optional, any number: the robot is carried away at time `at`
 /// at = 60.0
@@ -190,6 +191,15 @@ pub struct SensorParams {
     /// Signature noise, a standard deviation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_signature: Option<f64>,
+    /// Standard deviation (rad) of a bearing error common to all detections of one frame,
+    /// on top of `sigma_bearing` (`mcl_likelihood::LandmarkModel::with_common_bearing`);
+    /// 0 (the default) = none, and the random stream is the one without it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub common_bearing: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The robot is carried to `to` at time `at` (the controls do not show it).

@@ -169,6 +169,8 @@ pub fn simulate(scenario: &Scenario) -> Result<Dataset, ScenarioError> {
             .map_err(ScenarioError::Sensor)?;
     }
     let sensor_model = sensor_model
+        .with_common_bearing(s.common_bearing)
+        .map_err(ScenarioError::Sensor)?
         .with_sensor(
             SensorSpec::new(s.max_range, s.field_of_view, s.false_detection_rate)
                 .map_err(ScenarioError::Sensor)?,
