@@ -3,11 +3,10 @@
 //! each test prints `SKIPPED: MCL_DATA_DIR not set` and returns.
 //!
 //! The issue's targets are position RMSE ≤ 0.13 m, heading RMSE ≤ 0.05 rad, max ≤ 0.45 m
-//! (mean over seeds 1–5). With the calibrated config (depth ranges, turn asymmetry;
-//! docs/accuracy.md) seeds 1–5 give a mean of 0.0854 m and 0.0504 rad, max 0.415–0.431 m
-//! (today's batch sampler): the position and max targets hold, the heading target is missed
-//! by 0.4 mrad. The bounds below check the
-//! targets that hold, and pin the heading at the level reached.
+//! (mean over seeds 1–5). With the calibrated config (depth ranges, turn asymmetry, a bearing
+//! error common to a frame; docs/accuracy.md) seeds 1–5 give a mean of 0.0823 m and
+//! 0.0491 rad, max 0.429–0.442 m: all three targets hold, and the bounds below are the
+//! targets (the position bound tighter).
 
 use mcl::run::RunConfig;
 use std::path::PathBuf;
@@ -36,12 +35,28 @@ fn config() -> RunConfig {
 }
 
 /// The global config is the tracking one (the calibrated models, copied) plus the global
-/// start and KLD-sampling: the copies must not drift apart. Needs no data.
+/// start and KLD-sampling, with independent bearings (the same calibration without
+/// `--common-bearing`: only σ_φ differs, and τ is 0; the header explains why): the copies
+/// must not drift apart. Needs no data.
 #[test]
 fn the_global_config_shares_the_calibrated_models() {
     let (tracking, global) = (config(), config_file("mrclam_global.toml"));
     assert_eq!(global.motion, tracking.motion);
-    assert_eq!(global.measurement, tracking.measurement);
+    assert_eq!(global.measurement.common_bearing, 0.0);
+    assert!(tracking.measurement.common_bearing > 0.0);
+    let mut shared = tracking.measurement.clone();
+    shared.sigma_bearing = global.measurement.sigma_bearing;
+    shared.common_bearing = 0.0;
+    assert_eq!(global.measurement, shared);
+    // The independent σ_φ is the common model's marginal within 5 % (0.0256 against
+    // √(0.0051² + 0.0262²) = 0.0267): the same residuals, fitted two ways.
+    let m = &tracking.measurement;
+    let marginal = m.sigma_bearing.hypot(m.common_bearing);
+    assert!(
+        (global.measurement.sigma_bearing / marginal - 1.0).abs() < 0.05,
+        "{} vs {marginal}",
+        global.measurement.sigma_bearing
+    );
     assert_eq!(global.init.mode, mcl::run::InitMode::Global);
     assert!(global.filter.kld.is_some());
 }
@@ -57,25 +72,25 @@ fn tracking_accuracy_with_the_calibrated_config() {
         let out = mcl::run::run(&d, &c, &mut |_, _| {}).unwrap();
         let a = out.summary.accuracy.unwrap();
         eprintln!("seed {seed}: {a:?}");
-        // Seeds 1–5: max 0.415–0.431 m (docs/accuracy.md); the target holds for every seed.
+        // Seeds 1–5: max 0.429–0.442 m (docs/accuracy.md); the target holds for every seed.
         assert!(a.max_position_error <= 0.45, "seed {seed}: {a:?}");
         pos += a.position_rmse / 5.0;
         head += a.heading_rmse / 5.0;
     }
-    // Means 0.0854 m and 0.0504 rad; the old config (Euclidean ranges) gave 0.139 m and
-    // 0.0555 rad. The position bound is the issue's target with room for nothing else to
-    // slip past; the heading bound is the level reached plus about the seed spread (±1 mrad),
-    // not the target (0.05).
+    // Means 0.0823 m and 0.0491 rad (seeds 0.0486–0.0502 rad); with independent bearings
+    // (the previous config) 0.0854 m and 0.0504 rad, with Euclidean ranges 0.139 m and
+    // 0.0555 rad. The position bound is the issue's target with room for nothing else to slip
+    // past; the heading bound is the target.
     assert!(pos <= 0.10, "mean position RMSE {pos}");
-    assert!(head <= 0.052, "mean heading RMSE {head}");
+    assert!(head <= 0.05, "mean heading RMSE {head}");
 }
 
 /// Global localisation with `data/configs/mrclam_global.toml` (a uniform start over the
 /// landmarks' bounding box grown by 1 m, KLD-sampling between 2,000 and 100,000 particles),
 /// seeds 1–5. "Settled" = within 0.3 m of the truth at every frame of the next 10 s (so not a
-/// passing crossing). The issue asks for < 0.3 m within 60 s: seeds 1–5 all settle at 1.3 s,
-/// and 18 of seeds 6–20 by 8.3 s; seed 19 settles at 77.7 s (docs/accuracy.md). So this
-/// checks every seed of 1–5, with the issue's bound.
+/// passing crossing). The issue asks for < 0.3 m within 60 s: seeds 1–20 all settle within
+/// 11.8 s (seeds 1–5: 1.3, 1.6, 11.8, 1.3, 1.3 s; docs/accuracy.md). So this checks every seed
+/// of 1–5, with the issue's bound.
 #[test]
 fn global_localisation_converges_within_60_s() {
     let Some(d) = dataset() else { return };

@@ -123,3 +123,35 @@ fn mrclam_minute_golden_and_thread_invariant() {
         a.max_position_error
     );
 }
+
+/// The same minute with the calibrated config (`data/configs/mrclam.toml`: depth ranges, the
+/// sensor mount, a turn asymmetry and the common bearing error), which goes through other
+/// kernels than the default config: golden track, and 1 and 2 threads byte-identical.
+#[test]
+fn mrclam_minute_calibrated_golden_and_thread_invariant() {
+    let Some(dir) = mrclam_dir() else {
+        eprintln!("SKIPPED: MCL_DATA_DIR not set (or it lacks utias-mrclam/MRCLAM_Dataset7)");
+        return;
+    };
+    let (full, _) = mcl::data::read_mrclam(&dir, 1).expect("MRCLAM Dataset 7 robot 1");
+    let dataset = segment(&full, 60.0);
+    let text = std::fs::read_to_string(root().join("data/configs/mrclam.toml"))
+        .expect("data/configs/mrclam.toml");
+    let config = RunConfig::from_toml(&text).expect("the calibrated config parses");
+    assert!(config.measurement.common_bearing > 0.0);
+    let one = run_at(&dataset, &config, 1);
+    let two = run_at(&dataset, &config, 2);
+    let csv = track_csv(&one.track);
+    assert_eq!(csv, track_csv(&two.track), "1 and 2 threads differ");
+    check_golden("mrclam7_robot1_60s_calibrated_track.csv", &csv);
+    let a = one.summary.accuracy.expect("MRCLAM has ground truth");
+    eprintln!("MRCLAM minute, calibrated config: {a:?}");
+    // The whole run reaches ≈ 0.085 m and a 0.44 m max (docs/accuracy.md); a filter that
+    // stops using the measurements drifts 0.4 m per minute (data README).
+    assert!(a.position_rmse < 0.2, "position RMSE {}", a.position_rmse);
+    assert!(
+        a.max_position_error < 0.5,
+        "max error {}",
+        a.max_position_error
+    );
+}
