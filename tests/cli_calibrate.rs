@@ -169,3 +169,75 @@ fn depth_exact_is_reported_and_excludes_depth_ranges() {
         "{err}"
     );
 }
+
+/// `--common-bearing`: on a copy of the bundled dataset whose every frame's bearings share an
+/// added offset c(t) = 0.04 sin(7.3 t) (deterministic, RMS 0.028 rad over the frames, on top
+/// of the simulated σ_φ = 0.05), the header names the flag and prints the fit (σ_φ, τ, both
+/// models' log-likelihoods and their ratio), and the config carries `common_bearing` = a τ
+/// well above 0. With 240 frames of about 4.4 detections, sd(τ̂) ≈ (τ² + σ²/k) / (τ √(2F))
+/// ≈ 0.002; this copy gives 0.024, and [0.016, 0.040] is 6 sd either side of the truth
+/// (the unmodified dataset gives 0.004, outside). Without the flag the config's
+/// `common_bearing` is 0. With the robust mixture in the base config the flag exits 2
+/// naming itself.
+#[test]
+fn common_bearing_is_fitted_reported_and_checked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = bundled();
+    for f in [
+        "controls.csv",
+        "landmarks.csv",
+        "ground_truth.csv",
+        "manifest.toml",
+    ] {
+        std::fs::copy(src.join(f), tmp.path().join(f)).unwrap();
+    }
+    let csv = std::fs::read_to_string(src.join("measurements.csv")).unwrap();
+    let mut out_csv = String::new();
+    for (i, line) in csv.lines().enumerate() {
+        if i == 0 {
+            out_csv.push_str(line);
+        } else {
+            let mut cols: Vec<String> = line.split(',').map(str::to_string).collect();
+            let t: f64 = cols[0].parse().unwrap();
+            let b: f64 = cols[3].parse().unwrap();
+            cols[3] = (b + 0.04 * (7.3 * t).sin()).to_string();
+            out_csv.push_str(&cols.join(","));
+        }
+        out_csv.push('\n');
+    }
+    std::fs::write(tmp.path().join("measurements.csv"), out_csv).unwrap();
+    let d = tmp.path().to_str().unwrap();
+    let out = mcl(&["calibrate", d, "--common-bearing"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains(" --common-bearing`"), "{text}");
+    assert!(text.contains("(common bearing model)"), "{text}");
+    assert!(text.contains("#   common bearing: σ_φ "), "{text}");
+    assert!(text.contains("log-likelihood ratio"), "{text}");
+    assert!(text.contains("common_bearing = "), "{text}");
+    let c = mcl::run::RunConfig::from_toml(&text).unwrap();
+    let tau = c.measurement.common_bearing;
+    assert!(tau > 0.016 && tau < 0.04, "{text}");
+    let out = mcl(&["calibrate", d]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(!text.contains("common bearing"), "{text}");
+    let c = mcl::run::RunConfig::from_toml(&text).unwrap();
+    assert_eq!(c.measurement.common_bearing, 0.0);
+    let base = tmp.path().join("robust.toml");
+    std::fs::write(&base, "[measurement]\nrobust = 0.1\nmax_range = 10.0\n").unwrap();
+    let out = mcl(&[
+        "calibrate",
+        d,
+        "--common-bearing",
+        "--config",
+        base.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--common-bearing"), "{err}");
+}

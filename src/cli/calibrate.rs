@@ -55,6 +55,12 @@ pub(crate) struct CalibrateArgs {
     /// shortest horizon only, not for the long stretches of dead reckoning.
     #[arg(long, value_name = "SECONDS,...", value_delimiter = ',')]
     horizons: Vec<f64>,
+    /// Also fit a bearing error common to the detections of a frame: after the geometry fit,
+    /// the bearing noise is split into an independent part (measurement.sigma_bearing) and a
+    /// part τ shared by a frame's detections (measurement.common_bearing), by maximum
+    /// likelihood of the bearing residuals grouped by frame. Needs measurement.robust = 0.
+    #[arg(long)]
+    common_bearing: bool,
     /// Write the config here (atomically) instead of stdout.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -98,6 +104,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         fit_command_lag: a.command_lag,
         window: a.window,
         horizons: a.horizons.clone(),
+        fit_common_bearing: a.common_bearing,
         motion_model: match a.motion_model {
             MotionArg::Odometry => MotionChoice::Odometry,
             MotionArg::Velocity => MotionChoice::Velocity,
@@ -115,7 +122,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         text.push('\n');
     };
     line(format!(
-        "Fitted by `mcl calibrate {source} --window {}{}{}{}{}{}{}` on {}",
+        "Fitted by `mcl calibrate {source} --window {}{}{}{}{}{}{}{}` on {}",
         a.window,
         match a.motion_model {
             MotionArg::Odometry => "",
@@ -140,16 +147,41 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
             let h: Vec<String> = a.horizons.iter().map(f64::to_string).collect();
             format!(" --horizons {}", h.join(","))
         },
+        if a.common_bearing {
+            " --common-bearing"
+        } else {
+            ""
+        },
         dataset.name
     ));
     line(format!(
-        "measurement: {} detections, mean log-likelihood {:.4}",
-        m.detections, m.mean_log_likelihood
+        "measurement: {} detections, mean log-likelihood {:.4}{}",
+        m.detections,
+        m.mean_log_likelihood,
+        if m.common_bearing.is_some() {
+            " (common bearing model)"
+        } else {
+            ""
+        }
     ));
     if base.measurement.range_kind == mcl::run::RangeKind::Depth {
         line(format!(
             "  of the readings as recorded (depth, bearing; with the Jacobian of the conversion): {:.4}",
             m.readings_log_likelihood
+        ));
+    }
+    if let Some(cb) = &m.common_bearing {
+        line(format!(
+            "  common bearing: σ_φ {:.4} rad independent, τ {:.4} rad common to a frame \
+             ({} frames, {} with 2+ detections)",
+            cb.sigma_bearing, cb.common_bearing, cb.frames, cb.multi_detection_frames
+        ));
+        line(format!(
+            "  independent bearings (σ_φ {:.4} rad): mean log-likelihood {:.4}; \
+             log-likelihood ratio common / independent {:.1} nats (1 parameter)",
+            cb.independent_sigma_bearing,
+            cb.independent_mean_log_likelihood,
+            cb.log_likelihood_ratio
         ));
     }
     line(format!(

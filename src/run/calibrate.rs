@@ -14,6 +14,11 @@
 //!   `"depth_exact"` it is the depth's, `r − b − r̂ cos φ̂` with φ̂ the predicted bearing in
 //!   the sensor frame, so `σ_r` and `b` are fitted in depth. The two are compared by the
 //!   log-density of the readings as recorded ([`MeasurementFit::readings_log_likelihood`]).
+//! * **A bearing error common to a frame** (`fit_common_bearing`, `--common-bearing`). At the
+//!   geometry above, the bearing residuals are grouped by frame and `(σ_φ, τ)` of the model
+//!   `e_i = c + n_i` (`c ~ N(0, τ²)` shared by the frame's detections, `n_i ~ N(0, σ_φ²)`)
+//!   maximise the frames' joint likelihood (closed form; see [`CommonBearingFit`]). The
+//!   independent model is the case `τ = 0`, so the two are compared by the likelihood ratio.
 //! * **Motion.** Over the intervals the filter uses (consecutive frame times minus the latency,
 //!   optionally merged to at least `window` seconds) the commanded increment — the velocity
 //!   commands scaled by `(k_v, k_ω)` and integrated exactly, or the odometry poses' increment
@@ -91,6 +96,15 @@ pub struct CalibrateOptions {
     /// Empty = the frame intervals only (today's fit, bit for bit). Each must be finite and
     /// above 0.
     pub horizons: Vec<f64>,
+    /// Also fit a bearing error common to the detections of a frame (`--common-bearing`):
+    /// after the geometry fit, `(σ_φ, τ)` of the model `e_i = c + n_i`, `c ~ N(0, τ²)` shared
+    /// by a frame's detections, `n_i ~ N(0, σ_φ²)` independent, by maximum likelihood of the
+    /// bearing residuals grouped by frame (see [`CommonBearingFit`]); they go into
+    /// `measurement.sigma_bearing` and `measurement.common_bearing`. Needs the base config's
+    /// `measurement.robust = 0`. When false (the default) the fit is today's, bit for bit, and
+    /// the config's `measurement.common_bearing` is set to 0: the fitted σ_φ is then the
+    /// whole bearing noise of the independent model.
+    pub fit_common_bearing: bool,
 }
 
 /// Which motion model `mcl calibrate` fits (`--motion-model`).
@@ -118,6 +132,7 @@ impl Default for CalibrateOptions {
             window: 0.0,
             motion_model: MotionChoice::Odometry,
             horizons: Vec::new(),
+            fit_common_bearing: false,
         }
     }
 }
@@ -129,7 +144,9 @@ pub struct MeasurementFit {
     pub detections: usize,
     /// σ_r (m).
     pub sigma_range: f64,
-    /// σ_φ (rad).
+    /// σ_φ (rad): of the chosen bearing model, i.e. with
+    /// [`CalibrateOptions::fit_common_bearing`] the independent part
+    /// ([`CommonBearingFit::sigma_bearing`]), else the whole bearing noise.
     pub sigma_bearing: f64,
     /// Range bias b (m), subtracted from measured ranges.
     pub range_bias: f64,
@@ -138,18 +155,63 @@ pub struct MeasurementFit {
     /// `robot_from_sensor` `(x, y, θ)`.
     pub robot_from_sensor: [f64; 3],
     /// Mean log-likelihood per detection at the optimum, in the model's own space (for
-    /// `range_kind = "depth"` the density of the converted distance `(d − b) / cos φ`).
+    /// `range_kind = "depth"` the density of the converted distance `(d − b) / cos φ`), under
+    /// the chosen bearing model: with [`CalibrateOptions::fit_common_bearing`] the common
+    /// model's (the frames' joint bearing densities, summed, divided by the detections), else
+    /// the independent model's. The independent model's figure is then in
+    /// [`CommonBearingFit::independent_mean_log_likelihood`].
     pub mean_log_likelihood: f64,
     /// Mean log-density per detection of the readings as recorded, `(range, bearing)`: the
     /// figure to compare range kinds by. It equals [`MeasurementFit::mean_log_likelihood`]
-    /// except for `range_kind = "depth"`, whose distance density is taken back to the depth
-    /// reading by the Jacobian `|∂r/∂d| = 1 / cos φ`: `+ mean(−ln cos φ)`.
+    /// (the same bearing model) except for `range_kind = "depth"`, whose distance density is
+    /// taken back to the depth reading by the Jacobian `|∂r/∂d| = 1 / cos φ`:
+    /// `+ mean(−ln cos φ)`.
     pub readings_log_likelihood: f64,
+    /// The common bearing error's fit, with [`CalibrateOptions::fit_common_bearing`]; else
+    /// `None`.
+    pub common_bearing: Option<CommonBearingFit>,
     /// Quantiles 5, 25, 50, 75, 95 % of the range residual `r − b − r̂` (m) at the optimum (in
     /// the model's space: for `"depth_exact"` the depth residual `d − b − r̂ cos φ̂`).
     pub range_residual_quantiles: [f64; 5],
     /// The same for the bearing residual (rad).
     pub bearing_residual_quantiles: [f64; 5],
+}
+
+/// The fit of a bearing error common to a frame (`--common-bearing`), at the geometry
+/// (latency, mount) of the independent fit.
+///
+/// Within a frame the bearing residuals are `e_i = c + n_i`, `c ~ N(0, τ²)` shared by the
+/// frame's `k` detections and `n_i ~ N(0, σ²)` independent. Marginalising `c`, with
+/// `S1 = Σ e_i` and `S2 = Σ e_i²`, a frame's joint log-density is
+/// ```text
+/// ln p = −(k/2) ln(2πσ²) − ½ ln(1 + kτ²/σ²) − (S2 − τ² S1² / (σ² + kτ²)) / (2σ²)
+/// ```
+/// For a fixed ratio `ρ = τ²/σ²` the ML `σ²` is `Q(ρ) / n`, `Q(ρ) = Σ_f (S2 − ρ S1² / (1 +
+/// kρ))` and `n` the detections, so the fit is a 1-D search over `ρ ≥ 0` (a log grid, refined
+/// by golden section, and `ρ = 0` itself: an optimum on the boundary gives `τ = 0` exactly,
+/// the independent model). The two models are nested (`τ = 0`), one parameter apart: under
+/// the independent model `2 ×` [`CommonBearingFit::log_likelihood_ratio`] is asymptotically
+/// `½ χ²₀ + ½ χ²₁` (the boundary), so 2.71 is its 5 % point and 9.55 its 0.1 % point.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CommonBearingFit {
+    /// Frames with at least one residual (the groups of the likelihood).
+    pub frames: usize,
+    /// Frames with two or more residuals: only these separate τ from σ.
+    pub multi_detection_frames: usize,
+    /// σ (rad): the bearing noise independent between a frame's detections.
+    pub sigma_bearing: f64,
+    /// τ (rad): the bearing error common to a frame's detections; 0 if the optimum is at the
+    /// boundary.
+    pub common_bearing: f64,
+    /// σ_φ (rad) of the independent model at the same geometry (the RMS bearing residual).
+    pub independent_sigma_bearing: f64,
+    /// Mean log-likelihood per detection under the independent bearing model (range term
+    /// included, as [`MeasurementFit::mean_log_likelihood`]), at the same geometry.
+    pub independent_mean_log_likelihood: f64,
+    /// The log-likelihood ratio, common over independent model, in nats summed over all the
+    /// detections: `detections × (mean_log_likelihood − independent_mean_log_likelihood)`,
+    /// ≥ 0. Only the bearing term differs.
+    pub log_likelihood_ratio: f64,
 }
 
 /// The fitted motion model.
@@ -268,6 +330,9 @@ impl std::error::Error for CalibrateError {
 pub const MIN_DETECTIONS: usize = 30;
 /// Fewest motion intervals for the motion fit (6 parameters).
 pub const MIN_INTERVALS: usize = 30;
+/// Fewest frames with two or more detections for the common bearing fit
+/// ([`CalibrateOptions::fit_common_bearing`]): only these separate τ from σ.
+pub const MIN_MULTI_DETECTION_FRAMES: usize = 10;
 
 /// Calibrates `dataset` (which must have ground truth), starting from `base`.
 ///
@@ -296,6 +361,16 @@ pub fn calibrate(
         return Err(CalibrateError::Config {
             key: "--horizons".into(),
             message: format!("{h}; every horizon must be a finite number of seconds > 0"),
+        });
+    }
+    if options.fit_common_bearing && base.measurement.robust > 0.0 {
+        return Err(CalibrateError::Config {
+            key: "--common-bearing".into(),
+            message: format!(
+                "needs measurement.robust = 0 in the base config (it is {}): a common bearing \
+                 error cannot be combined with the robust mixture",
+                base.measurement.robust
+            ),
         });
     }
     dataset.validate().map_err(CalibrateError::Data)?;
@@ -345,6 +420,10 @@ pub fn calibrate(
     let mut config = base.clone();
     config.measurement.sigma_range = measurement.sigma_range;
     config.measurement.sigma_bearing = measurement.sigma_bearing;
+    config.measurement.common_bearing = measurement
+        .common_bearing
+        .as_ref()
+        .map_or(0.0, |c| c.common_bearing);
     config.measurement.range_bias = measurement.range_bias;
     config.measurement.latency = measurement.latency;
     config.measurement.robot_from_sensor = measurement.robot_from_sensor;
@@ -371,8 +450,9 @@ pub fn bic_penalty(fit: &MotionFit) -> f64 {
     fit.parameters as f64 * n.ln() / (2.0 * n)
 }
 
-/// One detection of a known landmark: frame time, landmark position, measurement.
+/// One detection of a known landmark: frame index and time, landmark position, measurement.
 struct Obs {
+    frame: usize,
     t: f64,
     lx: f64,
     ly: f64,
@@ -381,7 +461,8 @@ struct Obs {
 }
 
 /// Residuals `(r − r̂, φ − φ̂)` (no bias) for latency `lat` and mount `m`; `None` where the
-/// truth is unknown at the time.
+/// truth is unknown at the time. With `frames`, the frame index of each residual is written
+/// there too, in the same order.
 fn residuals(
     obs: &[Obs],
     truth: &GroundTruthTrack,
@@ -389,8 +470,12 @@ fn residuals(
     m: &Pose2,
     kind: RangeKind,
     out: &mut Vec<[f64; 3]>,
+    mut frames: Option<&mut Vec<usize>>,
 ) {
     out.clear();
+    if let Some(f) = frames.as_deref_mut() {
+        f.clear();
+    }
     for o in obs {
         let Some(g) = truth.at(o.t - lat) else {
             continue;
@@ -418,7 +503,112 @@ fn residuals(
             angle_diff(o.phi, angle_diff(dy.atan2(dx), s.theta())),
             w,
         ]);
+        if let Some(f) = frames.as_deref_mut() {
+            f.push(o.frame);
+        }
     }
+}
+
+/// One frame's bearing residuals, summarised: count `k`, `S1 = Σ e_i`, `S2 = Σ e_i²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FrameBearings {
+    k: usize,
+    s1: f64,
+    s2: f64,
+}
+
+/// Groups the bearing residuals `res[j][1]` by their frame `frames[j]` (consecutive runs of
+/// one index: the residuals come in frame order).
+fn frame_bearings(res: &[[f64; 3]], frames: &[usize]) -> Vec<FrameBearings> {
+    let mut out: Vec<FrameBearings> = Vec::new();
+    let mut last = None;
+    for (r, &f) in res.iter().zip(frames) {
+        let e = r[1];
+        match out.last_mut() {
+            Some(g) if last == Some(f) => {
+                g.k += 1;
+                g.s1 += e;
+                g.s2 += e * e;
+            }
+            _ => out.push(FrameBearings {
+                k: 1,
+                s1: e,
+                s2: e * e,
+            }),
+        }
+        last = Some(f);
+    }
+    out
+}
+
+/// One frame's joint log-density of its bearing residuals under the common-error model
+/// (independent σ, common τ; see [`CommonBearingFit`]):
+/// `−(k/2) ln(2πσ²) − ½ ln(1 + kτ²/σ²) − (S2 − τ² S1² / (σ² + kτ²)) / (2σ²)`.
+fn frame_bearing_log_likelihood(g: &FrameBearings, sigma: f64, tau: f64) -> f64 {
+    let (s2, t2, k) = (sigma * sigma, tau * tau, g.k as f64);
+    -0.5 * k * (std::f64::consts::TAU * s2).ln()
+        - 0.5 * (k * t2 / s2).ln_1p()
+        - (g.s2 - t2 * g.s1 * g.s1 / (s2 + k * t2)) / (2.0 * s2)
+}
+
+/// `Q(ρ) = Σ_f (S2 − ρ S1² / (1 + kρ))`: `n σ̂²` at the ratio `ρ = τ²/σ²`.
+fn common_q(groups: &[FrameBearings], rho: f64) -> f64 {
+    groups
+        .iter()
+        .map(|g| g.s2 - rho * g.s1 * g.s1 / (1.0 + g.k as f64 * rho))
+        .sum()
+}
+
+/// The profile log-likelihood of the bearings at the ratio `ρ = τ²/σ²`, σ² at its ML value
+/// `Q(ρ) / n`: `−(n/2) (ln(2π Q/n) + 1) − ½ Σ_f ln(1 + kρ)`.
+fn common_profile(groups: &[FrameBearings], n: usize, rho: f64) -> f64 {
+    let n = n as f64;
+    let q = (common_q(groups, rho) / n).max(f64::MIN_POSITIVE);
+    -0.5 * n * ((std::f64::consts::TAU * q).ln() + 1.0)
+        - 0.5
+            * groups
+                .iter()
+                .map(|g| (g.k as f64 * rho).ln_1p())
+                .sum::<f64>()
+}
+
+/// The ML `(σ, τ)` of the common-error model over `groups` (`n` residuals in all): the ratio
+/// `ρ = τ²/σ²` on a log grid from 1e-6 to 1e6 (steps of 0.1 in ln ρ), the best point refined by
+/// golden section between its neighbours, against `ρ = 0` (τ = 0, the independent model),
+/// which is kept unless beaten. Returns `(σ, τ, log-likelihood of the bearings)`.
+fn fit_common(groups: &[FrameBearings], n: usize) -> (f64, f64, f64) {
+    let f = |lr: f64| common_profile(groups, n, lr.exp());
+    let (lo, hi, h) = (1e-6f64.ln(), 1e6f64.ln(), 0.1);
+    let steps = ((hi - lo) / h).ceil() as usize;
+    let grid: Vec<f64> = (0..=steps).map(|i| lo + i as f64 * h).collect();
+    let vals: Vec<f64> = grid.iter().map(|&x| f(x)).collect();
+    let i = (0..vals.len())
+        .max_by(|&a, &b| vals[a].total_cmp(&vals[b]))
+        .unwrap_or(0);
+    // Golden section for the maximum on [a, b].
+    let (mut a, mut b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(steps)]);
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    while b - a > 1e-10 {
+        if fc > fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - r * (b - a);
+            fc = f(c);
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + r * (b - a);
+            fd = f(d);
+        }
+    }
+    let (mut rho, mut best) = (0.0, common_profile(groups, n, 0.0));
+    for (x, v) in [(grid[i], vals[i]), (c, fc), (d, fd)] {
+        if v > best {
+            (rho, best) = (x.exp(), v);
+        }
+    }
+    let s2 = (common_q(groups, rho) / n as f64).max(f64::MIN_POSITIVE);
+    (s2.sqrt(), (rho * s2).sqrt(), best)
 }
 
 /// `(mean, variance)` of a slice.
@@ -478,13 +668,14 @@ fn fit_measurement(
     options: &CalibrateOptions,
 ) -> Result<MeasurementFit, CalibrateError> {
     let mut obs = Vec::new();
-    for f in &dataset.frames {
+    for (frame, f) in dataset.frames.iter().enumerate() {
         for d in &f.detections {
             let Some(id) = d.landmark_id else { continue };
             let Some(l) = dataset.landmarks.iter().find(|l| l.id == id) else {
                 continue;
             };
             obs.push(Obs {
+                frame,
                 t: f.t,
                 lx: l.x,
                 ly: l.y,
@@ -511,7 +702,7 @@ fn fit_measurement(
     let mut objective = |p: &[f64]| -> f64 {
         let (lat, m) = unpack(p);
         let penalty = if lat < 0.0 { 1e3 * lat * lat } else { 0.0 };
-        residuals(&obs, truth, lat.max(0.0), &m, kind, &mut res);
+        residuals(&obs, truth, lat.max(0.0), &m, kind, &mut res, None);
         // Fewer usable residuals at a larger latency must not look better: require most.
         if res.len() < MIN_DETECTIONS || res.len() * 10 < n_all * 9 {
             return f64::INFINITY;
@@ -527,7 +718,8 @@ fn fit_measurement(
     };
     let (lat, m) = unpack(&best);
     let lat = lat.max(0.0);
-    residuals(&obs, truth, lat, &m, kind, &mut res);
+    let mut frames = Vec::with_capacity(obs.len());
+    residuals(&obs, truth, lat, &m, kind, &mut res, Some(&mut frames));
     if res.len() < MIN_DETECTIONS {
         return Err(CalibrateError::TooFew {
             what: "detections of known landmarks",
@@ -538,17 +730,54 @@ fn fit_measurement(
     let (nll, b, sr, sb) = profile_nll(&res, kind);
     // ln |∂r/∂d| = ln w: 0 unless the reading was converted (w = 1 / cos φ).
     let jacobian = res.iter().map(|p| p[2].ln()).sum::<f64>() / res.len() as f64;
+    let n = res.len();
+    let (mut sigma_bearing, mut ll, mut common_bearing) = (sb, -nll, None);
+    if options.fit_common_bearing {
+        let groups = frame_bearings(&res, &frames);
+        let multi = groups.iter().filter(|g| g.k >= 2).count();
+        if multi < MIN_MULTI_DETECTION_FRAMES {
+            return Err(CalibrateError::TooFew {
+                what: "frames with two or more detections of known landmarks (--common-bearing)",
+                found: multi,
+                needed: MIN_MULTI_DETECTION_FRAMES,
+            });
+        }
+        let (sigma, tau, _) = fit_common(&groups, n);
+        // The bearing term per detection: the independent model's is −(½ ln(2π σ_φ²) + ½)
+        // at its ML σ_φ (part of the profile's nll); the common model's is the sum of the
+        // frames' joint densities, by the formula, over the detections.
+        let sigma = sigma.max(1e-9);
+        let bearing_indep = -(0.5 * (std::f64::consts::TAU * sb * sb).ln() + 0.5);
+        let bearing_common = groups
+            .iter()
+            .map(|g| frame_bearing_log_likelihood(g, sigma, tau))
+            .sum::<f64>()
+            / n as f64;
+        let independent = -nll;
+        ll = independent - bearing_indep + bearing_common;
+        sigma_bearing = sigma;
+        common_bearing = Some(CommonBearingFit {
+            frames: groups.len(),
+            multi_detection_frames: multi,
+            sigma_bearing: sigma,
+            common_bearing: tau,
+            independent_sigma_bearing: sb,
+            independent_mean_log_likelihood: independent,
+            log_likelihood_ratio: n as f64 * (ll - independent),
+        });
+    }
     Ok(MeasurementFit {
-        detections: res.len(),
+        detections: n,
         sigma_range: sr,
-        sigma_bearing: sb,
+        sigma_bearing,
         range_bias: b,
         latency: lat,
         robot_from_sensor: [m.x(), m.y(), m.theta()],
-        mean_log_likelihood: -nll,
-        readings_log_likelihood: -nll + jacobian,
+        mean_log_likelihood: ll,
+        readings_log_likelihood: ll + jacobian,
         range_residual_quantiles: quantiles(res.iter().map(|p| p[0] - b * p[2]).collect()),
         bearing_residual_quantiles: quantiles(res.iter().map(|p| p[1]).collect()),
+        common_bearing,
     })
 }
 
@@ -1146,6 +1375,112 @@ mod tests {
         assert!(f.is_finite());
     }
 
+    /// `n` independent draws from `N(0, sd²)` by the project's seeded generator
+    /// (`mcl_sampling::seeded_rng`, Xoshiro256++): the x-noise of a [`mcl_sampling::FreePoint2`]
+    /// with state noise `diag(sd², 0)` moved from the origin by a zero control.
+    pub(super) fn normal_draws(seed: u64, sd: f64, n: usize) -> Vec<f64> {
+        use mcl_sampling::MotionModel;
+        let model = mcl_sampling::FreePoint2::with_state_noise([sd * sd, 0.0]).unwrap();
+        let u = mcl_sampling::PointControl::new(0.0, 0.0, 1.0).unwrap();
+        let mut rng = mcl_sampling::seeded_rng(seed);
+        (0..n)
+            .map(|_| model.sample(&Pose2::IDENTITY, &u, &mut rng).x())
+            .collect()
+    }
+
+    /// A frame's joint bearing density by hand, against the explicit bivariate Gaussian.
+    /// σ = 0.02, τ = 0.03, residuals e = (0.01, 0.05): the covariance is S = [[σ² + τ², τ²],
+    /// [τ², σ² + τ²]] = [[a, b], [b, a]] with a = 0.0013, b = 0.0009; det S = a² − b² =
+    /// 8.8e-7, S⁻¹ = [[a, −b], [−b, a]] / det, eᵀS⁻¹e = (a (e₁² + e₂²) − 2 b e₁ e₂) / det =
+    /// (3.38e-6 − 0.9e-6) / 8.8e-7 = 2.8181…, ln p = −ln 2π − ½ ln det − ½ eᵀS⁻¹e. Dropping
+    /// the ½ ln(1 + kτ²/σ²) term, or the sign of the S1² term, fails. Then one detection:
+    /// N(0, σ² + τ²); τ = 0: the sum of the independent densities; and the grouping by
+    /// frame index.
+    #[test]
+    fn common_bearing_frame_density_by_hand() {
+        let (sigma, tau) = (0.02f64, 0.03f64);
+        let e = [0.01, 0.05];
+        let (a, b) = (sigma * sigma + tau * tau, tau * tau);
+        let det = a * a - b * b;
+        let inv = [[a / det, -b / det], [-b / det, a / det]];
+        let quad = e[0] * (inv[0][0] * e[0] + inv[0][1] * e[1])
+            + e[1] * (inv[1][0] * e[0] + inv[1][1] * e[1]);
+        // 1e-20, 1e-12: the hand values above, to a few roundings.
+        assert!((det - 8.8e-7).abs() < 1e-20, "{det}");
+        assert!((quad - 2.48 / 0.88).abs() < 1e-12, "{quad}");
+        let want = -std::f64::consts::TAU.ln() - 0.5 * det.ln() - 0.5 * quad;
+        let res = [[0.0, e[0], 1.0], [0.0, e[1], 1.0], [0.0, -0.02, 1.0]];
+        let g = frame_bearings(&res, &[3, 3, 4]);
+        assert_eq!(g.len(), 2, "{g:?}");
+        assert_eq!(g[0].k, 2);
+        assert_eq!(g[1].k, 1);
+        // 1e-15: two additions of numbers below 0.1.
+        assert!((g[0].s1 - 0.06).abs() < 1e-15 && (g[0].s2 - 0.0026).abs() < 1e-15);
+        // 1e-12: the formula and the explicit form, a few roundings of numbers of order 10.
+        let got = frame_bearing_log_likelihood(&g[0], sigma, tau);
+        assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        let one = frame_bearing_log_likelihood(&g[1], sigma, tau);
+        let want1 = -nll_normal(-0.02, sigma * sigma + tau * tau);
+        assert!((one - want1).abs() < 1e-12, "{one} vs {want1}");
+        let indep = frame_bearing_log_likelihood(&g[0], sigma, 0.0);
+        let want0 = -nll_normal(e[0], sigma * sigma) - nll_normal(e[1], sigma * sigma);
+        assert!((indep - want0).abs() < 1e-12, "{indep} vs {want0}");
+    }
+
+    /// The fit of (σ, τ) by the 1-D profile over ρ = τ²/σ² is the 2-D maximum: on 400
+    /// synthetic frames of 1–4 detections (σ = 0.01, τ = 0.02, seeded), Nelder–Mead on
+    /// (ln σ, ln τ) of the summed frame formula, from the independent σ, finds the same (σ, τ)
+    /// to 1e-4 relative and no higher value; the fit's value is the formula's sum at its
+    /// (σ, τ). Frames whose residuals cancel (S1 = 0 in every frame) have their optimum on the
+    /// boundary: τ = 0 exactly, σ the RMS.
+    #[test]
+    fn common_bearing_profile_fit_is_the_2d_maximum() {
+        let frames = 400;
+        let c = normal_draws(3, 0.02, frames);
+        let noise = normal_draws(4, 0.01, 4 * frames);
+        let (mut res, mut idx) = (Vec::new(), Vec::new());
+        for f in 0..frames {
+            for j in 0..=(f % 4) {
+                res.push([0.0, c[f] + noise[4 * f + j], 1.0]);
+                idx.push(f);
+            }
+        }
+        let g = frame_bearings(&res, &idx);
+        assert_eq!(g.len(), frames);
+        let n = res.len();
+        let (sigma, tau, ll) = fit_common(&g, n);
+        let total = |s: f64, t: f64| {
+            g.iter()
+                .map(|x| frame_bearing_log_likelihood(x, s, t))
+                .sum::<f64>()
+        };
+        // 1e-9 relative: the profile and the formula agree to roundings over 1000 terms.
+        assert!((ll - total(sigma, tau)).abs() < 1e-9 * ll.abs(), "{ll}");
+        let s0 = (res.iter().map(|r| r[1] * r[1]).sum::<f64>() / n as f64).sqrt();
+        let mut f = |p: &[f64]| -total(p[0].exp(), p[1].exp());
+        let p = nelder_mead(&mut f, &[s0.ln(), s0.ln()], &[0.3, 0.3], 1e-14, 10_000);
+        let (s2, t2) = (p[0].exp(), p[1].exp());
+        assert!((s2 / sigma - 1.0).abs() < 1e-4, "{s2} vs {sigma}");
+        assert!((t2 / tau - 1.0).abs() < 1e-4, "{t2} vs {tau}");
+        assert!(
+            total(s2, t2) <= ll + 1e-9 * ll.abs(),
+            "{} vs {ll}",
+            total(s2, t2)
+        );
+        // The sanity of the sample: σ within 10 %, τ within 20 % of the truth (sd about 3 %
+        // and 6 % here).
+        assert!((sigma / 0.01 - 1.0).abs() < 0.1 && (tau / 0.02 - 1.0).abs() < 0.2);
+        // Cancelling pairs: Q(ρ) is constant, the profile falls with ρ from 0.
+        let res: Vec<[f64; 3]> = (0..20)
+            .map(|i| [0.0, if i % 2 == 0 { 0.01 } else { -0.01 }, 1.0])
+            .collect();
+        let idx: Vec<usize> = (0..20).map(|i| i / 2).collect();
+        let (sigma, tau, _) = fit_common(&frame_bearings(&res, &idx), 20);
+        assert_eq!(tau, 0.0);
+        // 1e-15: the RMS of ±0.01.
+        assert!((sigma - 0.01).abs() < 1e-15, "{sigma}");
+    }
+
     /// The velocity basis against the closed form of one straight held command: v = 0.5 m/s,
     /// ω = 0, Δt = 0.2 s. Then δtrans = v̂Δt exactly, so B_1 = (Δt² v², 0, 0); ω̂ turns the
     /// heading by ε_ω Δt, B_3's θθ entry is Δt² v², and its coupling to δtrans is 0 (the
@@ -1326,6 +1661,7 @@ mod tests {
         )
         .unwrap();
         let obs = [Obs {
+            frame: 0,
             t: 0.2,
             lx: 3.0,
             ly: 4.0,
@@ -1340,6 +1676,7 @@ mod tests {
             &Pose2::IDENTITY,
             RangeKind::DepthExact,
             &mut out,
+            None,
         );
         // 1e-14: a few operations on numbers of order 5.
         assert!(
@@ -1358,6 +1695,7 @@ mod tests {
             &Pose2::IDENTITY,
             RangeKind::Depth,
             &mut out,
+            None,
         );
         assert!(
             (out[0][0] - (4.6 / 0.4f64.cos() - 5.0)).abs() < 1e-14,
@@ -1492,6 +1830,173 @@ sigma_bearing = 0.05
             "exact {} vs converted {}",
             m.readings_log_likelihood,
             a.readings_log_likelihood
+        );
+    }
+
+    /// Per frame of `d`, the number of detections of known landmarks (all of which have a
+    /// truth pose in the simulation).
+    fn known_per_frame(d: &Dataset) -> Vec<f64> {
+        d.frames
+            .iter()
+            .map(|f| {
+                f.detections
+                    .iter()
+                    .filter(|x| x.landmark_id.is_some())
+                    .count() as f64
+            })
+            .filter(|&k| k > 0.0)
+            .collect()
+    }
+
+    /// A bearing error common to a frame: the scenario of [`simulated`] with σ_φ = 0.01 and,
+    /// added to every detection of frame f, the same c_f ~ N(0, 0.03²) (seeded; bearings
+    /// wrapped). `--common-bearing` must recover σ and τ, put them in the config, and the
+    /// common model's likelihood must beat the independent one's by about the expected
+    /// margin.
+    #[test]
+    fn recovers_a_simulated_common_bearing_error() {
+        let text = SIMULATED.replace("sigma_bearing = 0.05\n", "sigma_bearing = 0.01\n");
+        assert!(text.contains("sigma_bearing = 0.01"));
+        let mut d = mcl_sim::simulate(&mcl_sim::Scenario::from_toml_str(&text).unwrap()).unwrap();
+        let (sigma, tau) = (0.01, 0.03);
+        let c = super::tests::normal_draws(2026, tau, d.frames.len());
+        for (f, c) in d.frames.iter_mut().zip(&c) {
+            for det in &mut f.detections {
+                det.bearing = mcl_geometry::wrap_angle(det.bearing + c);
+            }
+        }
+        let ks = known_per_frame(&d);
+        let mut base = RunConfig::default();
+        base.motion.growth = Growth::Quadratic;
+        let opts = CalibrateOptions {
+            fit_common_bearing: true,
+            ..CalibrateOptions::default()
+        };
+        let cal = calibrate(&d, &base, &opts).unwrap();
+        let m = &cal.measurement;
+        let cb = m.common_bearing.as_ref().unwrap();
+        let n = m.detections as f64;
+        // A frame at the truth's very start may lose its pose at the fitted latency.
+        assert!(n <= ks.iter().sum::<f64>() && n > 0.99 * ks.iter().sum::<f64>());
+        assert!(cb.frames <= ks.len() && cb.frames + 5 > ks.len(), "{cb:?}");
+        // σ comes from the within-frame spread: n − F degrees of freedom, sd(σ̂)/σ ≈
+        // 1/√(2(n − F)) (≈ 1 % here); 5 sd plus 2 % for the geometry, as in
+        // recovers_simulated_parameters.
+        let frames = ks.len() as f64;
+        let tol_sigma = 5.0 / (2.0 * (n - frames)).sqrt() + 0.02;
+        assert!((cb.sigma_bearing / sigma - 1.0).abs() < tol_sigma, "{cb:?}");
+        // τ² comes from the spread of the frame means, var_f = τ² + σ²/k_f: its information is
+        // Σ 1 / (2 var_f²), so sd(τ̂) = sd(τ̂²) / (2τ), about τ/√(2F) (≈ 2 % of τ here, the
+        // frames holding ~5 detections); 5 sd plus 2 % for the geometry (a latency or mount
+        // error moves a frame's bearings together).
+        let info: f64 = ks
+            .iter()
+            .map(|k| 0.5 / (tau * tau + sigma * sigma / k).powi(2))
+            .sum();
+        let sd_tau = 1.0 / info.sqrt() / (2.0 * tau);
+        assert!(sd_tau / tau < 0.04, "{sd_tau}");
+        assert!(
+            (cb.common_bearing - tau).abs() < 5.0 * sd_tau + 0.02 * tau,
+            "{cb:?}, sd {sd_tau}"
+        );
+        // The independent model sees the sum: σ_φ ≈ √(σ² + τ²) (loosely: 10 %).
+        let total = (sigma * sigma + tau * tau).sqrt();
+        assert!(
+            (cb.independent_sigma_bearing / total - 1.0).abs() < 0.1,
+            "{cb:?}"
+        );
+        // The chosen model's figures, in the fit and in the config.
+        assert_eq!(m.sigma_bearing, cb.sigma_bearing);
+        assert_eq!(cal.config.measurement.sigma_bearing, cb.sigma_bearing);
+        assert_eq!(cal.config.measurement.common_bearing, cb.common_bearing);
+        assert_eq!(m.readings_log_likelihood, m.mean_log_likelihood);
+        // 1e-9: the same sums, rounded differently.
+        assert!(
+            (cb.log_likelihood_ratio
+                - n * (m.mean_log_likelihood - cb.independent_mean_log_likelihood))
+                .abs()
+                < 1e-9 * n,
+            "{cb:?}"
+        );
+        // The expected ratio is the Kullback–Leibler divergence of the independent model
+        // from the truth, per frame ½ (k ln(1 + ρ) − ln(1 + kρ)), ρ = τ²/σ² = 9 (≈ 3.8 nats
+        // for k = 5; thousands in all). Its sampling sd is of order √F nats: half the
+        // expectation is a wide margin, and 2 × ratio is far beyond χ²₁'s 10.8 (0.1 %).
+        let rho = tau * tau / (sigma * sigma);
+        let expected: f64 = ks
+            .iter()
+            .map(|k| 0.5 * (k * rho.ln_1p() - (k * rho).ln_1p()))
+            .sum();
+        assert!(
+            cb.log_likelihood_ratio > 0.5 * expected,
+            "{} vs expected {expected}",
+            cb.log_likelihood_ratio
+        );
+        // Today's fit, with the flag off, is unchanged by the new code path: the same
+        // geometry and the whole bearing noise in σ_φ.
+        let off = calibrate(&d, &base, &CalibrateOptions::default()).unwrap();
+        assert!(off.measurement.common_bearing.is_none());
+        assert_eq!(off.config.measurement.common_bearing, 0.0);
+        assert_eq!(off.measurement.sigma_bearing, cb.independent_sigma_bearing);
+        assert_eq!(
+            off.measurement.mean_log_likelihood,
+            cb.independent_mean_log_likelihood
+        );
+        assert_eq!(off.measurement.latency, m.latency);
+        assert_eq!(off.measurement.robot_from_sensor, m.robot_from_sensor);
+    }
+
+    /// No common error (the unmodified simulation: independent bearings, σ_φ = 0.05, τ = 0):
+    /// the fit must not invent one. At τ = 0 the ratio ρ̂ = τ̂²/σ̂² is about max(0, N(0,
+    /// s²)) with s² = 1 / I, I = ½ Σ_f k_f (k_f − 1) the profile's information at ρ = 0
+    /// (only frames of 2+ detections count): ρ̂ < 5 s, i.e. τ̂ < σ̂ √(5 s) (about 0.2 σ here:
+    /// a variance component near 0 is resolved only in its square). And 2 × the
+    /// log-likelihood ratio is ½ χ²₀ + ½ χ²₁ at the boundary: below 15.1 but for 5e-5, so
+    /// the ratio stays below 7.6 nats.
+    #[test]
+    fn finds_no_common_bearing_error_in_independent_bearings() {
+        let d = simulated();
+        let ks = known_per_frame(&d);
+        let mut base = RunConfig::default();
+        base.motion.growth = Growth::Quadratic;
+        let opts = CalibrateOptions {
+            fit_common_bearing: true,
+            ..CalibrateOptions::default()
+        };
+        let m = calibrate(&d, &base, &opts).unwrap().measurement;
+        let cb = m.common_bearing.as_ref().unwrap();
+        let info = 0.5 * ks.iter().map(|k| k * (k - 1.0)).sum::<f64>();
+        let s = 1.0 / info.sqrt();
+        let rho = (cb.common_bearing / cb.sigma_bearing).powi(2);
+        assert!(rho < 5.0 * s, "ρ̂ {rho}, s {s}: {cb:?}");
+        assert!(
+            cb.common_bearing < cb.sigma_bearing * (5.0 * s).sqrt(),
+            "{cb:?}"
+        );
+        // (−1e-9: at τ = 0 exactly the two figures are the same sums, rounded differently.)
+        assert!((-1e-9..7.6).contains(&cb.log_likelihood_ratio), "{cb:?}");
+        // σ is then the independent σ_φ, as in recovers_simulated_parameters.
+        let tol_rel = 5.0 / (2.0 * m.detections as f64).sqrt() + 0.02;
+        assert!((cb.sigma_bearing / 0.05 - 1.0).abs() < tol_rel, "{cb:?}");
+    }
+
+    /// `--common-bearing` with the robust mixture in the base config is refused, naming the
+    /// option.
+    #[test]
+    fn common_bearing_with_the_robust_mixture_is_refused() {
+        let mut base = RunConfig::default();
+        base.measurement.robust = 0.1;
+        base.measurement.max_range = 10.0;
+        let opts = CalibrateOptions {
+            fit_common_bearing: true,
+            ..CalibrateOptions::default()
+        };
+        let e = calibrate(&simulated(), &base, &opts)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--common-bearing") && e.contains("robust"),
+            "{e}"
         );
     }
 
