@@ -3,6 +3,17 @@
 //! (x, y, θ), as two calls (`+gather`) and fused in one (`+gather-fused`,
 //! `Resampler::resample_gather`, what the filter runs); and a breakdown of the systematic step (normalise, ancestors, gather).
 //!
+//! `resample/copy-floor/<T>t/<N>` (next to each systematic entry, same N, threads, pool and
+//! untimed weight restore) is the memory-traffic floor of the fused systematic call: a plain
+//! chunked parallel copy (rayon, chunks of the execution's chunk length) that moves exactly the
+//! bytes that call must move at minimum, and nothing else: it reads the N `f64` log-weights,
+//! writes N `u32` ancestors (the identity), and reads the three `f64` columns and writes them
+//! into three output columns (swapped in afterwards, as the fused call does), 60 bytes per
+//! particle. It computes nothing (the weights are only OR-ed together so that they are read),
+//! so no resampler on this machine can be faster than it at the same N and thread count. The
+//! fused call itself moves more (the in-place `exp` writes the weights back, the merge reads
+//! them again, the reset to uniform writes them once more: 84 bytes per particle).
+//!
 //! Short runs: `cargo bench -p mcl-resample --bench resample -- --warm-up-time 1
 //! --measurement-time 2`. For tuning, `MCL_RESAMPLE_CHUNK` and `MCL_RESAMPLE_THRESHOLD` override
 //! the chunk length and the parallel threshold (bench-only knobs).
@@ -82,6 +93,43 @@ fn timed_from(
     })
 }
 
+/// The memory-traffic floor of the fused systematic resample + gather (see the file's doc
+/// comment): per chunk of `chunk` particles, on the current rayon pool, reads the log-weights
+/// (OR-ed together, the result kept from the optimiser), writes the identity into `ancestors`,
+/// and copies each column into its spare; then swaps each column with its spare.
+fn copy_floor(
+    chunk: usize,
+    log_w: &[f64],
+    ancestors: &mut [u32],
+    cols: [&mut Vec<f64>; 3],
+    spares: &mut [Vec<f64>; 3],
+) {
+    use rayon::prelude::*;
+    let [x, y, t] = cols;
+    let [sx, sy, st] = spares;
+    let (src_x, src_y, src_t) = (x.as_slice(), y.as_slice(), t.as_slice());
+    ancestors
+        .par_chunks_mut(chunk)
+        .zip(sx.par_chunks_mut(chunk))
+        .zip(sy.par_chunks_mut(chunk))
+        .zip(st.par_chunks_mut(chunk))
+        .enumerate()
+        .for_each(|(c, (((anc, ox), oy), ot))| {
+            let r = c * chunk..c * chunk + anc.len();
+            let bits = log_w[r.clone()].iter().fold(0u64, |a, l| a | l.to_bits());
+            black_box(bits);
+            for (j, a) in anc.iter_mut().enumerate() {
+                *a = (r.start + j) as u32;
+            }
+            ox.copy_from_slice(&src_x[r.clone()]);
+            oy.copy_from_slice(&src_y[r.clone()]);
+            ot.copy_from_slice(&src_t[r]);
+        });
+    std::mem::swap(x, sx);
+    std::mem::swap(y, sy);
+    std::mem::swap(t, st);
+}
+
 fn resample(c: &mut Criterion) {
     let exec = execution();
     let mut g = c.benchmark_group("resample");
@@ -97,6 +145,24 @@ fn resample(c: &mut Criterion) {
                 let mut gather = SoaGather::with_capacity(n).with_execution(exec);
                 let mut rng = stream_rng(1, 2, 3);
                 let mut w = template.clone();
+                if scheme == Scheme::Systematic {
+                    let mut spares = columns(n);
+                    let id = BenchmarkId::new(format!("copy-floor/{threads}t"), n);
+                    g.bench_function(id, |b| {
+                        b.iter_custom(|iters| {
+                            timed_from(&pool, iters, &mut w, &template, |w| {
+                                copy_floor(
+                                    exec.chunk_len(),
+                                    w.log_weights(),
+                                    &mut ancestors,
+                                    [&mut x, &mut y, &mut t],
+                                    &mut spares,
+                                );
+                                black_box(&x);
+                            })
+                        })
+                    });
+                }
                 g.bench_function(
                     BenchmarkId::new(format!("{scheme}+gather-fused/{threads}t"), n),
                     |b| {
