@@ -10,7 +10,8 @@
 //! writes N `u32` ancestors (the identity), and reads the three `f64` columns and writes them
 //! into three output columns (swapped in afterwards, as the fused call does), 60 bytes per
 //! particle. It computes nothing (the weights are only OR-ed together so that they are read),
-//! so no resampler on this machine can be faster than it at the same N and thread count. The
+//! so a resampler that moves these bytes with ordinary loads and stores cannot be faster than
+//! it at the same N and thread count (see crates/resample/NOTES.md, fourth session). The
 //! fused call itself moves more (the in-place `exp` writes the weights back, the merge reads
 //! them again, the reset to uniform writes them once more: 84 bytes per particle).
 //!
