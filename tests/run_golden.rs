@@ -97,21 +97,29 @@ fn mrclam_dir() -> Option<PathBuf> {
     mcl_data::mrclam_dir_from_env(7).filter(|d| d.is_dir())
 }
 
-#[test]
-fn mrclam_minute_golden_and_thread_invariant() {
+/// The first minute of MRCLAM Dataset 7 Robot 1 with `config` at 1 and 2 threads: asserts
+/// byte-identical tracks and the golden file `golden`, returns the accuracy. `None` (and says
+/// SKIPPED) without the data.
+fn mrclam_minute(config: &RunConfig, golden: &str) -> Option<mcl::run::Accuracy> {
     let Some(dir) = mrclam_dir() else {
         eprintln!("SKIPPED: MCL_DATA_DIR not set (or it lacks utias-mrclam/MRCLAM_Dataset7)");
-        return;
+        return None;
     };
     let (full, _) = mcl::data::read_mrclam(&dir, 1).expect("MRCLAM Dataset 7 robot 1");
     let dataset = segment(&full, 60.0);
-    let config = RunConfig::default();
-    let one = run_at(&dataset, &config, 1);
-    let two = run_at(&dataset, &config, 2);
+    let one = run_at(&dataset, config, 1);
+    let two = run_at(&dataset, config, 2);
     let csv = track_csv(&one.track);
     assert_eq!(csv, track_csv(&two.track), "1 and 2 threads differ");
-    check_golden("mrclam7_robot1_60s_track.csv", &csv);
-    let a = one.summary.accuracy.expect("MRCLAM has ground truth");
+    check_golden(golden, &csv);
+    Some(one.summary.accuracy.expect("MRCLAM has ground truth"))
+}
+
+#[test]
+fn mrclam_minute_golden_and_thread_invariant() {
+    let Some(a) = mrclam_minute(&RunConfig::default(), "mrclam7_robot1_60s_track.csv") else {
+        return;
+    };
     eprintln!("MRCLAM minute: {a:?}");
     // Over the first minute the filter tracks within a few decimetres; these bounds leave room
     // for the commands' drift (0.4 m per minute uncorrected, data README) but catch a filter
@@ -129,22 +137,13 @@ fn mrclam_minute_golden_and_thread_invariant() {
 /// kernels than the default config: golden track, and 1 and 2 threads byte-identical.
 #[test]
 fn mrclam_minute_calibrated_golden_and_thread_invariant() {
-    let Some(dir) = mrclam_dir() else {
-        eprintln!("SKIPPED: MCL_DATA_DIR not set (or it lacks utias-mrclam/MRCLAM_Dataset7)");
-        return;
-    };
-    let (full, _) = mcl::data::read_mrclam(&dir, 1).expect("MRCLAM Dataset 7 robot 1");
-    let dataset = segment(&full, 60.0);
     let text = std::fs::read_to_string(root().join("data/configs/mrclam.toml"))
         .expect("data/configs/mrclam.toml");
     let config = RunConfig::from_toml(&text).expect("the calibrated config parses");
     assert!(config.measurement.common_bearing > 0.0);
-    let one = run_at(&dataset, &config, 1);
-    let two = run_at(&dataset, &config, 2);
-    let csv = track_csv(&one.track);
-    assert_eq!(csv, track_csv(&two.track), "1 and 2 threads differ");
-    check_golden("mrclam7_robot1_60s_calibrated_track.csv", &csv);
-    let a = one.summary.accuracy.expect("MRCLAM has ground truth");
+    let Some(a) = mrclam_minute(&config, "mrclam7_robot1_60s_calibrated_track.csv") else {
+        return;
+    };
     eprintln!("MRCLAM minute, calibrated config: {a:?}");
     // The whole run reaches ≈ 0.085 m and a 0.44 m max (docs/accuracy.md); a filter that
     // stops using the measurements drifts 0.4 m per minute (data README).
