@@ -1833,6 +1833,18 @@ sigma_bearing = 0.05
         );
     }
 
+    /// `calibrate` of `d` with `--common-bearing` and the simulated scenario's quadratic
+    /// variance growth (the base config of the common-bearing tests).
+    fn calibrate_common(d: &Dataset) -> Calibration {
+        let mut base = RunConfig::default();
+        base.motion.growth = Growth::Quadratic;
+        let opts = CalibrateOptions {
+            fit_common_bearing: true,
+            ..CalibrateOptions::default()
+        };
+        calibrate(d, &base, &opts).unwrap()
+    }
+
     /// Per frame of `d`, the number of detections of known landmarks (all of which have a
     /// truth pose in the simulation).
     fn known_per_frame(d: &Dataset) -> Vec<f64> {
@@ -1866,13 +1878,7 @@ sigma_bearing = 0.05
             }
         }
         let ks = known_per_frame(&d);
-        let mut base = RunConfig::default();
-        base.motion.growth = Growth::Quadratic;
-        let opts = CalibrateOptions {
-            fit_common_bearing: true,
-            ..CalibrateOptions::default()
-        };
-        let cal = calibrate(&d, &base, &opts).unwrap();
+        let cal = calibrate_common(&d);
         let m = &cal.measurement;
         let cb = m.common_bearing.as_ref().unwrap();
         let n = m.detections as f64;
@@ -1934,6 +1940,8 @@ sigma_bearing = 0.05
         );
         // Today's fit, with the flag off, is unchanged by the new code path: the same
         // geometry and the whole bearing noise in σ_φ.
+        let mut base = RunConfig::default();
+        base.motion.growth = Growth::Quadratic;
         let off = calibrate(&d, &base, &CalibrateOptions::default()).unwrap();
         assert!(off.measurement.common_bearing.is_none());
         assert_eq!(off.config.measurement.common_bearing, 0.0);
@@ -1957,13 +1965,7 @@ sigma_bearing = 0.05
     fn finds_no_common_bearing_error_in_independent_bearings() {
         let d = simulated();
         let ks = known_per_frame(&d);
-        let mut base = RunConfig::default();
-        base.motion.growth = Growth::Quadratic;
-        let opts = CalibrateOptions {
-            fit_common_bearing: true,
-            ..CalibrateOptions::default()
-        };
-        let m = calibrate(&d, &base, &opts).unwrap().measurement;
+        let m = calibrate_common(&d).measurement;
         let cb = m.common_bearing.as_ref().unwrap();
         let info = 0.5 * ks.iter().map(|k| k * (k - 1.0)).sum::<f64>();
         let s = 1.0 / info.sqrt();
