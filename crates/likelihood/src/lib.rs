@@ -59,7 +59,8 @@ pub trait MeasurementModel: Send + Sync {
     /// Why a frame could not be scored.
     type Error: std::error::Error + Send + Sync + 'static;
 
-    /// ln p(frame | pose, map): the sum over the frame's measurements.
+    /// ln p(frame | pose, map): for independent measurements the sum over the frame's
+    /// measurements (a model may couple them, e.g. [`LandmarkModel::with_common_bearing`]).
     ///
     /// # Errors
     /// A frame that does not fit the map (e.g. an unknown landmark id).

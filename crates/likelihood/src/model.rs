@@ -33,6 +33,8 @@ const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 /// ln N(e; σ²) = −ln(σ √(2π)) − e² / (2σ²)
 /// robust:  ln q' = ln((1 − z_rand)·q_rφ + z_rand / (max_range · fov)) [+ ln N(s − s_j; σ_s²)]
 /// a frame: ln p(z | x, m) = Σ_i ln q_i
+///   with a common bearing error τ: + τ² S₁² / (2σ_φ²(σ_φ² + kτ²)) − ½ ln(1 + kτ²/σ_φ²),
+///   S₁ the sum of the k known detections' bearing residuals (see `with_common_bearing`)
 /// ```
 ///
 /// # Parameters
@@ -45,6 +47,8 @@ const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 /// * `robot_from_sensor`: the sensor's mounting pose on the robot, default identity.
 /// * `range_measure`: what the range measures, [`RangeMeasure::Distance`] (default) or
 ///   [`RangeMeasure::Depth`] (the depth along the sensor's axis; σ_r is then the depth noise).
+/// * `common_bearing` τ ≥ 0 (rad), default 0: a bearing error shared by a frame's detections
+///   ([`LandmarkModel::with_common_bearing`]); σ_φ is then the independent part.
 ///
 /// # Example
 /// ```
