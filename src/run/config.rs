@@ -552,6 +552,22 @@ mod tests {
         assert!(e.to_string().contains("-0.1"), "{e}");
         let e = RunConfig::from_toml("[motion]\ncommand_lag = nan\n").unwrap_err();
         assert_eq!(e.key, "motion.command_lag");
+        for v in ["-0.01", "nan", "inf"] {
+            let text = format!("[measurement]\ncommon_bearing = {v}\n");
+            let e = RunConfig::from_toml(&text).unwrap_err();
+            assert_eq!(e.key, "measurement.common_bearing", "{e}");
+        }
+        let text = "[measurement]\ncommon_bearing = 0.02\nrobust = 0.1\nmax_range = 10.0\n";
+        let e = RunConfig::from_toml(text).unwrap_err();
+        assert_eq!(e.key, "measurement.common_bearing", "{e}");
+        assert!(e.to_string().contains("robust"), "{e}");
+        let c = RunConfig::from_toml("[measurement]\ncommon_bearing = 0.02\n").unwrap();
+        assert_eq!(c.measurement.common_bearing, 0.02);
+        assert!(
+            c.to_toml().contains("common_bearing = 0.02"),
+            "{}",
+            c.to_toml()
+        );
         let e = RunConfig::from_toml("[measurement]\nrange_kind = \"tof\"\n").unwrap_err();
         assert!(e.to_string().contains("tof"), "{e}");
         assert_eq!(e.key, "measurement.range_kind", "{e}");

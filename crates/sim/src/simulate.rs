@@ -314,6 +314,43 @@ sigma_bearing = 0.05
         assert!(d.frames.iter().all(|f| f.detections.len() == 2));
     }
 
+    /// `[sensor] common_bearing` reaches the sensor model: with a tiny independent σ_φ, the two
+    /// detections of a frame carry the same bearing error (to 1e-4 rad), and it varies
+    /// between frames with about τ's size (without the key all errors would be ~1e-6).
+    #[test]
+    fn common_bearing_is_shared_within_a_frame() {
+        let mut s = scenario();
+        s.sensor.sigma_bearing = 1e-6;
+        s.sensor.common_bearing = 0.05;
+        let d = simulate(&s).unwrap();
+        let gt = d.ground_truth.as_ref().unwrap();
+        let mut sum_sq = 0.0;
+        for (i, f) in d.frames.iter().enumerate() {
+            let g = &gt[5 * (i + 1)];
+            assert_eq!(f.t, g.t);
+            let e: Vec<f64> = f
+                .detections
+                .iter()
+                .map(|det| {
+                    let l = d
+                        .landmarks
+                        .iter()
+                        .find(|l| Some(l.id) == det.landmark_id)
+                        .unwrap();
+                    let predicted = mcl_geometry::angle_diff((l.y - g.y).atan2(l.x - g.x), g.theta);
+                    mcl_geometry::angle_diff(det.bearing, predicted)
+                })
+                .collect();
+            assert_eq!(e.len(), 2);
+            assert!((e[0] - e[1]).abs() < 1e-4, "frame {i}: {e:?}");
+            sum_sq += e[0] * e[0];
+        }
+        // 20 frames: the RMS of the common offset is τ = 0.05 within a factor ~1.5
+        // (χ²₂₀: the 0.1 % quantiles of s/τ are 0.54 and 1.51).
+        let rms = (sum_sq / d.frames.len() as f64).sqrt();
+        assert!(rms > 0.027 && rms < 0.076, "{rms}");
+    }
+
     #[test]
     fn waypoint_follower_reaches_waypoints() {
         let mut s = scenario();
