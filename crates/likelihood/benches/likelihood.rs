@@ -1,6 +1,8 @@
 //! Criterion group `likelihood`: the batch form per particle-landmark pair, at N = 1e3..1e6
 //! particles and K = 1, 6, 20 detections per frame, one thread. Throughput is N·K elements, so
-//! criterion's "elem/s" reads as pairs per second.
+//! criterion's "elem/s" reads as pairs per second. `robust` (the outlier mixture) and `common`
+//! (a bearing error common to the frame, `with_common_bearing`: the residual sums and the
+//! per-particle correction) run at K = 6 only.
 //!
 //! Run: `cargo bench -p mcl-likelihood --bench likelihood -- --warm-up-time 1 --measurement-time 2`.
 
@@ -58,12 +60,17 @@ fn bench(c: &mut Criterion) {
         .with_sensor(SensorSpec::new(20.0, std::f64::consts::TAU, 0.0).expect("valid"))
         .and_then(|m| m.with_robust(0.05))
         .expect("valid");
+    let common = plain.clone().with_common_bearing(0.03).expect("valid");
     let mut group = c.benchmark_group("likelihood");
     group.sample_size(10);
-    for (name, model) in [("gaussian", &plain), ("robust", &robust)] {
+    for (name, model) in [
+        ("gaussian", &plain),
+        ("robust", &robust),
+        ("common", &common),
+    ] {
         for &n in &[1_000usize, 10_000, 100_000, 1_000_000] {
             for &k in &[1usize, 6, 20] {
-                if name == "robust" && k != 6 {
+                if name != "gaussian" && k != 6 {
                     continue;
                 }
                 let inp = input(n, k);
