@@ -1375,17 +1375,13 @@ mod tests {
         assert!(f.is_finite());
     }
 
-    /// `n` independent draws from `N(0, sd²)` by the project's seeded generator
-    /// (`mcl_sampling::seeded_rng`, Xoshiro256++): the x-noise of a [`mcl_sampling::FreePoint2`]
-    /// with state noise `diag(sd², 0)` moved from the origin by a zero control.
+    /// `n` independent draws from `N(0, sd²)`, seeded (Xoshiro256++, rand_distr's normal).
     pub(super) fn normal_draws(seed: u64, sd: f64, n: usize) -> Vec<f64> {
-        use mcl_sampling::MotionModel;
-        let model = mcl_sampling::FreePoint2::with_state_noise([sd * sd, 0.0]).unwrap();
-        let u = mcl_sampling::PointControl::new(0.0, 0.0, 1.0).unwrap();
-        let mut rng = mcl_sampling::seeded_rng(seed);
-        (0..n)
-            .map(|_| model.sample(&Pose2::IDENTITY, &u, &mut rng).x())
-            .collect()
+        use rand::SeedableRng;
+        use rand_distr::Distribution;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let normal = rand_distr::Normal::new(0.0, sd).unwrap();
+        (0..n).map(|_| normal.sample(&mut rng)).collect()
     }
 
     /// A frame's joint bearing density by hand, against the explicit bivariate Gaussian.
