@@ -6,6 +6,17 @@ use common::mcl;
 
 use std::path::PathBuf;
 
+/// `mcl ARGS`, which must succeed (else the test fails with its stderr): its stdout.
+fn stdout_ok(args: &[&str]) -> String {
+    let out = mcl(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
 fn bundled() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/datasets/default")
 }
@@ -18,13 +29,7 @@ fn bundled() -> PathBuf {
 #[test]
 fn prints_a_config_that_parses_and_fits_the_simulated_sensor() {
     let dir = bundled();
-    let out = mcl(&["calibrate", dir.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_ok(&["calibrate", dir.to_str().unwrap()]);
     assert!(text.starts_with("# Fitted by `mcl calibrate"), "{text}");
     let c = mcl::run::RunConfig::from_toml(&text).unwrap();
     assert!(
@@ -107,13 +112,7 @@ fn bad_flags_exit_2_naming_them() {
 fn horizons_are_reported_and_bad_ones_exit_2_naming_them() {
     let dir = bundled();
     let d = dir.to_str().unwrap();
-    let out = mcl(&["calibrate", d, "--horizons", "1,2.5"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_ok(&["calibrate", d, "--horizons", "1,2.5"]);
     assert!(text.contains("--horizons 1,2.5`"), "{text}");
     for h in ["horizon 0 s:", "horizon 1 s:", "horizon 2.5 s:"] {
         assert!(text.contains(h), "{h}: {text}");
@@ -145,21 +144,13 @@ fn horizons_are_reported_and_bad_ones_exit_2_naming_them() {
 fn depth_exact_is_reported_and_excludes_depth_ranges() {
     let dir = bundled();
     let d = dir.to_str().unwrap();
-    let out = mcl(&["calibrate", d, "--depth-exact"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_ok(&["calibrate", d, "--depth-exact"]);
     assert!(text.contains(" --depth-exact`"), "{text}");
     assert!(text.contains("range_kind = \"depth_exact\""), "{text}");
     assert!(!text.contains("of the readings as recorded"), "{text}");
     let c = mcl::run::RunConfig::from_toml(&text).unwrap();
     assert_eq!(c.measurement.range_kind, mcl::run::RangeKind::DepthExact);
-    let out = mcl(&["calibrate", d, "--depth-ranges"]);
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_ok(&["calibrate", d, "--depth-ranges"]);
     assert!(text.contains("of the readings as recorded"), "{text}");
     let out = mcl(&["calibrate", d, "--depth-ranges", "--depth-exact"]);
     assert_eq!(out.status.code(), Some(2));
@@ -207,13 +198,7 @@ fn common_bearing_is_fitted_reported_and_checked() {
     }
     std::fs::write(tmp.path().join("measurements.csv"), out_csv).unwrap();
     let d = tmp.path().to_str().unwrap();
-    let out = mcl(&["calibrate", d, "--common-bearing"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_ok(&["calibrate", d, "--common-bearing"]);
     assert!(text.contains(" --common-bearing`"), "{text}");
     assert!(text.contains("(common bearing model)"), "{text}");
     assert!(text.contains("#   common bearing: σ_φ "), "{text}");
@@ -222,9 +207,7 @@ fn common_bearing_is_fitted_reported_and_checked() {
     let c = mcl::run::RunConfig::from_toml(&text).unwrap();
     let tau = c.measurement.common_bearing;
     assert!(tau > 0.016 && tau < 0.04, "{text}");
-    let out = mcl(&["calibrate", d]);
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = stdout_ok(&["calibrate", d]);
     assert!(!text.contains("common bearing"), "{text}");
     let c = mcl::run::RunConfig::from_toml(&text).unwrap();
     assert_eq!(c.measurement.common_bearing, 0.0);
