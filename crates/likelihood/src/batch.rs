@@ -36,8 +36,8 @@
 //! # Common bearing error
 //! With `LandmarkModel::with_common_bearing` (τ > 0) the known-detection kernels also add
 //! each particle's bearing residual and a count of defined bearings into two block sums
-//! (`kernel_gaussian_common`, `kernel_depth_common`: the log-weights get the same bits as
-//! the plain kernels'), and after the frame's detections one pass adds the closed-form
+//! (`kernel_gaussian_common`, `kernel_depth_common`: the plain kernels' loop bodies with
+//! the sums switched on, so the log-weights get the plain kernels' bits), and after the frame's detections one pass adds the closed-form
 //! correction `τ² S₁² / (2σ²(σ² + kτ²)) − ½ ln(1 + kτ²/σ²)` (one `ln` and one division per
 //! particle per frame). Unknown-id detections are scored on their own with the marginal
 //! bearing noise.
@@ -200,23 +200,25 @@ impl Pair {
     /// The Gaussian (r, φ) log-term at one sensor pose, without c0.
     #[inline(always)]
     fn quad(&self, sx: f64, sy: f64, st: f64) -> f64 {
+        self.quad_and_residual(sx, sy, st).0
+    }
+
+    /// [`Pair::quad`], the wrapped bearing residual and its count (see
+    /// [`Pair::bearing_term_and_residual`]).
+    #[inline(always)]
+    fn quad_and_residual(&self, sx: f64, sy: f64, st: f64) -> (f64, f64, f64) {
         let dx = self.mx - sx;
         let dy = self.my - sy;
         let r_hat = (dx * dx + dy * dy).sqrt();
         let er = self.r - r_hat;
-        self.bearing_term(dx, dy, st, r_hat > 0.0) - self.k_range * er * er
+        let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, r_hat > 0.0);
+        (b - self.k_range * er * er, eb, one)
     }
 
     /// The bearing log-term at one sensor pose (`dx, dy` from the sensor to the landmark,
     /// heading `st`): wrapped residual squared, or `bearing_undefined` at the landmark itself
-    /// (`defined` false, i.e. `dx = dy = 0`).
-    #[inline(always)]
-    fn bearing_term(&self, dx: f64, dy: f64, st: f64, defined: bool) -> f64 {
-        self.bearing_term_and_residual(dx, dy, st, defined).0
-    }
-
-    /// [`Pair::bearing_term`], the wrapped bearing residual itself and 1, or where the
-    /// bearing is undefined the uniform term, 0 and 0 (for the common bearing error's sums).
+    /// (`defined` false, i.e. `dx = dy = 0`); with it the wrapped residual and 1, or 0 and 0
+    /// where the bearing is undefined (for the common bearing error's sums).
     #[inline(always)]
     fn bearing_term_and_residual(
         &self,
@@ -235,19 +237,14 @@ impl Pair {
         }
     }
 
-    /// [`Pair::quad`] (same operations) with the bearing residual and its count (see
-    /// [`Pair::bearing_term_and_residual`]).
+    /// The Gaussian (d, φ) log-term of a depth reading at one sensor pose with heading
+    /// cosine and sine `(c, s)`, without c0: `r` is the measured depth, `d̂ = dx c + dy s`.
     #[inline(always)]
-    fn quad_and_residual(&self, sx: f64, sy: f64, st: f64) -> (f64, f64, f64) {
-        let dx = self.mx - sx;
-        let dy = self.my - sy;
-        let r_hat = (dx * dx + dy * dy).sqrt();
-        let er = self.r - r_hat;
-        let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, r_hat > 0.0);
-        (b - self.k_range * er * er, eb, one)
+    fn quad_depth(&self, sx: f64, sy: f64, st: f64, c: f64, s: f64) -> f64 {
+        self.quad_depth_and_residual(sx, sy, st, c, s).0
     }
 
-    /// [`Pair::quad_depth`] (same operations) with the bearing residual and its count.
+    /// [`Pair::quad_depth`] with the bearing residual and its count.
     #[inline(always)]
     fn quad_depth_and_residual(
         &self,
@@ -263,16 +260,6 @@ impl Pair {
         let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, dx * dx + dy * dy > 0.0);
         (b - self.k_range * ed * ed, eb, one)
     }
-
-    /// The Gaussian (d, φ) log-term of a depth reading at one sensor pose with heading
-    /// cosine and sine `(c, s)`, without c0: `r` is the measured depth, `d̂ = dx c + dy s`.
-    #[inline(always)]
-    fn quad_depth(&self, sx: f64, sy: f64, st: f64, c: f64, s: f64) -> f64 {
-        let dx = self.mx - sx;
-        let dy = self.my - sy;
-        let ed = self.r - (dx * c + dy * s);
-        self.bearing_term(dx, dy, st, dx * dx + dy * dy > 0.0) - self.k_range * ed * ed
-    }
 }
 
 /// The widest vector build of the Gaussian pair loop ([`mcl_math::dispatch`]: AVX-512F, AVX2 or
@@ -283,16 +270,52 @@ impl Pair {
 fn kernel_gaussian(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
     mcl_math::dispatch(
         #[inline(always)]
-        || gaussian_body(p, px, py, pt, lw),
+        || gaussian_body::<false>(p, px, py, pt, lw, &mut [], &mut []),
     )
 }
 
+/// The Gaussian pair loop that also adds each bearing residual to the common sums. The
+/// log-weights get the same bits as [`kernel_gaussian`]'s (the same body).
+fn kernel_gaussian_common(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    lw: &mut [f64],
+    c: &mut CommonSums<'_>,
+) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || gaussian_body::<true>(p, px, py, pt, lw, c.s1, c.k),
+    )
+}
+
+/// The Gaussian pair loop; with `COMMON` it also adds each particle's bearing residual to
+/// `s1` and its count to `k` (both of `lw`'s length then; unused, and may be empty, without).
 #[inline(always)]
-fn gaussian_body(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+fn gaussian_body<const COMMON: bool>(
+    p: &Pair,
+    px: &[f64],
+    py: &[f64],
+    pt: &[f64],
+    lw: &mut [f64],
+    s1: &mut [f64],
+    k: &mut [f64],
+) {
     let n = lw.len();
     let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
+    let (s1, k) = if COMMON {
+        (&mut s1[..n], &mut k[..n])
+    } else {
+        (s1, k)
+    };
     for i in 0..n {
-        lw[i] += p.c0 + p.quad(px[i], py[i], pt[i]);
+        let (q, eb, one) = p.quad_and_residual(px[i], py[i], pt[i]);
+        lw[i] += p.c0 + q;
+        if COMMON {
+            s1[i] += eb;
+            k[i] += one;
+        }
     }
 }
 
@@ -308,69 +331,8 @@ fn kernel_depth(
 ) {
     mcl_math::dispatch(
         #[inline(always)]
-        || depth_body(p, px, py, pt, pc, ps, lw),
+        || depth_body::<false>(p, px, py, pt, pc, ps, lw, &mut [], &mut []),
     )
-}
-
-#[inline(always)]
-fn depth_body(
-    p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    pc: &[f64],
-    ps: &[f64],
-    lw: &mut [f64],
-) {
-    let n = lw.len();
-    let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
-    for i in 0..n {
-        lw[i] += p.c0 + p.quad_depth(px[i], py[i], pt[i], pc[i], ps[i]);
-    }
-}
-
-/// The common bearing error's per-block sums: `s1[i]` the bearing residuals, `k[i]` the count
-/// of defined bearings (as f64), over the frame's known detections.
-struct CommonSums<'a> {
-    s1: &'a mut [f64],
-    k: &'a mut [f64],
-}
-
-/// The Gaussian pair loop that also adds each bearing residual to the common sums (see
-/// [`kernel_gaussian`] for the dispatch). The log-weights get the same bits as
-/// [`kernel_gaussian`]'s.
-fn kernel_gaussian_common(
-    p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    lw: &mut [f64],
-    c: &mut CommonSums<'_>,
-) {
-    mcl_math::dispatch(
-        #[inline(always)]
-        || gaussian_common_body(p, px, py, pt, lw, c),
-    )
-}
-
-#[inline(always)]
-fn gaussian_common_body(
-    p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    lw: &mut [f64],
-    c: &mut CommonSums<'_>,
-) {
-    let n = lw.len();
-    let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
-    let (s1, k) = (&mut c.s1[..n], &mut c.k[..n]);
-    for i in 0..n {
-        let (q, eb, one) = p.quad_and_residual(px[i], py[i], pt[i]);
-        lw[i] += p.c0 + q;
-        s1[i] += eb;
-        k[i] += one;
-    }
 }
 
 /// The depth pair loop with the common sums (see [`kernel_gaussian_common`]).
@@ -387,13 +349,14 @@ fn kernel_depth_common(
 ) {
     mcl_math::dispatch(
         #[inline(always)]
-        || depth_common_body(p, px, py, pt, pc, ps, lw, c),
+        || depth_body::<true>(p, px, py, pt, pc, ps, lw, c.s1, c.k),
     )
 }
 
+/// The depth pair loop; `COMMON`, `s1` and `k` as in [`gaussian_body`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn depth_common_body(
+fn depth_body<const COMMON: bool>(
     p: &Pair,
     px: &[f64],
     py: &[f64],
@@ -401,17 +364,31 @@ fn depth_common_body(
     pc: &[f64],
     ps: &[f64],
     lw: &mut [f64],
-    c: &mut CommonSums<'_>,
+    s1: &mut [f64],
+    k: &mut [f64],
 ) {
     let n = lw.len();
     let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
-    let (s1, k) = (&mut c.s1[..n], &mut c.k[..n]);
+    let (s1, k) = if COMMON {
+        (&mut s1[..n], &mut k[..n])
+    } else {
+        (s1, k)
+    };
     for i in 0..n {
         let (q, eb, one) = p.quad_depth_and_residual(px[i], py[i], pt[i], pc[i], ps[i]);
         lw[i] += p.c0 + q;
-        s1[i] += eb;
-        k[i] += one;
+        if COMMON {
+            s1[i] += eb;
+            k[i] += one;
+        }
     }
+}
+
+/// The common bearing error's per-block sums: `s1[i]` the bearing residuals, `k[i]` the count
+/// of defined bearings (as f64), over the frame's known detections.
+struct CommonSums<'a> {
+    s1: &'a mut [f64],
+    k: &'a mut [f64],
 }
 
 /// The common bearing error's constants: σ_φ² (the independent part) and τ².
@@ -625,11 +602,11 @@ mod tests {
             let mut gd = vec![0.25; n];
             let mut rd = vec![0.25; n];
             let ran = dispatch_at(level, || {
-                gaussian_body(&p, &px, &py, &pt, &mut g);
+                gaussian_body::<false>(&p, &px, &py, &pt, &mut g, &mut [], &mut []);
                 robust_body(&p, &r, &px, &py, &pt, &mut rb);
                 poses_body(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
                 headings_body(&pt, &mut hc, &mut hs);
-                depth_body(&p, &px, &py, &pt, &hc, &hs, &mut gd);
+                depth_body::<false>(&p, &px, &py, &pt, &hc, &hs, &mut gd, &mut [], &mut []);
                 robust_depth_body(&p, &r, &px, &py, &pt, &hc, &hs, &mut rd);
             });
             ran.ok().map(|()| [g, rb, sx, sy, st, hc, hs, gd, rd])
@@ -733,12 +710,8 @@ mod tests {
             let [mut s1, mut k] = [vec![0.0; n], vec![0.0; n]];
             let ran = dispatch_at(level, || {
                 headings_body(&pt, &mut hc, &mut hs);
-                let mut sums = CommonSums {
-                    s1: &mut s1,
-                    k: &mut k,
-                };
-                gaussian_common_body(&p, &px, &py, &pt, &mut g, &mut sums);
-                depth_common_body(&p, &px, &py, &pt, &hc, &hs, &mut d, &mut sums);
+                gaussian_body::<true>(&p, &px, &py, &pt, &mut g, &mut s1, &mut k);
+                depth_body::<true>(&p, &px, &py, &pt, &hc, &hs, &mut d, &mut s1, &mut k);
                 correction_body(c, &s1, &k, &mut g);
             });
             ran.ok().map(|()| [g, d, s1, k, hc, hs])
