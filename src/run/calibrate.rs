@@ -1772,20 +1772,7 @@ sigma_bearing = 0.05
             }
         }
         assert!(n > 1000, "{n} detections");
-        let mount = Pose2::new(0.12, -0.04, 0.03).unwrap();
-        let inv = mount.inverse();
-        for g in d.ground_truth.as_mut().unwrap() {
-            let p = Pose2::new_unchecked(g.x, g.y, g.theta).compose(&inv);
-            *g = TimedPose {
-                t: g.t,
-                x: p.x(),
-                y: p.y(),
-                theta: p.theta(),
-            };
-        }
-        for f in &mut d.frames {
-            f.t += 0.05;
-        }
+        mount_and_delay(&mut d);
         let mut base = RunConfig::default();
         base.motion.growth = Growth::Quadratic;
         base.measurement.range_kind = RangeKind::DepthExact;
@@ -1998,14 +1985,11 @@ sigma_bearing = 0.05
         );
     }
 
-    /// Known truth: mount (0.12, −0.04, 0.03), range bias +0.07 m, latency 0.05 s, applied to
-    /// the simulated data (ground truth re-expressed as the robot whose sensor the simulator
-    /// moved; ranges shifted; frame stamps delayed).
-    #[test]
-    fn recovers_simulated_parameters() {
-        let mut d = simulated();
-        let mount = Pose2::new(0.12, -0.04, 0.03).unwrap();
-        let inv = mount.inverse();
+    /// The known mount and latency of the recovery tests, applied to simulated data: the
+    /// ground truth re-expressed as the robot whose sensor the simulator moved, with the
+    /// sensor at `robot_from_sensor` (0.12, −0.04, 0.03), and every frame stamped 0.05 s late.
+    fn mount_and_delay(d: &mut Dataset) {
+        let inv = Pose2::new(0.12, -0.04, 0.03).unwrap().inverse();
         for g in d.ground_truth.as_mut().unwrap() {
             let p = Pose2::new_unchecked(g.x, g.y, g.theta).compose(&inv);
             *g = TimedPose {
@@ -2017,6 +2001,17 @@ sigma_bearing = 0.05
         }
         for f in &mut d.frames {
             f.t += 0.05;
+        }
+    }
+
+    /// Known truth: mount (0.12, −0.04, 0.03), range bias +0.07 m, latency 0.05 s, applied to
+    /// the simulated data (ground truth re-expressed as the robot whose sensor the simulator
+    /// moved; ranges shifted; frame stamps delayed).
+    #[test]
+    fn recovers_simulated_parameters() {
+        let mut d = simulated();
+        mount_and_delay(&mut d);
+        for f in &mut d.frames {
             for det in &mut f.detections {
                 det.range += 0.07;
             }
