@@ -125,59 +125,28 @@ fn bad_input_exits_2_naming_it_and_leaves_no_output() {
         &d,
         "--robot",
     );
-    let bad_key = tmp.path().join("bad_key.toml");
-    std::fs::write(&bad_key, "[filter]\nparticlez = 10\n").expect("write");
-    assert_fails(
-        &[
-            "run",
-            "--config",
-            bad_key.to_str().expect("utf-8"),
-            "--out",
-            out_s,
-        ],
-        &d,
-        "particlez",
-    );
-    let bad_value = tmp.path().join("bad_value.toml");
-    std::fs::write(&bad_value, "[measurement]\nsigma_range = -0.1\n").expect("write");
-    assert_fails(
-        &[
-            "run",
-            "--config",
-            bad_value.to_str().expect("utf-8"),
-            "--out",
-            out_s,
-        ],
-        &d,
+    // A config file with `text`, run: exit 2 and a message containing `needle`.
+    let config_fails = |name: &str, text: &str, needle: &str| {
+        let path = tmp.path().join(name);
+        std::fs::write(&path, text).expect("write");
+        let path = path.to_str().expect("utf-8");
+        assert_fails(&["run", "--config", path, "--out", out_s], &d, needle);
+    };
+    config_fails("bad_key.toml", "[filter]\nparticlez = 10\n", "particlez");
+    config_fails(
+        "bad_value.toml",
+        "[measurement]\nsigma_range = -0.1\n",
         "measurement.sigma_range",
     );
     // A misspelt range kind names the key and the value.
-    let bad_kind = tmp.path().join("bad_kind.toml");
-    std::fs::write(&bad_kind, "[measurement]\nrange_kind = \"depth-exact\"\n").expect("write");
-    let bad_kind = bad_kind.to_str().expect("utf-8");
-    assert_fails(
-        &["run", "--config", bad_kind, "--out", out_s],
-        &d,
-        "measurement.range_kind",
-    );
-    assert_fails(
-        &["run", "--config", bad_kind, "--out", out_s],
-        &d,
-        "depth-exact",
-    );
+    let bad_kind = "[measurement]\nrange_kind = \"depth-exact\"\n";
+    config_fails("bad_kind.toml", bad_kind, "measurement.range_kind");
+    config_fails("bad_kind.toml", bad_kind, "depth-exact");
     // The bundled dataset's sensor sees 180°: some of its readings are at |φ| > 84°, which
     // no depth reading can be; the run says so, naming the key.
-    let exact = tmp.path().join("exact.toml");
-    std::fs::write(&exact, "[measurement]\nrange_kind = \"depth_exact\"\n").expect("write");
-    assert_fails(
-        &[
-            "run",
-            "--config",
-            exact.to_str().expect("utf-8"),
-            "--out",
-            out_s,
-        ],
-        &d,
+    config_fails(
+        "exact.toml",
+        "[measurement]\nrange_kind = \"depth_exact\"\n",
         "measurement.range_kind",
     );
     assert_fails(
