@@ -1528,7 +1528,8 @@ mod tests {
             common.associate(&pose, &z, &map),
             marginal.associate(&pose, &z, &map)
         );
-        // Power: the independent part alone (σ_φ = 0.02) scores it differently.
+        // Power: the independent part alone (σ_φ = 0.02) scores it differently; the bearing
+        // normalisers alone differ by ln(√(0.02² + 0.03²)/0.02) = 0.59, so > 0.1 has room.
         let own = LandmarkModel::new(sr, sb)
             .unwrap()
             .log_likelihood_known(&pose, &z, l);
