@@ -313,5 +313,72 @@ fn baseline_or(level: SimdLevel, f: impl FnOnce()) {
     }
 }
 
-criterion_group!(benches, bench_unary, bench_kernels);
+/// The divider's throughput, the floor under every kernel that takes a square root or a
+/// division per element: `sqrt`, `div` and both per element (what one landmark pair of the
+/// likelihood kernel needs: the range's square root and the division inside `atan2`), in f64
+/// and in f32, under [`dispatch`] on L1-resident slices (N = 1000), per element. Nothing else
+/// is computed, so no kernel with one square root and one division per element can beat
+/// `sqrt+div/f64`.
+fn bench_divider(c: &mut Criterion) {
+    let mut g = c.benchmark_group("math/divider-floor");
+    let n = 1_000;
+    g.throughput(Throughput::Elements(n as u64));
+    let a = inputs(n, 1e-3, 1e3, 4);
+    let b = inputs(n, 1e-3, 1e3, 5);
+    let mut o = vec![0.0; n];
+    let a32: Vec<f32> = a.iter().map(|&v| v as f32).collect();
+    let b32: Vec<f32> = b.iter().map(|&v| v as f32).collect();
+    let mut o32 = vec![0.0f32; n];
+    g.bench_function("sqrt/f64", |bch| {
+        bch.iter(|| {
+            dispatch(
+                #[inline(always)]
+                || {
+                    for (x, o) in black_box(&a).iter().zip(&mut o) {
+                        *o = x.sqrt();
+                    }
+                },
+            )
+        })
+    });
+    g.bench_function("div/f64", |bch| {
+        bch.iter(|| {
+            dispatch(
+                #[inline(always)]
+                || {
+                    for ((x, y), o) in black_box(&a).iter().zip(&b).zip(&mut o) {
+                        *o = y / x;
+                    }
+                },
+            )
+        })
+    });
+    g.bench_function("sqrt+div/f64", |bch| {
+        bch.iter(|| {
+            dispatch(
+                #[inline(always)]
+                || {
+                    for ((x, y), o) in black_box(&a).iter().zip(&b).zip(&mut o) {
+                        *o = x.sqrt() + y / x;
+                    }
+                },
+            )
+        })
+    });
+    g.bench_function("sqrt+div/f32", |bch| {
+        bch.iter(|| {
+            dispatch(
+                #[inline(always)]
+                || {
+                    for ((x, y), o) in black_box(&a32).iter().zip(&b32).zip(&mut o32) {
+                        *o = x.sqrt() + y / x;
+                    }
+                },
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_unary, bench_kernels, bench_divider);
 criterion_main!(benches);
