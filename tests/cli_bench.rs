@@ -71,6 +71,54 @@ fn json_has_one_run_per_configuration_with_the_issue_keys() {
 }
 
 #[test]
+fn rounds_add_the_speedups_and_keep_the_run_keys() {
+    let out = mcl(&[
+        "bench",
+        "--particles",
+        "100,300",
+        "--threads",
+        "1,2",
+        "--landmarks",
+        "2",
+        "--steps",
+        "1",
+        "--rounds",
+        "3",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    let mut top: Vec<&str> = v
+        .as_object()
+        .expect("object")
+        .keys()
+        .map(String::as_str)
+        .collect();
+    top.sort_unstable();
+    assert_eq!(top, ["rounds", "runs", "speedups"]);
+    assert_eq!(v["rounds"].as_u64(), Some(3));
+    let runs = v["runs"].as_array().expect("runs");
+    assert_eq!(runs.len(), 4, "one (median) run per configuration");
+    for r in runs {
+        assert_eq!(r.as_object().expect("object").len(), KEYS.len());
+    }
+    let s = v["speedups"].as_array().expect("speedups");
+    let at: Vec<(Option<u64>, Option<u64>)> = s
+        .iter()
+        .map(|u| (u["particles"].as_u64(), u["threads"].as_u64()))
+        .collect();
+    assert_eq!(at, [(Some(100), Some(2)), (Some(300), Some(2))]);
+    for u in s {
+        let [lo, mid, hi] = ["min", "median", "max"].map(|k| u[k].as_f64().expect("a number"));
+        assert!(0.0 < lo && lo <= mid && mid <= hi && hi.is_finite(), "{u}");
+    }
+}
+
+#[test]
 fn table_has_a_row_per_configuration_and_the_rates() {
     let out = mcl(&[
         "bench",
@@ -103,4 +151,5 @@ fn bad_flags_are_named_and_exit_2() {
     fails_with(&["bench", "--threads", "0"], "--threads 0");
     fails_with(&["bench", "--steps", "0"], "--steps 0");
     fails_with(&["bench", "--landmarks", "0"], "--landmarks 0");
+    fails_with(&["bench", "--rounds", "0"], "--rounds 0");
 }

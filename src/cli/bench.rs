@@ -16,6 +16,15 @@
 //!
 //! `bytes_per_particle` is `ParticleFilter::buffer_bytes() / N` (every per-particle buffer the
 //! filter holds, by capacity); the text output also prints the process's peak RSS.
+//!
+//! **Rounds.** `--rounds R` measures every configuration R times. A round runs the
+//! configurations particle count by particle count, all thread counts of one N back to back
+//! (in reverse order every other round), so that the runs a speed-up compares are seconds
+//! apart, not minutes: on a shared machine whose speed drifts, the drift then falls on both
+//! sides of the ratio. Each figure printed is the median over the rounds, and each speed-up
+//! (the 1-thread total over the T-thread total at the same N) is the median of the per-round
+//! ratios, with their range. The JSON object then also has `"rounds"` and `"speedups"`; with
+//! one round (the default) it is exactly `{"runs":[...]}`.
 
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
@@ -55,9 +64,14 @@ pub(crate) struct BenchArgs {
     /// Timed steps per configuration (for the total, and again for the stages).
     #[arg(long, value_name = "S", default_value_t = 20)]
     steps: usize,
-    /// Print one JSON object `{"runs":[...]}` instead of the table.
+    /// Print one JSON object `{"runs":[...]}` instead of the table (with `--rounds` > 1 also
+    /// `"rounds"` and `"speedups"`).
     #[arg(long)]
     json: bool,
+    /// Measure every configuration R times, interleaved (see the module docs); report medians,
+    /// and each speed-up as the median of its per-round ratios.
+    #[arg(long, value_name = "R", default_value_t = 1)]
+    rounds: usize,
     /// The seed of the synthetic world and of the filter.
     #[arg(long, value_name = "SEED", default_value_t = 1)]
     seed: u64,
@@ -87,6 +101,81 @@ struct Run {
 #[derive(serde::Serialize)]
 struct Report<'a> {
     runs: &'a [Run],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rounds: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    speedups: Option<&'a [Speedup]>,
+}
+
+/// The speed-up of T threads over one at N particles: the 1-thread total over the T-thread
+/// total, per round, and the median and range of those ratios.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+struct Speedup {
+    particles: usize,
+    threads: usize,
+    median: f64,
+    min: f64,
+    max: f64,
+}
+
+/// The median of `v` (non-empty; the mean of the middle two for an even length).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_unstable_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// One run per configuration: the median over the rounds of each figure (`rounds[r][c]` is
+/// configuration `c` of round `r`; every round has the configurations in the same order).
+fn medians(rounds: &[Vec<Run>]) -> Vec<Run> {
+    let figure = |c: usize, f: fn(&Run) -> f64| {
+        let mut v: Vec<f64> = rounds.iter().map(|r| f(&r[c])).collect();
+        median(&mut v)
+    };
+    (0..rounds[0].len())
+        .map(|c| Run {
+            ns_per_particle_step: figure(c, |r| r.ns_per_particle_step),
+            predict_ns: figure(c, |r| r.predict_ns),
+            update_ns: figure(c, |r| r.update_ns),
+            resample_ns: figure(c, |r| r.resample_ns),
+            steps_per_second: figure(c, |r| r.steps_per_second),
+            ..rounds[0][c]
+        })
+        .collect()
+}
+
+/// The speed-up of every thread count but 1 over 1 thread, at every N measured on both.
+fn speedups(rounds: &[Vec<Run>]) -> Vec<Speedup> {
+    let mut out = Vec::new();
+    for (c, one) in rounds[0].iter().enumerate() {
+        if one.threads != 1 {
+            continue;
+        }
+        for (d, many) in rounds[0].iter().enumerate() {
+            if many.particles != one.particles || many.threads == 1 {
+                continue;
+            }
+            let mut v: Vec<f64> = rounds
+                .iter()
+                .map(|r| r[c].ns_per_particle_step / r[d].ns_per_particle_step)
+                .collect();
+            let (min, max) = v
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+            out.push(Speedup {
+                particles: one.particles,
+                threads: many.threads,
+                median: median(&mut v),
+                min,
+                max,
+            });
+        }
+    }
+    out
 }
 
 /// The synthetic world: K landmarks on a circle of radius 8 m, a robot driving a slow loop
@@ -205,7 +294,7 @@ fn max_particles_at(rate: f64, ns_per_particle_step: f64) -> u64 {
     (1e9 / rate / ns_per_particle_step).floor() as u64
 }
 
-fn table(runs: &[Run], steps: usize) -> String {
+fn table(runs: &[Run], speedups: &[Speedup], steps: usize, rounds: usize) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -213,6 +302,12 @@ fn table(runs: &[Run], steps: usize) -> String {
          normalise + systematic resample every step; {steps} timed steps per configuration",
         runs.first().map_or(0, |r| r.landmarks)
     );
+    if rounds > 1 {
+        let _ = writeln!(
+            s,
+            "medians over {rounds} interleaved rounds (speed-ups: median of the per-round ratios)"
+        );
+    }
     let _ = writeln!(
         s,
         "{:>10} {:>7} | {:>9} {:>9} {:>9} | {:>9} {:>11} {:>9}",
@@ -257,6 +352,13 @@ fn table(runs: &[Run], steps: usize) -> String {
             big.particles
         );
     }
+    for u in speedups {
+        let _ = writeln!(
+            s,
+            "speed-up of {} threads over 1 at N = {}: {:.2}x (per round {:.2}x to {:.2}x)",
+            u.threads, u.particles, u.median, u.min, u.max
+        );
+    }
     let _ = writeln!(
         s,
         "bytes/N = ParticleFilter::buffer_bytes() / N (every per-particle buffer, by capacity)"
@@ -294,21 +396,99 @@ pub(crate) fn run(args: BenchArgs) -> anyhow::Result<()> {
     if args.steps == 0 || args.steps > 1_000_000 {
         bail!("--steps {}: must be in 1..=1000000", args.steps);
     }
-    let w = world(args.landmarks, WARM_UP + 2 * args.steps, args.seed)?;
-    let mut runs = Vec::new();
-    for &t in &args.threads {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .with_context(|| format!("--threads {t}: building the thread pool"))?;
-        for &n in &args.particles {
-            runs.push(pool.install(|| measure(&w, n, args.steps, args.seed))?);
-        }
+    if args.rounds == 0 || args.rounds > 1000 {
+        bail!("--rounds {}: must be in 1..=1000", args.rounds);
     }
+    let w = world(args.landmarks, WARM_UP + 2 * args.steps, args.seed)?;
+    let pools = args
+        .threads
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .with_context(|| format!("--threads {t}: building the thread pool"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    // Configuration c = (thread index, particle index) in the output order: threads outer.
+    let np = args.particles.len();
+    let mut rounds = Vec::with_capacity(args.rounds);
+    for r in 0..args.rounds {
+        let mut runs: Vec<Option<Run>> = vec![None; pools.len() * np];
+        for (pi, &n) in args.particles.iter().enumerate() {
+            let order: Vec<usize> = if r % 2 == 0 {
+                (0..pools.len()).collect()
+            } else {
+                (0..pools.len()).rev().collect()
+            };
+            for ti in order {
+                runs[ti * np + pi] =
+                    Some(pools[ti].install(|| measure(&w, n, args.steps, args.seed))?);
+            }
+        }
+        rounds.push(runs.into_iter().flatten().collect::<Vec<Run>>());
+    }
+    let runs = medians(&rounds);
+    let speedups = speedups(&rounds);
     if args.json {
-        println!("{}", serde_json::to_string(&Report { runs: &runs })?);
+        let many = args.rounds > 1;
+        let report = Report {
+            runs: &runs,
+            rounds: many.then_some(args.rounds),
+            speedups: many.then_some(&speedups[..]),
+        };
+        println!("{}", serde_json::to_string(&report)?);
     } else {
-        print!("{}", table(&runs, args.steps));
+        print!("{}", table(&runs, &speedups, args.steps, args.rounds));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(particles: usize, threads: usize, total: f64) -> Run {
+        Run {
+            particles,
+            threads,
+            landmarks: 6,
+            ns_per_particle_step: total,
+            predict_ns: total / 4.0,
+            update_ns: total / 2.0,
+            resample_ns: total / 4.0,
+            bytes_per_particle: 60.0,
+            steps_per_second: 1e3 / total,
+        }
+    }
+
+    #[test]
+    fn median_of_odd_and_even_lengths() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&mut [7.0]), 7.0);
+    }
+
+    #[test]
+    fn medians_and_speedups_by_hand() {
+        // Three rounds of (N = 10, 1 thread), (N = 10, 2 threads), (N = 20, 2 threads): the
+        // 2-thread run at N = 20 has no 1-thread partner, so it gives no speed-up.
+        let rounds = vec![
+            vec![run(10, 1, 40.0), run(10, 2, 20.0), run(20, 2, 5.0)],
+            vec![run(10, 1, 60.0), run(10, 2, 40.0), run(20, 2, 6.0)],
+            vec![run(10, 1, 50.0), run(10, 2, 20.0), run(20, 2, 7.0)],
+        ];
+        let m = medians(&rounds);
+        assert_eq!(m.len(), 3);
+        assert_eq!(m[0].ns_per_particle_step, 50.0);
+        assert_eq!(m[0].update_ns, 25.0);
+        assert_eq!(m[1].ns_per_particle_step, 20.0);
+        assert_eq!(m[2].ns_per_particle_step, 6.0);
+        assert_eq!((m[2].particles, m[2].threads), (20, 2));
+        // Per-round ratios 2.0, 1.5, 2.5: median 2.0, not the ratio of the medians (2.5).
+        let s = speedups(&rounds);
+        assert_eq!(s.len(), 1);
+        assert_eq!((s[0].particles, s[0].threads), (10, 2));
+        assert_eq!((s[0].median, s[0].min, s[0].max), (2.0, 1.5, 2.5));
+    }
 }

@@ -14,6 +14,9 @@
 //! it at the same N and thread count (see crates/resample/NOTES.md, fourth session). The
 //! fused call itself moves more (the in-place `exp` writes the weights back, the merge reads
 //! them again, the reset to uniform writes them once more: 84 bytes per particle).
+//! `resample/copy-floor-nt/<T>t/<N>` (x86-64) is the same copy with streaming stores, which
+//! skip reading each written line in first (60 bytes of memory traffic per particle instead of
+//! 88); whichever of the two is faster at a size is the floor there.
 //!
 //! Short runs: `cargo bench -p mcl-resample --bench resample -- --warm-up-time 1
 //! --measurement-time 2`. For tuning, `MCL_RESAMPLE_CHUNK` and `MCL_RESAMPLE_THRESHOLD` override
@@ -131,6 +134,80 @@ fn copy_floor(
     std::mem::swap(t, st);
 }
 
+/// [`copy_floor`] with non-temporal (streaming) stores: the written lines are not read in
+/// first, so the memory moves the 60 bytes per particle the floor counts rather than 88 (every
+/// ordinary store of a new line reads the line first). x86-64 only (SSE2, always present).
+#[cfg(target_arch = "x86_64")]
+fn copy_floor_nt(
+    chunk: usize,
+    log_w: &[f64],
+    ancestors: &mut [u32],
+    cols: [&mut Vec<f64>; 3],
+    spares: &mut [Vec<f64>; 3],
+) {
+    use rayon::prelude::*;
+    use std::arch::x86_64::{
+        __m128i, _mm_loadu_pd, _mm_set_epi32, _mm_sfence, _mm_stream_pd, _mm_stream_si128,
+    };
+    /// Streams `src` into `dst` (same length), two values per store; the tail by plain stores.
+    fn stream(dst: &mut [f64], src: &[f64]) {
+        let n = dst.len().min(src.len());
+        let mut j = 0;
+        // Streaming stores need 16-byte alignment: plain stores up to it.
+        while j < n && !(dst[j..].as_ptr() as usize).is_multiple_of(16) {
+            dst[j] = src[j];
+            j += 1;
+        }
+        while j + 2 <= n {
+            // SAFETY: j + 2 ≤ n bounds both accesses; dst + j is 16-byte aligned (above).
+            unsafe { _mm_stream_pd(dst.as_mut_ptr().add(j), _mm_loadu_pd(src.as_ptr().add(j))) };
+            j += 2;
+        }
+        dst[j..n].copy_from_slice(&src[j..n]);
+    }
+    let [x, y, t] = cols;
+    let [sx, sy, st] = spares;
+    let (src_x, src_y, src_t) = (x.as_slice(), y.as_slice(), t.as_slice());
+    ancestors
+        .par_chunks_mut(chunk)
+        .zip(sx.par_chunks_mut(chunk))
+        .zip(sy.par_chunks_mut(chunk))
+        .zip(st.par_chunks_mut(chunk))
+        .enumerate()
+        .for_each(|(c, (((anc, ox), oy), ot))| {
+            let r = c * chunk..c * chunk + anc.len();
+            let bits = log_w[r.clone()].iter().fold(0u64, |a, l| a | l.to_bits());
+            black_box(bits);
+            let mut j = 0;
+            while j < anc.len() && !(anc[j..].as_ptr() as usize).is_multiple_of(16) {
+                anc[j] = (r.start + j) as u32;
+                j += 1;
+            }
+            while j + 4 <= anc.len() {
+                let v = (r.start + j) as i32;
+                // SAFETY: j + 4 ≤ len; anc + j is 16-byte aligned (above).
+                unsafe {
+                    _mm_stream_si128(
+                        anc.as_mut_ptr().add(j).cast::<__m128i>(),
+                        _mm_set_epi32(v + 3, v + 2, v + 1, v),
+                    )
+                };
+                j += 4;
+            }
+            for (k, a) in anc.iter_mut().enumerate().skip(j) {
+                *a = (r.start + k) as u32;
+            }
+            stream(ox, &src_x[r.clone()]);
+            stream(oy, &src_y[r.clone()]);
+            stream(ot, &src_t[r]);
+            // SAFETY: SSE2 is part of x86-64; orders the streaming stores before what follows.
+            unsafe { _mm_sfence() };
+        });
+    std::mem::swap(x, sx);
+    std::mem::swap(y, sy);
+    std::mem::swap(t, st);
+}
+
 fn resample(c: &mut Criterion) {
     let exec = execution();
     let mut g = c.benchmark_group("resample");
@@ -163,6 +240,24 @@ fn resample(c: &mut Criterion) {
                             })
                         })
                     });
+                    #[cfg(target_arch = "x86_64")]
+                    {
+                        let id = BenchmarkId::new(format!("copy-floor-nt/{threads}t"), n);
+                        g.bench_function(id, |b| {
+                            b.iter_custom(|iters| {
+                                timed_from(&pool, iters, &mut w, &template, |w| {
+                                    copy_floor_nt(
+                                        exec.chunk_len(),
+                                        w.log_weights(),
+                                        &mut ancestors,
+                                        [&mut x, &mut y, &mut t],
+                                        &mut spares,
+                                    );
+                                    black_box(&x);
+                                })
+                            })
+                        });
+                    }
                 }
                 g.bench_function(
                     BenchmarkId::new(format!("{scheme}+gather-fused/{threads}t"), n),
