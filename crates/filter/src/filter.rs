@@ -28,9 +28,10 @@ pub const PARTICLE_CHUNK: usize = 2048;
 /// Particle count from which the per-chunk stages run on rayon's pool; below it they run
 /// serially on the calling thread. Speed only: the chunks, their streams and the order their
 /// sums are combined in are the same either way, so the bits are too. Chosen by measurement
-/// (`docs/performance.md`): handing a step's passes to the pool costs a few microseconds each,
-/// more than the second core saves on fewer than this many particles.
-const PARALLEL_MIN_PARTICLES: usize = 4 * PARTICLE_CHUNK;
+/// (`docs/performance.md`, fifth session): from two chunks on, two threads beat one on the idle
+/// VM (1.24–1.47× at N = 4096 and 6144, `mcl bench --rounds 7`); a single chunk has nothing
+/// to share.
+const PARALLEL_MIN_PARTICLES: usize = 2 * PARTICLE_CHUNK;
 
 /// Whether a pass over `n` particles goes to rayon's pool.
 #[cfg(feature = "parallel")]

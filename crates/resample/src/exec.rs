@@ -27,12 +27,12 @@ use rayon::prelude::*;
 /// * `serial`: run serially whatever the size. It changes speed only; the tests use it to
 ///   compare the serial and parallel paths in one binary.
 ///
-/// The defaults come from criterion runs on a 2-core x86-64 VM (the figures and their caveats
-/// are in the crate's `NOTES.md`): 8192 was the fastest chunk length at N = 1e5 on 2 threads,
-/// and a chunk of 8192 `f64` (64 KiB) stays in L2 between the passes that touch it. The
-/// threshold (4 chunks) keeps the serial path where rayon's fork-join overhead, a few
-/// microseconds, would dominate; on the shared, heavily loaded machine the runs could not
-/// separate the two paths below 1e5, so it is a reasoned value, to be re-measured.
+/// The defaults come from runs on a 2-core x86-64 VM (the figures and their caveats are in the
+/// crate's `NOTES.md`): 8192 was the fastest chunk length at N = 1e5 on 2 threads, and a chunk
+/// of 8192 `f64` (64 KiB) stays in L2 between the passes that touch it. The threshold is two
+/// chunks, the smallest size with two full chunks to share: `mcl bench --rounds 7` on the
+/// idle VM gave the filter's step a 2-thread speed-up of 1.86–1.92× at N = 16384 and
+/// 1.48–1.96× at 24576 with it, against 1.27–1.49× with the earlier four chunks.
 ///
 /// # Example
 /// ```
@@ -89,7 +89,7 @@ impl Execution {
     /// The default chunk length (particles per chunk).
     pub const DEFAULT_CHUNK_LEN: usize = 8192;
     /// The default size below which passes run serially.
-    pub const DEFAULT_PARALLEL_THRESHOLD: usize = 32_768;
+    pub const DEFAULT_PARALLEL_THRESHOLD: usize = 16_384;
     /// The largest accepted chunk length, 2²⁰. It bounds the round-off of the chunked sums,
     /// which the residual scheme's floor guard relies on (see [`crate::Scheme::Residual`]).
     pub const MAX_CHUNK_LEN: usize = 1 << 20;
