@@ -97,63 +97,58 @@ fn timed_from(
     })
 }
 
-/// The memory-traffic floor of the fused systematic resample + gather (see the file's doc
-/// comment): per chunk of `chunk` particles, on the current rayon pool, reads the log-weights
-/// (OR-ed together, the result kept from the optimiser), writes the identity into `ancestors`,
-/// and copies each column into its spare; then swaps each column with its spare.
-fn copy_floor(
-    chunk: usize,
-    log_w: &[f64],
-    ancestors: &mut [u32],
-    cols: [&mut Vec<f64>; 3],
-    spares: &mut [Vec<f64>; 3],
-) {
-    use rayon::prelude::*;
-    let [x, y, t] = cols;
-    let [sx, sy, st] = spares;
-    let (src_x, src_y, src_t) = (x.as_slice(), y.as_slice(), t.as_slice());
-    ancestors
-        .par_chunks_mut(chunk)
-        .zip(sx.par_chunks_mut(chunk))
-        .zip(sy.par_chunks_mut(chunk))
-        .zip(st.par_chunks_mut(chunk))
-        .enumerate()
-        .for_each(|(c, (((anc, ox), oy), ot))| {
-            let r = c * chunk..c * chunk + anc.len();
-            let bits = log_w[r.clone()].iter().fold(0u64, |a, l| a | l.to_bits());
-            black_box(bits);
-            for (j, a) in anc.iter_mut().enumerate() {
-                *a = (r.start + j) as u32;
-            }
-            ox.copy_from_slice(&src_x[r.clone()]);
-            oy.copy_from_slice(&src_y[r.clone()]);
-            ot.copy_from_slice(&src_t[r]);
-        });
-    std::mem::swap(x, sx);
-    std::mem::swap(y, sy);
-    std::mem::swap(t, st);
+/// How a copy floor writes: the identity ancestors of a chunk starting at an index, each
+/// column's copy, and what ends a chunk.
+#[derive(Clone, Copy)]
+struct Stores {
+    identity: fn(&mut [u32], usize),
+    copy: fn(&mut [f64], &[f64]),
+    end_chunk: fn(),
 }
 
-/// [`copy_floor`] with non-temporal (streaming) stores: the written lines are not read in
-/// first, so the memory moves the 60 bytes per particle the floor counts rather than 88 (every
-/// ordinary store of a new line reads the line first). x86-64 only (SSE2, always present).
+/// Ordinary stores.
+const PLAIN: Stores = Stores {
+    identity: |anc, start| {
+        for (j, a) in anc.iter_mut().enumerate() {
+            *a = (start + j) as u32;
+        }
+    },
+    copy: |dst, src| dst.copy_from_slice(src),
+    end_chunk: || {},
+};
+
+/// Non-temporal (streaming) stores: the written lines are not read in first, so the memory
+/// moves the 60 bytes per particle the floor counts rather than 88 (every ordinary store of a
+/// new line reads the line first). x86-64 only (SSE2, always present).
 #[cfg(target_arch = "x86_64")]
-fn copy_floor_nt(
-    chunk: usize,
-    log_w: &[f64],
-    ancestors: &mut [u32],
-    cols: [&mut Vec<f64>; 3],
-    spares: &mut [Vec<f64>; 3],
-) {
-    use rayon::prelude::*;
-    use std::arch::x86_64::{
-        __m128i, _mm_loadu_pd, _mm_set_epi32, _mm_sfence, _mm_stream_pd, _mm_stream_si128,
-    };
-    /// Streams `src` into `dst` (same length), two values per store; the tail by plain stores.
-    fn stream(dst: &mut [f64], src: &[f64]) {
+const STREAMING: Stores = Stores {
+    identity: |anc, start| {
+        use std::arch::x86_64::{__m128i, _mm_set_epi32, _mm_stream_si128};
+        let mut j = 0;
+        // Streaming stores need 16-byte alignment: plain stores up to it and after the last.
+        while j < anc.len() && !(anc[j..].as_ptr() as usize).is_multiple_of(16) {
+            anc[j] = (start + j) as u32;
+            j += 1;
+        }
+        while j + 4 <= anc.len() {
+            let v = (start + j) as i32;
+            // SAFETY: j + 4 ≤ len; anc + j is 16-byte aligned (above).
+            unsafe {
+                _mm_stream_si128(
+                    anc.as_mut_ptr().add(j).cast::<__m128i>(),
+                    _mm_set_epi32(v + 3, v + 2, v + 1, v),
+                )
+            };
+            j += 4;
+        }
+        for (k, a) in anc.iter_mut().enumerate().skip(j) {
+            *a = (start + k) as u32;
+        }
+    },
+    copy: |dst, src| {
+        use std::arch::x86_64::{_mm_loadu_pd, _mm_stream_pd};
         let n = dst.len().min(src.len());
         let mut j = 0;
-        // Streaming stores need 16-byte alignment: plain stores up to it.
         while j < n && !(dst[j..].as_ptr() as usize).is_multiple_of(16) {
             dst[j] = src[j];
             j += 1;
@@ -164,7 +159,34 @@ fn copy_floor_nt(
             j += 2;
         }
         dst[j..n].copy_from_slice(&src[j..n]);
-    }
+    },
+    // SAFETY: SSE2 is part of x86-64; orders the chunk's streaming stores before what follows.
+    end_chunk: || unsafe { std::arch::x86_64::_mm_sfence() },
+};
+
+/// The copy floors the bench runs: name and stores.
+fn floors() -> Vec<(&'static str, Stores)> {
+    #[allow(unused_mut)]
+    let mut v = vec![("copy-floor", PLAIN)];
+    #[cfg(target_arch = "x86_64")]
+    v.push(("copy-floor-nt", STREAMING));
+    v
+}
+
+/// The memory-traffic floor of the fused systematic resample + gather (see the file's doc
+/// comment): per chunk of `chunk` particles, on the current rayon pool, reads the log-weights
+/// (OR-ed together, the result kept from the optimiser), writes the identity into `ancestors`,
+/// and copies each column into its spare, with `stores`; then swaps each column with its
+/// spare.
+fn copy_floor(
+    chunk: usize,
+    log_w: &[f64],
+    ancestors: &mut [u32],
+    cols: [&mut Vec<f64>; 3],
+    spares: &mut [Vec<f64>; 3],
+    stores: Stores,
+) {
+    use rayon::prelude::*;
     let [x, y, t] = cols;
     let [sx, sy, st] = spares;
     let (src_x, src_y, src_t) = (x.as_slice(), y.as_slice(), t.as_slice());
@@ -178,30 +200,11 @@ fn copy_floor_nt(
             let r = c * chunk..c * chunk + anc.len();
             let bits = log_w[r.clone()].iter().fold(0u64, |a, l| a | l.to_bits());
             black_box(bits);
-            let mut j = 0;
-            while j < anc.len() && !(anc[j..].as_ptr() as usize).is_multiple_of(16) {
-                anc[j] = (r.start + j) as u32;
-                j += 1;
-            }
-            while j + 4 <= anc.len() {
-                let v = (r.start + j) as i32;
-                // SAFETY: j + 4 ≤ len; anc + j is 16-byte aligned (above).
-                unsafe {
-                    _mm_stream_si128(
-                        anc.as_mut_ptr().add(j).cast::<__m128i>(),
-                        _mm_set_epi32(v + 3, v + 2, v + 1, v),
-                    )
-                };
-                j += 4;
-            }
-            for (k, a) in anc.iter_mut().enumerate().skip(j) {
-                *a = (r.start + k) as u32;
-            }
-            stream(ox, &src_x[r.clone()]);
-            stream(oy, &src_y[r.clone()]);
-            stream(ot, &src_t[r]);
-            // SAFETY: SSE2 is part of x86-64; orders the streaming stores before what follows.
-            unsafe { _mm_sfence() };
+            (stores.identity)(anc, r.start);
+            (stores.copy)(ox, &src_x[r.clone()]);
+            (stores.copy)(oy, &src_y[r.clone()]);
+            (stores.copy)(ot, &src_t[r]);
+            (stores.end_chunk)();
         });
     std::mem::swap(x, sx);
     std::mem::swap(y, sy);
@@ -225,33 +228,18 @@ fn resample(c: &mut Criterion) {
                 let mut w = template.clone();
                 if scheme == Scheme::Systematic {
                     let mut spares = columns(n);
-                    let id = BenchmarkId::new(format!("copy-floor/{threads}t"), n);
-                    g.bench_function(id, |b| {
-                        b.iter_custom(|iters| {
-                            timed_from(&pool, iters, &mut w, &template, |w| {
-                                copy_floor(
-                                    exec.chunk_len(),
-                                    w.log_weights(),
-                                    &mut ancestors,
-                                    [&mut x, &mut y, &mut t],
-                                    &mut spares,
-                                );
-                                black_box(&x);
-                            })
-                        })
-                    });
-                    #[cfg(target_arch = "x86_64")]
-                    {
-                        let id = BenchmarkId::new(format!("copy-floor-nt/{threads}t"), n);
+                    for (name, stores) in floors() {
+                        let id = BenchmarkId::new(format!("{name}/{threads}t"), n);
                         g.bench_function(id, |b| {
                             b.iter_custom(|iters| {
                                 timed_from(&pool, iters, &mut w, &template, |w| {
-                                    copy_floor_nt(
+                                    copy_floor(
                                         exec.chunk_len(),
                                         w.log_weights(),
                                         &mut ancestors,
                                         [&mut x, &mut y, &mut t],
                                         &mut spares,
+                                        stores,
                                     );
                                     black_box(&x);
                                 })
