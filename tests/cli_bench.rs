@@ -17,10 +17,23 @@ const KEYS: [&str; 8] = [
     "bytes_per_particle",
 ];
 
+/// Runs `mcl bench ARGS --json`, asserts success (with its stderr), parses the object.
+fn bench_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["bench"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let out = mcl(&all);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
 #[test]
 fn json_has_one_run_per_configuration_with_the_issue_keys() {
-    let out = mcl(&[
-        "bench",
+    let v = bench_json(&[
         "--particles",
         "100,5000",
         "--threads",
@@ -29,14 +42,7 @@ fn json_has_one_run_per_configuration_with_the_issue_keys() {
         "3",
         "--steps",
         "2",
-        "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     let obj = v.as_object().expect("an object");
     assert_eq!(obj.keys().collect::<Vec<_>>(), ["runs"], "exactly one key");
     let runs = v["runs"].as_array().expect("runs is an array");
@@ -72,8 +78,7 @@ fn json_has_one_run_per_configuration_with_the_issue_keys() {
 
 #[test]
 fn rounds_add_the_speedups_and_keep_the_run_keys() {
-    let out = mcl(&[
-        "bench",
+    let v = bench_json(&[
         "--particles",
         "100,300",
         "--threads",
@@ -84,14 +89,7 @@ fn rounds_add_the_speedups_and_keep_the_run_keys() {
         "1",
         "--rounds",
         "3",
-        "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     let mut top: Vec<&str> = v
         .as_object()
         .expect("object")
