@@ -325,59 +325,37 @@ fn bench_divider(c: &mut Criterion) {
     g.throughput(Throughput::Elements(n as u64));
     let a = inputs(n, 1e-3, 1e3, 4);
     let b = inputs(n, 1e-3, 1e3, 5);
-    let mut o = vec![0.0; n];
     let a32: Vec<f32> = a.iter().map(|&v| v as f32).collect();
     let b32: Vec<f32> = b.iter().map(|&v| v as f32).collect();
-    let mut o32 = vec![0.0f32; n];
-    g.bench_function("sqrt/f64", |bch| {
-        bch.iter(|| {
-            dispatch(
-                #[inline(always)]
-                || {
-                    for (x, o) in black_box(&a).iter().zip(&mut o) {
-                        *o = x.sqrt();
-                    }
-                },
-            )
-        })
-    });
-    g.bench_function("div/f64", |bch| {
-        bch.iter(|| {
-            dispatch(
-                #[inline(always)]
-                || {
-                    for ((x, y), o) in black_box(&a).iter().zip(&b).zip(&mut o) {
-                        *o = y / x;
-                    }
-                },
-            )
-        })
-    });
-    g.bench_function("sqrt+div/f64", |bch| {
-        bch.iter(|| {
-            dispatch(
-                #[inline(always)]
-                || {
-                    for ((x, y), o) in black_box(&a).iter().zip(&b).zip(&mut o) {
-                        *o = x.sqrt() + y / x;
-                    }
-                },
-            )
-        })
-    });
-    g.bench_function("sqrt+div/f32", |bch| {
-        bch.iter(|| {
-            dispatch(
-                #[inline(always)]
-                || {
-                    for ((x, y), o) in black_box(&a32).iter().zip(&b32).zip(&mut o32) {
-                        *o = x.sqrt() + y / x;
-                    }
-                },
-            )
-        })
-    });
+    per_element(&mut g, "sqrt/f64", &a, &b, |x, _| x.sqrt());
+    per_element(&mut g, "div/f64", &a, &b, |x, y| y / x);
+    per_element(&mut g, "sqrt+div/f64", &a, &b, |x, y| x.sqrt() + y / x);
+    per_element(&mut g, "sqrt+div/f32", &a32, &b32, |x, y| x.sqrt() + y / x);
     g.finish();
+}
+
+/// Benches `out[i] = f(a[i], b[i])` under [`dispatch`] as entry `name` of `g`. `f` is inlined
+/// into the dispatched loop (a call per element would be compiled for the baseline).
+fn per_element<T: Copy + Default>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    a: &[T],
+    b: &[T],
+    f: impl Fn(T, T) -> T + Copy,
+) {
+    let mut out = vec![T::default(); a.len()];
+    g.bench_function(name, |bch| {
+        bch.iter(|| {
+            dispatch(
+                #[inline(always)]
+                || {
+                    for ((x, y), o) in black_box(a).iter().zip(b).zip(&mut out) {
+                        *o = f(*x, *y);
+                    }
+                },
+            )
+        })
+    });
 }
 
 criterion_group!(benches, bench_unary, bench_kernels, bench_divider);
