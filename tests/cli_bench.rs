@@ -113,6 +113,10 @@ fn rounds_add_the_speedups_and_keep_the_run_keys() {
     for u in s {
         let [lo, mid, hi] = ["min", "median", "max"].map(|k| u[k].as_f64().expect("a number"));
         assert!(0.0 < lo && lo <= mid && mid <= hi && hi.is_finite(), "{u}");
+        for k in ["predict", "update", "resample"] {
+            let x = u[k].as_f64().expect("a stage speed-up");
+            assert!(x.is_finite() && x > 0.0, "{k} = {x}");
+        }
     }
 }
 

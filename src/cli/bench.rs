@@ -23,7 +23,8 @@
 //! apart, not minutes: on a shared machine whose speed drifts, the drift then falls on both
 //! sides of the ratio. Each figure printed is the median over the rounds, and each speed-up
 //! (the 1-thread total over the T-thread total at the same N) is the median of the per-round
-//! ratios, with their range. The JSON object then also has `"rounds"` and `"speedups"`; with
+//! ratios, with their range; each stage's speed-up likewise (the median of its per-round
+//! ratios). The JSON object then also has `"rounds"` and `"speedups"`; with
 //! one round (the default) it is exactly `{"runs":[...]}`.
 
 use std::fmt::Write as _;
@@ -108,7 +109,8 @@ struct Report<'a> {
 }
 
 /// The speed-up of T threads over one at N particles: the 1-thread total over the T-thread
-/// total, per round, and the median and range of those ratios.
+/// total, per round, and the median and range of those ratios; and the median of the per-round
+/// ratios of each stage.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 struct Speedup {
     particles: usize,
@@ -116,6 +118,9 @@ struct Speedup {
     median: f64,
     min: f64,
     max: f64,
+    predict: f64,
+    update: f64,
+    resample: f64,
 }
 
 /// The median of `v` (non-empty; the mean of the middle two for an even length).
@@ -159,10 +164,10 @@ fn speedups(rounds: &[Vec<Run>]) -> Vec<Speedup> {
             if many.particles != one.particles || many.threads == 1 {
                 continue;
             }
-            let mut v: Vec<f64> = rounds
-                .iter()
-                .map(|r| r[c].ns_per_particle_step / r[d].ns_per_particle_step)
-                .collect();
+            let ratios = |f: fn(&Run) -> f64| -> Vec<f64> {
+                rounds.iter().map(|r| f(&r[c]) / f(&r[d])).collect()
+            };
+            let mut v = ratios(|r| r.ns_per_particle_step);
             let (min, max) = v
                 .iter()
                 .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
@@ -172,6 +177,9 @@ fn speedups(rounds: &[Vec<Run>]) -> Vec<Speedup> {
                 median: median(&mut v),
                 min,
                 max,
+                predict: median(&mut ratios(|r| r.predict_ns)),
+                update: median(&mut ratios(|r| r.update_ns)),
+                resample: median(&mut ratios(|r| r.resample_ns)),
             });
         }
     }
@@ -355,8 +363,9 @@ fn table(runs: &[Run], speedups: &[Speedup], steps: usize, rounds: usize) -> Str
     for u in speedups {
         let _ = writeln!(
             s,
-            "speed-up of {} threads over 1 at N = {}: {:.2}x (per round {:.2}x to {:.2}x)",
-            u.threads, u.particles, u.median, u.min, u.max
+            "speed-up of {} threads over 1 at N = {}: {:.2}x (per round {:.2}x to {:.2}x); \
+             stages: predict {:.2}x, update {:.2}x, resample {:.2}x",
+            u.threads, u.particles, u.median, u.min, u.max, u.predict, u.update, u.resample
         );
     }
     let _ = writeln!(
@@ -490,5 +499,14 @@ mod tests {
         assert_eq!(s.len(), 1);
         assert_eq!((s[0].particles, s[0].threads), (10, 2));
         assert_eq!((s[0].median, s[0].min, s[0].max), (2.0, 1.5, 2.5));
+        // The stages are fixed fractions of the total here, so they have the same ratios.
+        assert_eq!((s[0].predict, s[0].update, s[0].resample), (2.0, 2.0, 2.0));
+        // A stage with ratios of its own: resample 4/1, 3/3, 5/1 per round → median 4.
+        let mut rounds = rounds;
+        for (r, (one, two)) in [(4.0, 1.0), (3.0, 3.0), (5.0, 1.0)].into_iter().enumerate() {
+            rounds[r][0].resample_ns = one;
+            rounds[r][1].resample_ns = two;
+        }
+        assert_eq!(speedups(&rounds)[0].resample, 4.0);
     }
 }
