@@ -36,7 +36,7 @@ enum Command {
     /// Fit a run config to a dataset with ground truth: `mcl calibrate --mrclam DIR --robot R`.
     Calibrate(cli::calibrate::CalibrateArgs),
     /// Time the full MCL step on synthetic data: `mcl bench [--particles 1000,1000000]
-    /// [--landmarks 6] [--threads 1,2] [--steps 20] [--json]`.
+    /// [--landmarks 6] [--threads 1,2] [--steps 20] [--rounds 1] [--json]`.
     Bench(cli::bench::BenchArgs),
 }
 
