@@ -36,8 +36,8 @@
 //! # Common bearing error
 //! With `LandmarkModel::with_common_bearing` (τ > 0) the known-detection kernels also add
 //! each particle's bearing residual and a count of defined bearings into two block sums
-//! (`kernel_gaussian_common`, `kernel_depth_common`: the plain kernels' loop bodies with
-//! the sums switched on, so the log-weights get the plain kernels' bits), and after the frame's detections one pass adds the closed-form
+//! (`kernel_gaussian` with its `COMMON` parameter: the plain loop body with the sums
+//! switched on, so the log-weights get the plain kernels' bits), and after the frame's detections one pass adds the closed-form
 //! correction `τ² S₁² / (2σ²(σ² + kτ²)) − ½ ln(1 + kτ²/σ²)` (one `ln` and one division per
 //! particle per frame). Unknown-id detections are scored on their own with the marginal
 //! bearing noise.
@@ -120,15 +120,20 @@ pub(crate) fn accumulate(
         if depth {
             headings(pt, &mut hc[..len], &mut hs[..len]);
         }
-        let (pc, ps) = (&hc[..len], &hs[..len]);
-        let lw = &mut log_weights[start..end];
-        let mut sums = CommonSums {
-            s1: &mut cs1[..len],
-            k: &mut ck[..len],
+        let b = Block {
+            x: px,
+            y: py,
+            t: pt,
+            c: &hc[..len],
+            s: &hs[..len],
         };
+        let lw = &mut log_weights[start..end];
+        // The common bearing error's block sums: `s1[i]` the bearing residuals, `k[i]` the
+        // count of defined bearings (as f64), over the frame's known detections.
+        let (s1, k) = (&mut cs1[..len], &mut ck[..len]);
         if common.is_some() {
-            sums.s1.fill(0.0);
-            sums.k.fill(0.0);
+            s1.fill(0.0);
+            k.fill(0.0);
         }
         for d in frame {
             let m = &d.measurement;
@@ -150,17 +155,14 @@ pub(crate) fn accumulate(
                         ln_in,
                         ln_out,
                     });
-                    match (&robust, depth) {
-                        (None, false) if common.is_some() => {
-                            kernel_gaussian_common(&p, px, py, pt, lw, &mut sums)
-                        }
-                        (None, true) if common.is_some() => {
-                            kernel_depth_common(&p, px, py, pt, pc, ps, lw, &mut sums)
-                        }
-                        (None, false) => kernel_gaussian(&p, px, py, pt, lw),
-                        (Some(r), false) => kernel_robust(&p, r, px, py, pt, lw),
-                        (None, true) => kernel_depth(&p, px, py, pt, pc, ps, lw),
-                        (Some(r), true) => kernel_robust_depth(&p, r, px, py, pt, pc, ps, lw),
+                    // Robust and common are exclusive (the model refuses both).
+                    match (&robust, depth, common.is_some()) {
+                        (None, false, true) => kernel_gaussian::<false, true>(&p, b, lw, s1, k),
+                        (None, true, true) => kernel_gaussian::<true, true>(&p, b, lw, s1, k),
+                        (None, false, false) => kernel_gaussian::<false, false>(&p, b, lw, s1, k),
+                        (None, true, false) => kernel_gaussian::<true, false>(&p, b, lw, s1, k),
+                        (Some(r), false, _) => kernel_robust::<false>(&p, r, b, lw),
+                        (Some(r), true, _) => kernel_robust::<true>(&p, r, b, lw),
                     }
                 }
                 // Validated: a detection with an id not in the map was rejected above, so this
@@ -176,7 +178,7 @@ pub(crate) fn accumulate(
             }
         }
         if let Some(c) = common {
-            common_correction(c, sums.s1, sums.k, lw);
+            common_correction(c, s1, k, lw);
         }
         start = end;
     }
@@ -197,14 +199,8 @@ struct Pair {
 }
 
 impl Pair {
-    /// The Gaussian (r, φ) log-term at one sensor pose, without c0.
-    #[inline(always)]
-    fn quad(&self, sx: f64, sy: f64, st: f64) -> f64 {
-        self.quad_and_residual(sx, sy, st).0
-    }
-
-    /// [`Pair::quad`], the wrapped bearing residual and its count (see
-    /// [`Pair::bearing_term_and_residual`]).
+    /// The Gaussian (r, φ) log-term at one sensor pose, without c0, the wrapped bearing
+    /// residual and its count (see [`Pair::bearing_term_and_residual`]).
     #[inline(always)]
     fn quad_and_residual(&self, sx: f64, sy: f64, st: f64) -> (f64, f64, f64) {
         let dx = self.mx - sx;
@@ -238,13 +234,8 @@ impl Pair {
     }
 
     /// The Gaussian (d, φ) log-term of a depth reading at one sensor pose with heading
-    /// cosine and sine `(c, s)`, without c0: `r` is the measured depth, `d̂ = dx c + dy s`.
-    #[inline(always)]
-    fn quad_depth(&self, sx: f64, sy: f64, st: f64, c: f64, s: f64) -> f64 {
-        self.quad_depth_and_residual(sx, sy, st, c, s).0
-    }
-
-    /// [`Pair::quad_depth`] with the bearing residual and its count.
+    /// cosine and sine `(c, s)`, without c0 (`r` is the measured depth, `d̂ = dx c + dy s`),
+    /// with the bearing residual and its count.
     #[inline(always)]
     fn quad_depth_and_residual(
         &self,
@@ -262,133 +253,96 @@ impl Pair {
     }
 }
 
+/// A block's sensor poses for the pair loops, with the cosines and sines of their headings for
+/// depth readings (`c`, `s`: read only by the depth loops, and may be empty otherwise).
+#[derive(Clone, Copy)]
+struct Block<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+    t: &'a [f64],
+    c: &'a [f64],
+    s: &'a [f64],
+}
+
+impl<'a> Block<'a> {
+    /// Every slice the `DEPTH` loop reads cut to `n`, so that one length bounds them all and
+    /// the loop runs without per-element checks.
+    #[inline(always)]
+    fn cut<const DEPTH: bool>(self, n: usize) -> Self {
+        let (c, s) = if DEPTH {
+            (&self.c[..n], &self.s[..n])
+        } else {
+            (self.c, self.s)
+        };
+        Block {
+            x: &self.x[..n],
+            y: &self.y[..n],
+            t: &self.t[..n],
+            c,
+            s,
+        }
+    }
+}
+
+impl Pair {
+    /// Particle `i`'s log-term (without c0), wrapped bearing residual and count: a depth
+    /// reading's ([`Pair::quad_depth_and_residual`]) with `DEPTH`, a distance's
+    /// ([`Pair::quad_and_residual`]) without.
+    #[inline(always)]
+    fn terms<const DEPTH: bool>(&self, b: &Block<'_>, i: usize) -> (f64, f64, f64) {
+        if DEPTH {
+            self.quad_depth_and_residual(b.x[i], b.y[i], b.t[i], b.c[i], b.s[i])
+        } else {
+            self.quad_and_residual(b.x[i], b.y[i], b.t[i])
+        }
+    }
+}
+
 /// The widest vector build of the Gaussian pair loop ([`mcl_math::dispatch`]: AVX-512F, AVX2 or
 /// the baseline, chosen at run time). Same source, same IEEE operations in the same order, no
 /// fused multiply-add, so every build gives the same bits (`tests::vector_levels_agree_bitwise`).
 /// The closure must be `#[inline(always)]`: a closure that is not inlined into the
 /// `#[target_feature]` wrapper is compiled for the baseline and only called from it.
-fn kernel_gaussian(p: &Pair, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
-    mcl_math::dispatch(
-        #[inline(always)]
-        || gaussian_body::<false>(p, px, py, pt, lw, &mut [], &mut []),
-    )
-}
-
-/// The Gaussian pair loop that also adds each bearing residual to the common sums. The
-/// log-weights get the same bits as [`kernel_gaussian`]'s (the same body).
-fn kernel_gaussian_common(
+/// `DEPTH`, `COMMON`, `s1` and `k` as in [`gaussian_body`].
+fn kernel_gaussian<const DEPTH: bool, const COMMON: bool>(
     p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
+    b: Block<'_>,
     lw: &mut [f64],
-    c: &mut CommonSums<'_>,
+    s1: &mut [f64],
+    k: &mut [f64],
 ) {
     mcl_math::dispatch(
         #[inline(always)]
-        || gaussian_body::<true>(p, px, py, pt, lw, c.s1, c.k),
+        || gaussian_body::<DEPTH, COMMON>(p, b, lw, s1, k),
     )
 }
 
-/// The Gaussian pair loop; with `COMMON` it also adds each particle's bearing residual to
-/// `s1` and its count to `k` (both of `lw`'s length then; unused, and may be empty, without).
+/// The Gaussian pair loop over a block, for depth readings with `DEPTH`. With `COMMON` it also
+/// adds each particle's bearing residual to `s1` and its count to `k` (both of `lw`'s length
+/// then; unused, and may be empty, without); the log-weights get the same bits either way.
 #[inline(always)]
-fn gaussian_body<const COMMON: bool>(
+fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
+    b: Block<'_>,
     lw: &mut [f64],
     s1: &mut [f64],
     k: &mut [f64],
 ) {
     let n = lw.len();
-    let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
+    let b = b.cut::<DEPTH>(n);
     let (s1, k) = if COMMON {
         (&mut s1[..n], &mut k[..n])
     } else {
         (s1, k)
     };
     for i in 0..n {
-        let (q, eb, one) = p.quad_and_residual(px[i], py[i], pt[i]);
+        let (q, eb, one) = p.terms::<DEPTH>(&b, i);
         lw[i] += p.c0 + q;
         if COMMON {
             s1[i] += eb;
             k[i] += one;
         }
     }
-}
-
-/// The Gaussian pair loop for depth readings (see [`kernel_gaussian`] for the dispatch).
-fn kernel_depth(
-    p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    pc: &[f64],
-    ps: &[f64],
-    lw: &mut [f64],
-) {
-    mcl_math::dispatch(
-        #[inline(always)]
-        || depth_body::<false>(p, px, py, pt, pc, ps, lw, &mut [], &mut []),
-    )
-}
-
-/// The depth pair loop with the common sums (see [`kernel_gaussian_common`]).
-#[allow(clippy::too_many_arguments)]
-fn kernel_depth_common(
-    p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    pc: &[f64],
-    ps: &[f64],
-    lw: &mut [f64],
-    c: &mut CommonSums<'_>,
-) {
-    mcl_math::dispatch(
-        #[inline(always)]
-        || depth_body::<true>(p, px, py, pt, pc, ps, lw, c.s1, c.k),
-    )
-}
-
-/// The depth pair loop; `COMMON`, `s1` and `k` as in [`gaussian_body`].
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn depth_body<const COMMON: bool>(
-    p: &Pair,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    pc: &[f64],
-    ps: &[f64],
-    lw: &mut [f64],
-    s1: &mut [f64],
-    k: &mut [f64],
-) {
-    let n = lw.len();
-    let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
-    let (s1, k) = if COMMON {
-        (&mut s1[..n], &mut k[..n])
-    } else {
-        (s1, k)
-    };
-    for i in 0..n {
-        let (q, eb, one) = p.quad_depth_and_residual(px[i], py[i], pt[i], pc[i], ps[i]);
-        lw[i] += p.c0 + q;
-        if COMMON {
-            s1[i] += eb;
-            k[i] += one;
-        }
-    }
-}
-
-/// The common bearing error's per-block sums: `s1[i]` the bearing residuals, `k[i]` the count
-/// of defined bearings (as f64), over the frame's known detections.
-struct CommonSums<'a> {
-    s1: &'a mut [f64],
-    k: &'a mut [f64],
 }
 
 /// The common bearing error's constants: σ_φ² (the independent part) and τ².
@@ -486,20 +440,22 @@ struct Robust {
     ln_out: f64,
 }
 
-fn kernel_robust(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+/// The robust pair loop through the widest vector build (see [`kernel_gaussian`]).
+fn kernel_robust<const DEPTH: bool>(p: &Pair, r: &Robust, b: Block<'_>, lw: &mut [f64]) {
     mcl_math::dispatch(
         #[inline(always)]
-        || robust_body(p, r, px, py, pt, lw),
+        || robust_body::<DEPTH>(p, r, b, lw),
     )
 }
 
+/// The robust pair loop over a block, for depth readings with `DEPTH`.
 #[inline(always)]
-fn robust_body(p: &Pair, r: &Robust, px: &[f64], py: &[f64], pt: &[f64], lw: &mut [f64]) {
+fn robust_body<const DEPTH: bool>(p: &Pair, r: &Robust, b: Block<'_>, lw: &mut [f64]) {
     let n = lw.len();
-    let (px, py, pt) = (&px[..n], &py[..n], &pt[..n]);
+    let b = b.cut::<DEPTH>(n);
     let g0 = p.c0 - r.signature + r.ln_in;
     for i in 0..n {
-        lw[i] += mix(g0 + p.quad(px[i], py[i], pt[i]), r);
+        lw[i] += mix(g0 + p.terms::<DEPTH>(&b, i).0, r);
     }
 }
 
@@ -519,42 +475,6 @@ fn mix(a: f64, r: &Robust) -> f64 {
     // Both −∞ (a particle with −∞ Gaussian term and z_rand = 0): −∞, not NaN.
     let m = if hi == f64::NEG_INFINITY { hi } else { t };
     m + r.signature
-}
-
-/// The robust pair loop for depth readings (see [`kernel_gaussian`] for the dispatch).
-fn kernel_robust_depth(
-    p: &Pair,
-    r: &Robust,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    pc: &[f64],
-    ps: &[f64],
-    lw: &mut [f64],
-) {
-    mcl_math::dispatch(
-        #[inline(always)]
-        || robust_depth_body(p, r, px, py, pt, pc, ps, lw),
-    )
-}
-
-#[inline(always)]
-fn robust_depth_body(
-    p: &Pair,
-    r: &Robust,
-    px: &[f64],
-    py: &[f64],
-    pt: &[f64],
-    pc: &[f64],
-    ps: &[f64],
-    lw: &mut [f64],
-) {
-    let n = lw.len();
-    let (px, py, pt, pc, ps) = (&px[..n], &py[..n], &pt[..n], &pc[..n], &ps[..n]);
-    let g0 = p.c0 - r.signature + r.ln_in;
-    for i in 0..n {
-        lw[i] += mix(g0 + p.quad_depth(px[i], py[i], pt[i], pc[i], ps[i]), r);
-    }
 }
 
 #[cfg(test)]
@@ -591,6 +511,14 @@ mod tests {
             ln_out: -4.0,
         };
         let m = [-0.117, 0.029, 0.012];
+        // The distance loops' block; the depth loops' adds the heading cosines and sines.
+        let plain = Block {
+            x: &px,
+            y: &py,
+            t: &pt,
+            c: &[],
+            s: &[],
+        };
         // All six loops at one level: the Gaussian and robust log-weights, the sensor poses,
         // the heading cosines and sines, and the depth kernels' log-weights (on the headings
         // computed at that level).
@@ -602,12 +530,17 @@ mod tests {
             let mut gd = vec![0.25; n];
             let mut rd = vec![0.25; n];
             let ran = dispatch_at(level, || {
-                gaussian_body::<false>(&p, &px, &py, &pt, &mut g, &mut [], &mut []);
-                robust_body(&p, &r, &px, &py, &pt, &mut rb);
+                gaussian_body::<false, false>(&p, plain, &mut g, &mut [], &mut []);
+                robust_body::<false>(&p, &r, plain, &mut rb);
                 poses_body(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
                 headings_body(&pt, &mut hc, &mut hs);
-                depth_body::<false>(&p, &px, &py, &pt, &hc, &hs, &mut gd, &mut [], &mut []);
-                robust_depth_body(&p, &r, &px, &py, &pt, &hc, &hs, &mut rd);
+                let bd = Block {
+                    c: &hc,
+                    s: &hs,
+                    ..plain
+                };
+                gaussian_body::<true, false>(&p, bd, &mut gd, &mut [], &mut []);
+                robust_body::<true>(&p, &r, bd, &mut rd);
             });
             ran.ok().map(|()| [g, rb, sx, sy, st, hc, hs, gd, rd])
         };
@@ -626,10 +559,10 @@ mod tests {
         }
         // The dispatched entry points, as the batch path calls them.
         let mut g = vec![0.25; n];
-        kernel_gaussian(&p, &px, &py, &pt, &mut g);
+        kernel_gaussian::<false, false>(&p, plain, &mut g, &mut [], &mut []);
         assert!(same_bits(&g, &base[0]));
         let mut rb = vec![0.25; n];
-        kernel_robust(&p, &r, &px, &py, &pt, &mut rb);
+        kernel_robust::<false>(&p, &r, plain, &mut rb);
         assert!(same_bits(&rb, &base[1]));
         let [mut sx, mut sy, mut st] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         sensor_poses(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
@@ -640,10 +573,29 @@ mod tests {
         // Power: the depth term differs from the distance term.
         assert!(base[7].iter().zip(&base[0]).any(|(d, g)| d != g));
         let mut gd = vec![0.25; n];
-        kernel_depth(&p, &px, &py, &pt, &hc, &hs, &mut gd);
+        kernel_gaussian::<true, false>(
+            &p,
+            Block {
+                c: &hc,
+                s: &hs,
+                ..plain
+            },
+            &mut gd,
+            &mut [],
+            &mut [],
+        );
         assert!(same_bits(&gd, &base[7]));
         let mut rd = vec![0.25; n];
-        kernel_robust_depth(&p, &r, &px, &py, &pt, &hc, &hs, &mut rd);
+        kernel_robust::<true>(
+            &p,
+            &r,
+            Block {
+                c: &hc,
+                s: &hs,
+                ..plain
+            },
+            &mut rd,
+        );
         assert!(same_bits(&rd, &base[8]));
     }
 
@@ -668,13 +620,20 @@ mod tests {
         let (px, py, pt) = ([0.0], [0.0], [0.5]);
         let [mut hc, mut hs] = [[0.0], [0.0]];
         headings(&pt, &mut hc, &mut hs);
+        let b = Block {
+            x: &px,
+            y: &py,
+            t: &pt,
+            c: &hc,
+            s: &hs,
+        };
         let mut lw = [0.0];
-        kernel_depth(&p, &px, &py, &pt, &hc, &hs, &mut lw);
+        kernel_gaussian::<true, false>(&p, b, &mut lw, &mut [], &mut []);
         // 1e-14: mcl-math's transcendentals are within 2 ulp of std.
         assert!((lw[0] + 0.179_696_014_492_502_1).abs() < 1e-14, "{}", lw[0]);
         // The distance kernel on the same numbers reads 4.6 as a distance (r̂ = 5): different.
         let mut lg = [0.0];
-        kernel_gaussian(&p, &px, &py, &pt, &mut lg);
+        kernel_gaussian::<false, false>(&p, b, &mut lg, &mut [], &mut []);
         assert!((lg[0] - lw[0]).abs() > 1.0, "{}", lg[0]);
     }
 
@@ -703,6 +662,14 @@ mod tests {
             s2: 0.02 * 0.02,
             t2: 0.03 * 0.03,
         };
+        // The distance loops' block; the depth loops' adds the heading cosines and sines.
+        let plain = Block {
+            x: &px,
+            y: &py,
+            t: &pt,
+            c: &[],
+            s: &[],
+        };
         let at = |level: SimdLevel| {
             let [mut hc, mut hs] = [vec![0.0; n], vec![0.0; n]];
             let mut g = vec![0.25; n];
@@ -710,8 +677,18 @@ mod tests {
             let [mut s1, mut k] = [vec![0.0; n], vec![0.0; n]];
             let ran = dispatch_at(level, || {
                 headings_body(&pt, &mut hc, &mut hs);
-                gaussian_body::<true>(&p, &px, &py, &pt, &mut g, &mut s1, &mut k);
-                depth_body::<true>(&p, &px, &py, &pt, &hc, &hs, &mut d, &mut s1, &mut k);
+                gaussian_body::<false, true>(&p, plain, &mut g, &mut s1, &mut k);
+                gaussian_body::<true, true>(
+                    &p,
+                    Block {
+                        c: &hc,
+                        s: &hs,
+                        ..plain
+                    },
+                    &mut d,
+                    &mut s1,
+                    &mut k,
+                );
                 correction_body(c, &s1, &k, &mut g);
             });
             ran.ok().map(|()| [g, d, s1, k, hc, hs])
@@ -730,25 +707,25 @@ mod tests {
         let [g, d, s1, k, hc, hs] = &base;
         // The depth log-weights equal the plain depth kernel's, bit for bit.
         let mut plain_d = vec![0.25; n];
-        kernel_depth(&p, &px, &py, &pt, hc, hs, &mut plain_d);
+        kernel_gaussian::<true, false>(
+            &p,
+            Block {
+                c: hc,
+                s: hs,
+                ..plain
+            },
+            &mut plain_d,
+            &mut [],
+            &mut [],
+        );
         assert!(same_bits(d, &plain_d));
         // The Gaussian log-weights minus the correction equal the plain kernel's (the
         // correction is checked below): recompute both through the dispatched entry points.
         let mut plain_g = vec![0.25; n];
-        kernel_gaussian(&p, &px, &py, &pt, &mut plain_g);
+        kernel_gaussian::<false, false>(&p, plain, &mut plain_g, &mut [], &mut []);
         let mut common_g = vec![0.25; n];
         let [mut s1b, mut kb] = [vec![0.0; n], vec![0.0; n]];
-        kernel_gaussian_common(
-            &p,
-            &px,
-            &py,
-            &pt,
-            &mut common_g,
-            &mut CommonSums {
-                s1: &mut s1b,
-                k: &mut kb,
-            },
-        );
+        kernel_gaussian::<false, true>(&p, plain, &mut common_g, &mut s1b, &mut kb);
         assert!(same_bits(&common_g, &plain_g));
         // Sums: two detections' residuals (the same pair twice), by a scalar loop with std.
         for i in 0..n {
