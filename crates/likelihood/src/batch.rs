@@ -486,6 +486,25 @@ mod tests {
         a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
     }
 
+    /// The outputs of `at(level)` at every vector level this CPU has equal the baseline's bit
+    /// for bit (the levels it lacks are skipped, and said so); returns the baseline's.
+    fn levels_agree<const M: usize>(
+        at: impl Fn(SimdLevel) -> Option<[Vec<f64>; M]>,
+    ) -> [Vec<f64>; M] {
+        let base = at(SimdLevel::Baseline).expect("the baseline always runs");
+        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+            match at(level) {
+                Some(v) => {
+                    for (j, (a, b)) in v.iter().zip(&base).enumerate() {
+                        assert!(same_bits(a, b), "{level:?}, output {j}");
+                    }
+                }
+                None => eprintln!("skipped: {level:?} not supported by this CPU"),
+            }
+        }
+        base
+    }
+
     /// Every vector build of the six loops gives the bits of the baseline build: the
     /// dispatched kernels (the widest level) and each level this CPU has, forced. Elsewhere the
     /// levels the CPU lacks are skipped, and the dispatched kernel is the baseline itself.
@@ -544,19 +563,9 @@ mod tests {
             });
             ran.ok().map(|()| [g, rb, sx, sy, st, hc, hs, gd, rd])
         };
-        let base = at(SimdLevel::Baseline).expect("the baseline always runs");
+        let base = levels_agree(at);
         // Power: the poses moved (a no-op would pass the comparisons).
         assert!(base[2].iter().zip(&px).all(|(s, x)| s != x));
-        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
-            match at(level) {
-                Some(v) => {
-                    for (k, (a, b)) in v.iter().zip(&base).enumerate() {
-                        assert!(same_bits(a, b), "{level:?}, output {k}");
-                    }
-                }
-                None => eprintln!("skipped: {level:?} not supported by this CPU"),
-            }
-        }
         // The dispatched entry points, as the batch path calls them.
         let mut g = vec![0.25; n];
         kernel_gaussian::<false, false>(&p, plain, &mut g, &mut [], &mut []);
@@ -693,17 +702,7 @@ mod tests {
             });
             ran.ok().map(|()| [g, d, s1, k, hc, hs])
         };
-        let base = at(SimdLevel::Baseline).expect("the baseline always runs");
-        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
-            match at(level) {
-                Some(v) => {
-                    for (j, (a, b)) in v.iter().zip(&base).enumerate() {
-                        assert!(same_bits(a, b), "{level:?}, output {j}");
-                    }
-                }
-                None => eprintln!("skipped: {level:?} not supported by this CPU"),
-            }
-        }
+        let base = levels_agree(at);
         let [g, d, s1, k, hc, hs] = &base;
         // The depth log-weights equal the plain depth kernel's, bit for bit.
         let mut plain_d = vec![0.25; n];
