@@ -29,7 +29,8 @@ pub const PARTICLE_CHUNK: usize = 2048;
 /// serially on the calling thread. Speed only: the chunks, their streams and the order their
 /// sums are combined in are the same either way, so the bits are too. Chosen by measurement
 /// (`docs/performance.md`, fifth session): from two chunks on, two threads beat one on the idle
-/// VM (1.24–1.47× at N = 4096 and 6144, `mcl bench --rounds 7`); a single chunk has nothing
+/// VM (1.24–1.47× at N = 4096 and 6144, `mcl bench --particles 4096,6144 --threads 1,2
+/// --steps 500 --rounds 7`); a single chunk has nothing
 /// to share.
 const PARALLEL_MIN_PARTICLES: usize = 2 * PARTICLE_CHUNK;
 

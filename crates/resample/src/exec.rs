@@ -31,7 +31,7 @@ use rayon::prelude::*;
 /// crate's `NOTES.md`): 8192 was the fastest chunk length at N = 1e5 on 2 threads, and a chunk
 /// of 8192 `f64` (64 KiB) stays in L2 between the passes that touch it. The threshold is two
 /// chunks, the smallest size with two full chunks to share: `mcl bench --rounds 7` on the
-/// idle VM gave the filter's step a 2-thread speed-up of 1.86–1.92× at N = 16384 and
+/// idle VM (docs/performance.md, fifth session, has the commands) gave the filter's step a 2-thread speed-up of 1.86–1.92× at N = 16384 and
 /// 1.48–1.96× at 24576 with it, against 1.27–1.49× with the earlier four chunks.
 ///
 /// # Example
