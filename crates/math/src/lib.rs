@@ -54,6 +54,7 @@ mod lanes;
 mod normal;
 mod simd;
 mod trig;
+mod trig32;
 
 pub use error::MathError;
 pub use explog::{exp, exp_slice, ln, ln_slice};
@@ -65,6 +66,7 @@ pub use simd::{SimdLevel, dispatch, dispatch_at};
 pub use trig::{
     SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns, wrap_angle,
 };
+pub use trig32::{atan2_f32, atan2_f32_slice};
 
 /// `1.5 · 2⁵²`: adding and subtracting it rounds an `f64` with |v| < 2⁵¹ to the nearest integer
 /// (ties to even), and the low mantissa bits of the sum hold that integer in two's complement.
