@@ -1,9 +1,11 @@
 //! The same loop compiled for every vector level this CPU supports gives the same bits, and the
 //! slice functions (which dispatch to the widest level) agree with the baseline build's bits.
+//! The f32 `atan2_f32` is checked the same way (twice the lanes per register, same promise).
 
 use mcl_math::{
-    NORMAL_BLOCK, NORMAL_BLOCK_WORDS, SimdLevel, atan2, atan2_slice, box_muller, dispatch,
-    dispatch_at, exp, exp_slice, fill_standard_normal, ln, ln_slice, sin_cos, sin_cos_slice,
+    NORMAL_BLOCK, NORMAL_BLOCK_WORDS, SimdLevel, atan2, atan2_f32, atan2_f32_slice, atan2_slice,
+    box_muller, dispatch, dispatch_at, exp, exp_slice, fill_standard_normal, ln, ln_slice, sin_cos,
+    sin_cos_slice,
 };
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -111,6 +113,88 @@ fn slice_functions_match_the_baseline_loop() {
     let mut z = vec![0.0; 500 * NORMAL_BLOCK];
     fill_standard_normal(&mut r2, &mut z);
     assert_eq!(bits(&z), base[5 * n..]);
+}
+
+/// `atan2_f32` over fixed inputs, computed at `level` (None if unsupported), as bits.
+fn run_atan2_f32(level: SimdLevel, y: &[f32], x: &[f32]) -> Option<Vec<u32>> {
+    let mut out = vec![0.0f32; y.len()];
+    dispatch_at(
+        level,
+        #[inline(always)]
+        || {
+            for ((yi, xi), oi) in y.iter().zip(x).zip(out.iter_mut()) {
+                *oi = atan2_f32(*yi, *xi);
+            }
+        },
+    )
+    .ok()?;
+    Some(out.iter().map(|v| v.to_bits()).collect())
+}
+
+/// f32 pairs: landmark-scale values, random bit patterns (all binades, subnormals, NaN, inf),
+/// both-subnormal and both-huge pairs (the scaling paths), and every special-value combination.
+fn inputs_f32() -> (Vec<f32>, Vec<f32>) {
+    let mut r = Xoshiro256PlusPlus::seed_from_u64(18);
+    let mut y: Vec<f32> = (0..20_000).map(|_| r.random_range(-20.0..20.0)).collect();
+    let mut x: Vec<f32> = (0..20_000).map(|_| r.random_range(-800.0..800.0)).collect();
+    for _ in 0..10_000 {
+        y.push(f32::from_bits(r.next_u32()));
+        x.push(f32::from_bits(r.next_u32()));
+        y.push(f32::from_bits(r.next_u32() & 0x807F_FFFF));
+        x.push(f32::from_bits(r.next_u32() & 0x807F_FFFF));
+        y.push(f32::from_bits(r.next_u32() | 0x7E00_0000).min(f32::MAX));
+        x.push(f32::from_bits(r.next_u32() | 0x7E00_0000).min(f32::MAX));
+    }
+    let special = [
+        0.0,
+        -0.0,
+        f32::from_bits(1),
+        -1.0,
+        f32::MAX,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+    ];
+    for &a in &special {
+        for &b in &special {
+            y.push(a);
+            x.push(b);
+        }
+    }
+    (y, x)
+}
+
+#[test]
+fn atan2_f32_every_supported_level_gives_the_baseline_bits() {
+    let (y, x) = inputs_f32();
+    let base = run_atan2_f32(SimdLevel::Baseline, &y, &x).expect("baseline always runs");
+    let mut tested = vec![];
+    for level in LEVELS {
+        if let Some(bits) = run_atan2_f32(level, &y, &x) {
+            let first_diff = bits.iter().zip(&base).position(|(a, b)| a != b);
+            assert_eq!(
+                first_diff, None,
+                "atan2_f32: {level:?} differs from baseline"
+            );
+            tested.push(level);
+        } else {
+            assert!(!level.is_supported());
+            println!("atan2_f32: {level:?} not supported by this CPU, skipped");
+        }
+    }
+    println!(
+        "atan2_f32 levels compared bit for bit: {tested:?} (detected {:?})",
+        SimdLevel::detect()
+    );
+    // The slice function (dispatched to the widest level) equals the per-element baseline.
+    let mut o = vec![0.0f32; y.len()];
+    atan2_f32_slice(&y, &x, &mut o).unwrap();
+    let got: Vec<u32> = o.iter().map(|v| v.to_bits()).collect();
+    let first_diff = got.iter().zip(&base).position(|(a, b)| a != b);
+    assert_eq!(
+        first_diff, None,
+        "atan2_f32_slice differs from the baseline loop"
+    );
 }
 
 #[test]

@@ -1,0 +1,358 @@
+//! Accuracy of [`atan2_f32`] against `(y as f64).atan2(x as f64)` (std f64, the reference; it is
+//! within ~1 ulp of f64, i.e. exact at f32 scale) over the whole `f32 × f32` range: random bit
+//! patterns (every binade, subnormals, both signs), points on circles of every radius, dense
+//! ulp-by-ulp sampling of the ratio y/x around the octant boundaries tan(π/8), 1, tan(3π/8) and
+//! near 0 and the axes, and all the special values.
+//!
+//! Two error measures: `ulp` = distance in f32 units in the last place between our result and
+//! the reference rounded to f32 (the asserted bound), and `exact_ulp` = |ours − reference| in
+//! units of ulp_f32(reference) (a fraction: the error against the exact value, rounding of the
+//! reference included). Run with `--nocapture` to print the maxima that `NOTES.md` quotes.
+//!
+//! Why these bounds catch a broken kernel: a swapped or wrong base angle is off by a multiple of
+//! π/4 (π/4 ↔ 3π/4: π/2), millions of ulp; a 1 % change of the smallest coefficient P3 moves
+//! atan t by 0.01 · 0.0805 · t⁹ ≈ 3e-7 rad at t = 0.414, ~10 ulp of the π/8 result there, and the
+//! dense boundary samples hit t = ±0.414 in every quadrant. Checked by mutation, each of which
+//! made these tests fail: P3 · 1.01; base 3π/4 replaced by π/4; the lo halves of the base angles
+//! dropped (3 ulp); the upper octant test at b > 3a instead of tan(3π/8); no 2⁻⁸ scaling of huge
+//! inputs; no 2⁶⁴ scaling of tiny pairs (79 ulp at (−2⁻¹⁴⁹, 2·2⁻¹⁴⁹), where a·tan(π/8) rounds to
+//! 2⁻¹⁴⁹ and t = 0.5 meets the polynomial outside its range).
+
+use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+
+use mcl_math::{atan2_f32, atan2_f32_slice};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+// Measured: 2 ulp vs the reference rounded to f32 (2.48 ulp vs the exact value), in the π/4
+// sector near t = −tan(π/8) (t = (b−a)/(b+a) carries up to 1.5 ulp of rounding that the
+// cancellation π/4 + atan t roughly doubles), as for the f64 atan2. Bound 2 ulp.
+const ATAN2_F32_ULP: u32 = 2;
+// Measured: 1.73e-7 rad for |x|, |y| ≤ 1e6 (1.90e-7 over every input tested). Bound 3e-7 rad,
+// 2.5 ulp of a result in [1, 2): a result near ±π off by 2 ulp (4.8e-7) would fail it too.
+const ATAN2_F32_ABS: f64 = 3e-7;
+
+/// Distance in units in the last place between two f32 (0 if both are NaN, `u32::MAX` if only
+/// one is). ±0 are 0 apart.
+fn ulp_diff(a: f32, b: f32) -> u32 {
+    if a.is_nan() || b.is_nan() {
+        return if a.is_nan() && b.is_nan() {
+            0
+        } else {
+            u32::MAX
+        };
+    }
+    let key = |v: f32| {
+        let bits = v.to_bits() as i32;
+        if bits < 0 { i32::MIN - bits } else { bits }
+    };
+    key(a).abs_diff(key(b))
+}
+
+/// The spacing of f32 numbers at |v| (v an f64 within the f32 range), subnormal spacing below.
+fn ulp_f32_at(v: f64) -> f64 {
+    let v = v.abs();
+    if v < f64::from(f32::MIN_POSITIVE) {
+        return 2f64.powi(-149);
+    }
+    let e = v.log2().floor() as i32;
+    // log2 may be off by one right at a power of two: fix with an exact comparison.
+    let e = if 2f64.powi(e) > v {
+        e - 1
+    } else if 2f64.powi(e + 1) <= v {
+        e + 1
+    } else {
+        e
+    };
+    2f64.powi(e - 23)
+}
+
+/// Worst error seen so far and where.
+#[derive(Default, Debug)]
+struct Worst {
+    ulp: u32,
+    at: (f32, f32),
+    exact_ulp: f64,
+    exact_at: (f32, f32),
+    abs: f64,
+    count: usize,
+}
+
+impl Worst {
+    fn check(&mut self, y: f32, x: f32) {
+        let got = atan2_f32(y, x);
+        let want = f64::from(y).atan2(f64::from(x));
+        let u = ulp_diff(got, want as f32);
+        if u > self.ulp {
+            self.ulp = u;
+            self.at = (y, x);
+        }
+        if want.is_finite() {
+            let err = (f64::from(got) - want).abs();
+            self.abs = self.abs.max(err);
+            let eu = err / ulp_f32_at(want);
+            if eu > self.exact_ulp {
+                self.exact_ulp = eu;
+                self.exact_at = (y, x);
+            }
+        }
+        self.count += 1;
+    }
+    fn merge(&mut self, o: &Worst) {
+        if o.ulp > self.ulp {
+            (self.ulp, self.at) = (o.ulp, o.at);
+        }
+        if o.exact_ulp > self.exact_ulp {
+            (self.exact_ulp, self.exact_at) = (o.exact_ulp, o.exact_at);
+        }
+        self.abs = self.abs.max(o.abs);
+        self.count += o.count;
+    }
+    fn report(&self, name: &str) {
+        println!(
+            "{name}: n = {}, max {} ulp vs reference rounded to f32 (at y = {:e}, x = {:e}), \
+             max {:.3} ulp vs exact (at {:e}, {:e}), max abs {:.3e} rad",
+            self.count,
+            self.ulp,
+            self.at.0,
+            self.at.1,
+            self.exact_ulp,
+            self.exact_at.0,
+            self.exact_at.1,
+            self.abs
+        );
+    }
+}
+
+fn rng(seed: u64) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(seed)
+}
+
+/// An f32 with uniformly random bits that is finite (every binade and the subnormals equally).
+fn random_finite(r: &mut Xoshiro256PlusPlus) -> f32 {
+    loop {
+        let v = f32::from_bits(r.next_u32());
+        if v.is_finite() {
+            return v;
+        }
+    }
+}
+
+/// All four sign combinations of (y, x).
+fn quadrants(w: &mut Worst, y: f32, x: f32) {
+    w.check(y, x);
+    w.check(-y, x);
+    w.check(y, -x);
+    w.check(-y, -x);
+}
+
+/// The f32 `k` ulps away from `v` (v > 0, staying positive and finite).
+fn step(v: f32, k: i32) -> f32 {
+    f32::from_bits((v.to_bits() as i32 + k).max(0) as u32).min(f32::MAX)
+}
+
+#[test]
+fn atan2_f32_random_bit_patterns() {
+    let mut w = Worst::default();
+    let mut r = rng(41);
+    // (a) Uniform bit patterns in both arguments: all magnitudes and ratios, both signs.
+    for _ in 0..4_000_000 {
+        w.check(random_finite(&mut r), random_finite(&mut r));
+    }
+    // Both subnormal (or zero), and one subnormal against a small normal.
+    for _ in 0..500_000 {
+        let (s1, s2) = (r.next_u32() & 0x807F_FFFF, r.next_u32() & 0x807F_FFFF);
+        w.check(f32::from_bits(s1), f32::from_bits(s2));
+        let n = f32::from_bits(r.next_u32() & 0x87FF_FFFF); // |n| < 2^-111
+        w.check(f32::from_bits(s1), n);
+        w.check(n, f32::from_bits(s2));
+    }
+    // Both huge: b + a would overflow without the scaling.
+    for _ in 0..500_000 {
+        let (u, v): (f32, f32) = (r.random(), r.random());
+        w.check(-f32::MAX * u, f32::MAX * v);
+        w.check(f32::MAX * u, -f32::MAX * v);
+    }
+    // Points on circles of every radius 2^-149..2^127, uniform angle: every ratio at every scale.
+    for _ in 0..2_000_000 {
+        let th: f64 = r.random_range(-core::f64::consts::PI..=core::f64::consts::PI);
+        let rad = 2f64.powi(r.random_range(-149..128));
+        let (y, x) = ((rad * th.sin()) as f32, (rad * th.cos()) as f32);
+        if y.is_finite() && x.is_finite() {
+            w.check(y, x);
+        }
+    }
+    w.report("atan2_f32 (random bits, subnormal, huge, circles)");
+    assert!(w.ulp <= ATAN2_F32_ULP, "{w:?}");
+}
+
+#[test]
+fn atan2_f32_dense_near_octant_boundaries_and_axes() {
+    let mut total = Worst::default();
+    let mut r = rng(42);
+    // (b) For x at 64 scales (random mantissa, exponents -140..120), the ratios tan(π/8), 1,
+    // tan(3π/8): y = the nearest f32 to ratio·x and the 2000 f32 each side of it, in all four
+    // quadrants; the same with x and y swapped (ratios 1/r).
+    let ratios = [2f64.sqrt() - 1.0, 1.0, 2f64.sqrt() + 1.0];
+    for (ri, &ratio) in ratios.iter().enumerate() {
+        let mut w = Worst::default();
+        for s in 0..64 {
+            let e = -140 + (s * 260) / 63;
+            let x = (f64::from(r.random_range(1.0f32..2.0)) * 2f64.powi(e)) as f32;
+            let y0 = (f64::from(x) * ratio) as f32;
+            if !(y0.is_finite() && y0 > 0.0) {
+                continue;
+            }
+            for k in -2000..=2000 {
+                let y = step(y0, k);
+                quadrants(&mut w, y, x);
+                quadrants(&mut w, x, y);
+            }
+        }
+        w.report(&format!(
+            "atan2_f32 dense around ratio {}",
+            ["tan(pi/8)", "1", "tan(3pi/8)"][ri]
+        ));
+        total.merge(&w);
+    }
+    // Dense sweep of the ratio over [0, 4] in each quadrant, 2^20 + 1 steps, at x = ±1.
+    let mut w = Worst::default();
+    let n = 1 << 20;
+    for i in 0..=n {
+        let q = 4.0 * (i as f32) / (n as f32);
+        quadrants(&mut w, q, 1.0);
+        quadrants(&mut w, 1.0, q);
+    }
+    w.report("atan2_f32 dense ratio sweep [0, 4]");
+    total.merge(&w);
+    // Near 0 and near the axes: ratio 2^-k (k = 0..=160) times 256 consecutive mantissas, x = 1
+    // and x = 2^-60, both argument orders (atan2 ≈ ratio, and ≈ ±π/2 ∓ ratio, π ∓ ratio).
+    let mut w = Worst::default();
+    for k in 0..=160 {
+        for scale in [1.0f32, 2f32.powi(-60), 2f32.powi(100)] {
+            let base = (2f64.powi(-k) * f64::from(scale)) as f32;
+            if base == 0.0 {
+                continue;
+            }
+            for j in 0..256 {
+                let y = step(base, j * 977);
+                quadrants(&mut w, y, scale);
+                quadrants(&mut w, scale, y);
+            }
+        }
+    }
+    w.report("atan2_f32 near 0 and the axes");
+    total.merge(&w);
+    total.report("atan2_f32 dense total");
+    assert!(total.ulp <= ATAN2_F32_ULP, "{total:?}");
+}
+
+#[test]
+fn atan2_f32_absolute_error_on_landmark_scales() {
+    // |x|, |y| ≤ 1e6 (metres): uniform, and uniform in each ±1e6 / ±100 / ±1 box.
+    let mut w = Worst::default();
+    let mut r = rng(43);
+    for lim in [1e6f32, 100.0, 1.0] {
+        for _ in 0..1_000_000 {
+            w.check(r.random_range(-lim..=lim), r.random_range(-lim..=lim));
+        }
+    }
+    w.report("atan2_f32 |x|,|y| <= 1e6");
+    assert!(w.ulp <= ATAN2_F32_ULP, "{w:?}");
+    assert!(w.abs <= ATAN2_F32_ABS, "{w:?}");
+}
+
+#[test]
+fn atan2_f32_special_values_match_std() {
+    // (c) Every combination of these, against f32::atan2 / the f64 reference: zeros and
+    // infinities exact (sign included), as for the f64 atan2.
+    let vals = [
+        0.0,
+        -0.0,
+        f32::from_bits(1),
+        -f32::from_bits(1),
+        f32::MIN_POSITIVE,
+        -f32::MIN_POSITIVE,
+        1.0,
+        -1.0,
+        PI,
+        -PI,
+        f32::MAX,
+        -f32::MAX,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -f32::NAN,
+    ];
+    for &y in &vals {
+        for &x in &vals {
+            let got = atan2_f32(y, x);
+            let want = f64::from(y).atan2(f64::from(x)) as f32;
+            let want32 = y.atan2(x);
+            if want.is_nan() {
+                assert!(
+                    got.is_nan() && want32.is_nan(),
+                    "atan2_f32({y}, {x}) = {got}"
+                );
+                continue;
+            }
+            let exact = y == 0.0 || x == 0.0 || y.is_infinite() || x.is_infinite();
+            let tol = if exact { 0 } else { ATAN2_F32_ULP };
+            assert!(
+                ulp_diff(got, want) <= tol && ulp_diff(got, want32) <= tol,
+                "atan2_f32({y}, {x}) = {got}, reference {want}, f32::atan2 {want32}"
+            );
+            assert_eq!(
+                got.is_sign_negative(),
+                want.is_sign_negative(),
+                "atan2_f32({y}, {x})"
+            );
+        }
+    }
+    // The documented list, spelled out.
+    let same = |a: f32, b: f32| a.to_bits() == b.to_bits();
+    for s in [1.0f32, -1.0] {
+        let z = 0.0f32.copysign(s);
+        assert!(same(atan2_f32(z, 0.0), z));
+        assert!(same(atan2_f32(z, -0.0), s * PI));
+        assert!(same(atan2_f32(z, -3.0), s * PI));
+        assert!(same(atan2_f32(s * 2.0, 0.0), s * FRAC_PI_2));
+        assert!(same(atan2_f32(s * 2.0, -0.0), s * FRAC_PI_2));
+        assert!(same(atan2_f32(s * 5.0, f32::INFINITY), z));
+        assert!(same(atan2_f32(s * 5.0, f32::NEG_INFINITY), s * PI));
+        assert!(same(atan2_f32(s * f32::INFINITY, 7.0), s * FRAC_PI_2));
+        assert!(same(atan2_f32(s * f32::INFINITY, -f32::MAX), s * FRAC_PI_2));
+        assert!(same(
+            atan2_f32(s * f32::INFINITY, f32::INFINITY),
+            s * FRAC_PI_4
+        ));
+        assert!(same(
+            atan2_f32(s * f32::INFINITY, f32::NEG_INFINITY),
+            s * 2.356_194_5
+        ));
+    }
+    for v in [0.0, 1.0, f32::INFINITY, f32::NEG_INFINITY] {
+        assert!(atan2_f32(f32::NAN, v).is_nan() && atan2_f32(v, f32::NAN).is_nan());
+    }
+    let mut out = [0.0f32; 3];
+    atan2_f32_slice(&[0.0, -1.0, f32::NAN], &[-0.0, 0.0, 1.0], &mut out).unwrap();
+    assert!(same(out[0], PI) && same(out[1], -FRAC_PI_2) && out[2].is_nan());
+}
+
+#[test]
+fn atan2_f32_slice_equals_lane_function_bitwise() {
+    let mut r = rng(44);
+    let y: Vec<f32> = (0..10_007).map(|_| random_finite(&mut r)).collect();
+    let x: Vec<f32> = (0..10_007).map(|_| r.random_range(-50.0..50.0)).collect();
+    let mut o = vec![0.0f32; x.len()];
+    atan2_f32_slice(&y, &x, &mut o).unwrap();
+    for i in 0..x.len() {
+        assert_eq!(
+            atan2_f32(std::hint::black_box(y[i]), x[i]).to_bits(),
+            o[i].to_bits(),
+            "{} {}",
+            y[i],
+            x[i]
+        );
+    }
+}
