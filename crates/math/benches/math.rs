@@ -1,4 +1,5 @@
-//! Criterion bench group `math`: each function against std, per element, at N = 1e3..1e6, and
+//! Criterion bench group `math`: each function against std, per element, at N = 1e3..1e6
+//! (`atan2-f32`: the single-precision `atan2_f32` against `f32::atan2`), and
 //! two sketches of the downstream kernels (odometry sampling, landmark likelihood) built on the
 //! lane functions, to show the per-particle budget is reachable.
 //!
@@ -8,8 +9,8 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mcl_math::{
-    SimdLevel, atan2, dispatch, dispatch_at, exp, fill_standard_normal, ln, sin_cos, sin_cos_slice,
-    wrap_angle,
+    SimdLevel, atan2, atan2_f32, dispatch, dispatch_at, exp, fill_standard_normal, ln, sin_cos,
+    sin_cos_slice, wrap_angle,
 };
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -79,6 +80,39 @@ fn bench_unary(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("atan2/std", n), |b| {
             b.iter(|| {
                 for ((y, x), o) in black_box(&ang).iter().zip(black_box(&pos)).zip(&mut o1) {
+                    *o = y.atan2(*x);
+                }
+            })
+        });
+        // The same inputs in f32 (single-precision mode of the likelihood loop).
+        let (ang32, pos32): (Vec<f32>, Vec<f32>) = (
+            ang.iter().map(|&v| v as f32).collect(),
+            pos.iter().map(|&v| v as f32).collect(),
+        );
+        let mut o32 = vec![0.0f32; n];
+        g.bench_function(BenchmarkId::new("atan2-f32/mcl", n), |b| {
+            b.iter(|| mcl_math::atan2_f32_slice(black_box(&ang32), black_box(&pos32), &mut o32))
+        });
+        g.bench_function(BenchmarkId::new("atan2-f32/mcl_baseline", n), |b| {
+            b.iter(|| {
+                baseline(|| {
+                    for ((y, x), o) in black_box(&ang32)
+                        .iter()
+                        .zip(black_box(&pos32))
+                        .zip(&mut o32)
+                    {
+                        *o = atan2_f32(*y, *x);
+                    }
+                })
+            })
+        });
+        g.bench_function(BenchmarkId::new("atan2-f32/std", n), |b| {
+            b.iter(|| {
+                for ((y, x), o) in black_box(&ang32)
+                    .iter()
+                    .zip(black_box(&pos32))
+                    .zip(&mut o32)
+                {
                     *o = y.atan2(*x);
                 }
             })

@@ -1,4 +1,5 @@
-//! Vectorisable `f64` transcendental functions and standard-normal generation for mcl's hot loops.
+//! Vectorisable `f64` transcendental functions (and a single-precision `atan2`) and
+//! standard-normal generation for mcl's hot loops.
 //!
 //! Everything here is plain, branch-free Rust (IEEE `+ - * /`, `sqrt`, comparisons turned into
 //! selects, integer bit tricks) so that LLVM auto-vectorises it for whatever target the crate is
@@ -11,11 +12,16 @@
 //!
 //! # Two layers
 //!
-//! * `#[inline(always)]` lane functions, [`sin_cos`], [`atan2`], [`ln`], [`exp`], [`box_muller`]:
+//! * `#[inline(always)]` lane functions, [`sin_cos`], [`atan2`], [`atan2_f32`], [`ln`], [`exp`],
+//!   [`box_muller`]:
 //!   call them per element inside your own fused loop over structure-of-arrays slices and the loop
 //!   still vectorises (they contain no branches and no calls).
-//! * Slice functions, [`sin_cos_slice`], [`atan2_slice`], [`ln_slice`], [`exp_slice`],
-//!   [`fill_standard_normal`]: one call per batch.
+//! * Slice functions, [`sin_cos_slice`], [`atan2_slice`], [`atan2_f32_slice`], [`ln_slice`],
+//!   [`exp_slice`], [`fill_standard_normal`]: one call per batch.
+//!
+//! [`atan2_f32`] is the one `f32` function, for the opt-in single-precision mode of the
+//! measurement likelihood: the same octant reduction with `f32` arithmetic, twice the lanes per
+//! vector register, about twice the `f64` version's throughput (`NOTES.md`).
 //!
 //! # Accuracy (measured against Rust `std`, i.e. the platform libm; see `NOTES.md` and `tests/`)
 //!
@@ -24,6 +30,7 @@
 //! | [`sin_cos`] | \|x\| ≤ [`SIN_COS_MAX`] = 2²⁰ (NaN outside; the slice form uses std there) | 1 ulp | 1.1e-16 |
 //! | [`sin_cos_turns`] (2πt) | \|t\| < 2⁵⁰ | 1 ulp at the reduced angle | 1.1e-16 + 5.6e-17 |
 //! | [`atan2`] | all of `f64 × f64` | 2 ulp | 4.4e-16 |
+//! | [`atan2_f32`] | all of `f32 × f32` | 2 ulp of `f32` (vs std `f64` atan2 rounded to `f32`; 2.48 ulp vs exact) | 1.9e-7 |
 //! | [`ln`] | all of `f64`, subnormals included | 1 ulp | 1.1e-13 (at ln ≈ 709) |
 //! | [`exp`] | all of `f64`, subnormal results included | 1 ulp (also for subnormal results) | relative 2.2e-16 for normal results |
 //!

@@ -31,15 +31,19 @@ const TINY: f32 = f32::from_bits(0x0D80_0000); // 2^-100
 const SCALE_DOWN: f32 = 0.003_906_25; // 2^-8
 const SCALE_UP: f32 = f32::from_bits(0x5F80_0000); // 2^64
 
-/// `atan2(y, x)` in single precision, in [−π, π], branch-free; vectorises when called per
-/// element in a loop (8 lanes with AVX2, 16 with AVX-512).
+/// `atan2(y, x)` in single precision, in [−π, π] (−π only for y = −0, x < 0, as `f32::atan2`),
+/// branch-free; vectorises when called per element in a loop (8 lanes with AVX2, 16 with
+/// AVX-512): 1.8–2.2 ns per element in [`atan2_f32_slice`] against 3.7–3.9 ns for the `f64`
+/// [`crate::atan2_slice`] and 19–24 ns for `f32::atan2` (`NOTES.md`).
 ///
 /// # Accuracy
-/// Over all of `f32 × f32`, subnormals included: within 2 ulp (of the `f32` result) of
-/// `(y as f64).atan2(x as f64)` rounded to `f32`, i.e. within ~2.5 ulp of the exact value;
-/// absolute error ≤ 2.4e-7 rad. Measured maxima and sample counts in `NOTES.md`; tests in
-/// `tests/accuracy_f32.rs`. (The range is [−π, π] rather than (−π, π] only in the sense of
-/// `f64::atan2`: `atan2_f32(−0, −1) = −π`.)
+/// Over all of `f32 × f32`, subnormals included: within **2 ulp** (of the `f32` result) of
+/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 2.48 ulp of the exact value
+/// (measured maxima over 2.7e7 inputs: random bit patterns, subnormal and huge pairs, circles
+/// of every radius, ulp-by-ulp sweeps around the octant boundaries and the axes; `NOTES.md`,
+/// `tests/accuracy_f32.rs`). Absolute error: measured 1.9e-7 rad at most, 1.73e-7 rad for
+/// |x|, |y| ≤ 1e6 (asserted ≤ 3e-7 there). The worst case is the π/4 sector near
+/// t = −tan(π/8), as for the `f64` version.
 ///
 /// # Special values (as C99 / `f32::atan2`, the same list as [`crate::atan2`])
 /// `atan2_f32(±0, +0) = ±0`, `atan2_f32(±0, −0) = ±π`, `atan2_f32(±0, x<0) = ±π`,
