@@ -9,7 +9,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mcl_geometry::Pose2;
 use mcl_likelihood::{
-    Detection, Landmark, LandmarkMap, LandmarkModel, MeasurementModel, SensorSpec,
+    Detection, Landmark, LandmarkMap, LandmarkModel, MeasurementModel, Precision, SensorSpec,
 };
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -61,16 +61,19 @@ fn bench(c: &mut Criterion) {
         .and_then(|m| m.with_robust(0.05))
         .expect("valid");
     let common = plain.clone().with_common_bearing(0.03).expect("valid");
+    // The plain model with the single-precision range and bearing (`Precision::Single`).
+    let single = plain.clone().with_precision(Precision::Single);
     let mut group = c.benchmark_group("likelihood");
     group.sample_size(10);
     for (name, model) in [
         ("gaussian", &plain),
         ("robust", &robust),
         ("common", &common),
+        ("gaussian-single", &single),
     ] {
         for &n in &[1_000usize, 10_000, 100_000, 1_000_000] {
             for &k in &[1usize, 6, 20] {
-                if name != "gaussian" && k != 6 {
+                if !name.starts_with("gaussian") && k != 6 {
                     continue;
                 }
                 let inp = input(n, k);

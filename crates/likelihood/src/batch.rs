@@ -44,8 +44,11 @@
 //!
 //! No allocation: the block buffers live on the stack.
 
+#[path = "batch32.rs"]
+mod single;
+
 use crate::map::LandmarkMap;
-use crate::measurement::{Detection, RangeMeasure};
+use crate::measurement::{Detection, Precision, RangeMeasure};
 use crate::model::{LandmarkModel, LikelihoodError};
 use mcl_geometry::DVec2;
 use std::f64::consts::TAU;
@@ -92,6 +95,8 @@ pub(crate) fn accumulate(
     let mut cs1 = [0.0f64; BLOCK];
     let mut ck = [0.0f64; BLOCK];
     let alone = model.alone();
+    let single = model.precision() == Precision::Single;
+    let mut sc = single.then(single::Scratch32::new);
     let mut start = 0;
     while start < n {
         let end = (start + BLOCK).min(n);
@@ -127,6 +132,9 @@ pub(crate) fn accumulate(
             c: &hc[..len],
             s: &hs[..len],
         };
+        if let Some(sc) = sc.as_mut() {
+            sc.load_block(&b, depth);
+        }
         let lw = &mut log_weights[start..end];
         // The common bearing error's block sums: `s1[i]` the bearing residuals, `k[i]` the
         // count of defined bearings (as f64), over the frame's known detections.
@@ -156,13 +164,35 @@ pub(crate) fn accumulate(
                         ln_out,
                     });
                     // Robust and common are exclusive (the model refuses both).
-                    match (&robust, depth, common.is_some()) {
-                        (None, false, true) => kernel_gaussian::<false, true>(&p, b, lw, s1, k),
-                        (None, true, true) => kernel_gaussian::<true, true>(&p, b, lw, s1, k),
-                        (None, false, false) => kernel_gaussian::<false, false>(&p, b, lw, s1, k),
-                        (None, true, false) => kernel_gaussian::<true, false>(&p, b, lw, s1, k),
-                        (Some(r), false, _) => kernel_robust::<false>(&p, r, b, lw),
-                        (Some(r), true, _) => kernel_robust::<true>(&p, r, b, lw),
+                    let has_common = common.is_some();
+                    if let Some(sc) = sc.as_mut() {
+                        match (&robust, depth, has_common) {
+                            (None, false, true) => {
+                                single::gaussian::<false, true>(&p, b, sc, lw, s1, k)
+                            }
+                            (None, true, true) => {
+                                single::gaussian::<true, true>(&p, b, sc, lw, s1, k)
+                            }
+                            (None, false, false) => {
+                                single::gaussian::<false, false>(&p, b, sc, lw, s1, k)
+                            }
+                            (None, true, false) => {
+                                single::gaussian::<true, false>(&p, b, sc, lw, s1, k)
+                            }
+                            (Some(r), false, _) => single::robust::<false>(&p, r, b, sc, lw),
+                            (Some(r), true, _) => single::robust::<true>(&p, r, b, sc, lw),
+                        }
+                    } else {
+                        match (&robust, depth, has_common) {
+                            (None, false, true) => kernel_gaussian::<false, true>(&p, b, lw, s1, k),
+                            (None, true, true) => kernel_gaussian::<true, true>(&p, b, lw, s1, k),
+                            (None, false, false) => {
+                                kernel_gaussian::<false, false>(&p, b, lw, s1, k)
+                            }
+                            (None, true, false) => kernel_gaussian::<true, false>(&p, b, lw, s1, k),
+                            (Some(r), false, _) => kernel_robust::<false>(&p, r, b, lw),
+                            (Some(r), true, _) => kernel_robust::<true>(&p, r, b, lw),
+                        }
                     }
                 }
                 // Validated: a detection with an id not in the map was rejected above, so this
@@ -606,6 +636,144 @@ mod tests {
             &mut rd,
         );
         assert!(same_bits(&rd, &base[8]));
+    }
+
+    /// The six single-precision loops (Gaussian, robust and common-bearing, each for distance
+    /// and depth) over one block, at `level` (None: through the dispatched entry points);
+    /// None if the CPU lacks the level. Outputs: per loop the log-weights, then for the
+    /// common loops the residual sums and counts.
+    fn single_all(
+        level: Option<SimdLevel>,
+        p: &Pair,
+        r: &Robust,
+        blocks: [Block<'_>; 2],
+    ) -> Option<Vec<Vec<f64>>> {
+        let n = blocks[0].x.len();
+        let mut out = Vec::new();
+        for (d, b) in blocks.into_iter().enumerate() {
+            let mut sc = single::Scratch32::new();
+            sc.load_block(&b, d == 1);
+            let [mut g, mut rb, mut cg] = [vec![0.25; n], vec![0.25; n], vec![0.25; n]];
+            let [mut s1, mut k] = [vec![0.0; n], vec![0.0; n]];
+            let sc = &mut sc;
+            let mut body = || match (level, d == 1) {
+                (Some(_), false) => {
+                    single::gaussian_body::<false, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    single::robust_body::<false>(p, r, b, sc, &mut rb);
+                    single::gaussian_body::<false, true>(p, b, sc, &mut cg, &mut s1, &mut k);
+                }
+                (Some(_), true) => {
+                    single::gaussian_body::<true, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    single::robust_body::<true>(p, r, b, sc, &mut rb);
+                    single::gaussian_body::<true, true>(p, b, sc, &mut cg, &mut s1, &mut k);
+                }
+                (None, false) => {
+                    single::gaussian::<false, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    single::robust::<false>(p, r, b, sc, &mut rb);
+                    single::gaussian::<false, true>(p, b, sc, &mut cg, &mut s1, &mut k);
+                }
+                (None, true) => {
+                    single::gaussian::<true, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    single::robust::<true>(p, r, b, sc, &mut rb);
+                    single::gaussian::<true, true>(p, b, sc, &mut cg, &mut s1, &mut k);
+                }
+            };
+            match level {
+                Some(l) => dispatch_at(l, body).ok()?,
+                None => body(),
+            }
+            out.extend([g, rb, cg, s1, k]);
+        }
+        Some(out)
+    }
+
+    /// The single-precision loops (`Precision::Single`): every vector build gives the
+    /// baseline's bits (Gaussian, robust and common, distance and depth), the dispatched entry
+    /// points equal it, and the results differ from the double-precision loops' (power: the
+    /// `f32` path ran) by less than 1e-3 on these O(1–1000) terms (the bound itself is
+    /// tested against the scalar path in tests/batch.rs). One block of 249 particles: a vector
+    /// tail at 8 and at 16 lanes.
+    #[test]
+    fn single_levels_agree_bitwise() {
+        let n = BLOCK - 7;
+        let mut px: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect();
+        let py: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect();
+        let pt: Vec<f64> = (0..n).map(|i| (i as f64 * 0.73).sin() * 3.0).collect();
+        px[17] = 1.0;
+        let p = Pair {
+            mx: 1.0,
+            my: py[17], // particle 17 sits on the landmark: bearing undefined
+            r: 3.0,
+            phi: 0.4,
+            c0: 1.5,
+            k_range: 12.5,
+            k_bearing: 200.0,
+            bearing_undefined: -1.0,
+        };
+        let r = Robust {
+            signature: -0.3,
+            ln_in: -0.05,
+            ln_out: -4.0,
+        };
+        let [mut hc, mut hs] = [vec![0.0; n], vec![0.0; n]];
+        headings(&pt, &mut hc, &mut hs);
+        let plain = Block {
+            x: &px,
+            y: &py,
+            t: &pt,
+            c: &[],
+            s: &[],
+        };
+        let depth = Block {
+            c: &hc,
+            s: &hs,
+            ..plain
+        };
+        let blocks = [plain, depth];
+        let base = single_all(Some(SimdLevel::Baseline), &p, &r, blocks).expect("baseline runs");
+        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+            match single_all(Some(level), &p, &r, blocks) {
+                Some(v) => {
+                    for (j, (a, b)) in v.iter().zip(&base).enumerate() {
+                        assert!(same_bits(a, b), "{level:?}, output {j}");
+                    }
+                }
+                None => eprintln!("skipped: {level:?} not supported by this CPU"),
+            }
+        }
+        let dispatched = single_all(None, &p, &r, blocks).expect("dispatch runs");
+        for (j, (a, b)) in dispatched.iter().zip(&base).enumerate() {
+            assert!(same_bits(a, b), "dispatched, output {j}");
+        }
+        // Against the double-precision loops, output by output.
+        let mut want: Vec<Vec<f64>> = Vec::new();
+        for (d, b) in blocks.into_iter().enumerate() {
+            let [mut g, mut rb, mut cg] = [vec![0.25; n], vec![0.25; n], vec![0.25; n]];
+            let [mut s1, mut k] = [vec![0.0; n], vec![0.0; n]];
+            if d == 0 {
+                kernel_gaussian::<false, false>(&p, b, &mut g, &mut [], &mut []);
+                kernel_robust::<false>(&p, &r, b, &mut rb);
+                kernel_gaussian::<false, true>(&p, b, &mut cg, &mut s1, &mut k);
+            } else {
+                kernel_gaussian::<true, false>(&p, b, &mut g, &mut [], &mut []);
+                kernel_robust::<true>(&p, &r, b, &mut rb);
+                kernel_gaussian::<true, true>(&p, b, &mut cg, &mut s1, &mut k);
+            }
+            want.extend([g, rb, cg, s1, k]);
+        }
+        for (j, (got, want)) in base.iter().zip(&want).enumerate() {
+            // The counts (outputs 4 and 9) are equal; every other output differs somewhere.
+            if j % 5 == 4 {
+                assert_eq!(got, want, "output {j}");
+            } else {
+                assert!(got.iter().zip(want).any(|(a, b)| a != b), "output {j}");
+            }
+            for (i, (a, b)) in got.iter().zip(want).enumerate() {
+                assert!((a - b).abs() < 1e-3, "output {j}, particle {i}: {a} vs {b}");
+            }
+        }
+        // The undefined bearing: no residual, no count.
+        assert_eq!((base[3][17], base[4][17]), (0.0, 0.0));
     }
 
     /// The depth kernel by hand, one particle: sensor at (0, 0) heading 0.5, landmark (3, 4),

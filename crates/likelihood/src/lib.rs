@@ -41,7 +41,10 @@ mod noise;
 mod sensor;
 
 pub use map::{Landmark, LandmarkId, LandmarkMap, MapError};
-pub use measurement::{Detection, RangeBearing, RangeMeasure, measurement_jacobian, predict};
+pub use measurement::{
+    Detection, Precision, RangeBearing, RangeMeasure, SINGLE_BEARING_ERROR, measurement_jacobian,
+    predict,
+};
 pub use model::{Association, LandmarkModel, LikelihoodError};
 pub use noise::{RangeBearingNoise, SamplePoseError};
 pub use sensor::{ModelError, SensorSpec};

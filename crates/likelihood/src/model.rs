@@ -3,7 +3,9 @@
 
 use crate::MeasurementModel;
 use crate::map::{Landmark, LandmarkId, LandmarkMap};
-use crate::measurement::{Detection, RangeBearing, RangeMeasure, measurement_jacobian, predict};
+use crate::measurement::{
+    Detection, Precision, RangeBearing, RangeMeasure, measurement_jacobian, predict,
+};
 use crate::noise::{RangeBearingNoise, SamplePoseError, check_sigma};
 use crate::sensor::{ModelError, SensorSpec};
 use mcl_geometry::{DMat3, DVec2, Pose2, angle_diff};
@@ -49,6 +51,8 @@ const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 ///   [`RangeMeasure::Depth`] (the depth along the sensor's axis; σ_r is then the depth noise).
 /// * `common_bearing` τ ≥ 0 (rad), default 0: a bearing error shared by a frame's detections
 ///   ([`LandmarkModel::with_common_bearing`]); σ_φ is then the independent part.
+/// * `precision`: [`Precision::Double`] (default) or [`Precision::Single`], the precision of
+///   the batch path's pair loop ([`LandmarkModel::with_precision`]).
 ///
 /// # Example
 /// ```
@@ -95,6 +99,8 @@ pub struct LandmarkModel {
     range_measure: RangeMeasure,
     /// τ (rad) of the bearing error common to a frame's known detections; 0 = off.
     common_bearing: f64,
+    /// The precision of the batch path's pair loop.
+    precision: Precision,
     /// With τ > 0: this model with σ_φ replaced by the marginal √(σ_φ² + τ²) and τ = 0, which
     /// scores and samples a detection on its own.
     alone: Option<Box<LandmarkModel>>,
@@ -202,6 +208,7 @@ impl LandmarkModel {
             gate_probability: 0.99,
             range_measure: RangeMeasure::Distance,
             common_bearing: 0.0,
+            precision: Precision::Double,
             alone: None,
             k: Derived {
                 k_range: 0.0,
@@ -298,6 +305,18 @@ impl LandmarkModel {
     /// and signature terms are unchanged.
     pub fn with_range_measure(mut self, range_measure: RangeMeasure) -> Self {
         self.range_measure = range_measure;
+        self.refresh_alone()
+    }
+
+    /// The same model with its batch path ([`MeasurementModel::accumulate_log_likelihood`],
+    /// the filter's hot loop) computing each (particle, detection) pair in `precision`.
+    /// [`Precision::Single`] is about 1.7× faster on that loop and moves each pair's log-term
+    /// by a bounded amount (the bound, and what stays in `f64`, are in [`Precision`]'s docs);
+    /// the scalar methods always run in `f64`. Applies to every option (distance or depth
+    /// ranges, signatures, robust mixture, common bearing error, sensor mount); detections of
+    /// unknown correspondence are associated and scored by the scalar path, in `f64`.
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.precision = precision;
         self.refresh_alone()
     }
 
@@ -452,6 +471,11 @@ impl LandmarkModel {
     /// 0 when off (see [`LandmarkModel::with_common_bearing`]).
     pub fn common_bearing(&self) -> f64 {
         self.common_bearing
+    }
+
+    /// The precision of the batch path's pair loop ([`LandmarkModel::with_precision`]).
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     /// `world_from_robot ∘ robot_from_sensor`.

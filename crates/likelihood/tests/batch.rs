@@ -3,7 +3,7 @@
 use mcl_geometry::Pose2;
 use mcl_likelihood::{
     Detection, Landmark, LandmarkId, LandmarkMap, LandmarkModel, LikelihoodError, MeasurementModel,
-    RangeBearing, RangeMeasure, SensorSpec,
+    Precision, RangeBearing, RangeMeasure, SINGLE_BEARING_ERROR, SensorSpec,
 };
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -233,4 +233,100 @@ fn batch_is_deterministic() {
         .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut b)
         .unwrap();
     assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+}
+
+/// The bound of [`Precision::Single`]'s docs on `|batch(Single) − scalar|` for one particle:
+/// per known detection `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r e_r² +
+/// k_φ e_φ²)` with `ε_r = 16u·(r̂ + |e_r|)`, `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)`
+/// (`θ` the sensor heading), or at `r̂ = 0` the `f32` rounding of the uniform bearing term; the
+/// common bearing error's correction moved by at most `τ²(2|S₁|ΔS₁ + ΔS₁²)/(2σ²(σ² + kτ²))`,
+/// `ΔS₁ = Σ ε_φ`.
+fn single_bound(
+    model: &LandmarkModel,
+    pose: &Pose2,
+    frame: &[Detection],
+    map: &LandmarkMap,
+) -> f64 {
+    let u = 2f64.powi(-24);
+    let k_r = 0.5 / model.sigma_range().powi(2);
+    let s2 = model.sigma_bearing().powi(2);
+    let k_b = 0.5 / s2;
+    let heading = model.world_from_sensor(pose).theta();
+    let undefined = -(2.0 * PI).ln() + (model.sigma_bearing() * (2.0 * PI).sqrt()).ln();
+    let (mut bound, mut s1, mut ds1, mut k) = (0.0, 0.0, 0.0, 0.0);
+    for d in frame {
+        let Some(l) = d.id.and_then(|id| map.get(id)) else {
+            continue; // unknown ids are scored by the scalar path in f64 either way
+        };
+        let pred = model.predict(pose, l);
+        let distance = (l.landmark_in_world - model.world_from_sensor(pose).translation()).length();
+        // The range residual of the model's measure: distance, or depth r̂ cos φ̂.
+        let predicted = match model.range_measure() {
+            RangeMeasure::Depth => pred.range * pred.bearing.cos(),
+            _ => pred.range,
+        };
+        let er = (d.measurement.range - predicted).abs();
+        let eps_r = 16.0 * u * (distance + er);
+        let mut b = k_r * eps_r * (2.0 * er + eps_r) + 4.0 * u * k_r * er * er;
+        if distance > 0.0 {
+            let eb = mcl_geometry::angle_diff(d.measurement.bearing, pred.bearing);
+            let eps_b = SINGLE_BEARING_ERROR
+                + 8.0 * u * (d.measurement.bearing.abs() + heading.abs() + 2.0 * PI);
+            b += k_b * eps_b * (2.0 * eb.abs() + eps_b) + 4.0 * u * k_b * eb * eb;
+            s1 += eb;
+            ds1 += eps_b;
+            k += 1.0;
+        } else {
+            b += u * undefined.abs();
+        }
+        bound += b;
+    }
+    let t2 = model.common_bearing().powi(2);
+    if t2 > 0.0 {
+        bound += t2 * (2.0 * s1.abs() * ds1 + ds1 * ds1) / (2.0 * s2 * (s2 + k * t2));
+    }
+    bound
+}
+
+/// `Precision::Single` against the scalar f64 path, for every model variant of
+/// [`batch_matches_scalar`] (distance and depth ranges, signatures, robust, mounts, common
+/// bearing error), within the documented bound per particle. Power: the single-precision
+/// results differ from the double ones, and the largest error reaches a stated fraction of
+/// its bound, so an error 20× the documented one (a wrong rounding, or a bound that is not
+/// the one the code meets) fails.
+#[test]
+fn single_precision_within_its_bound() {
+    let mut worst: f64 = 0.0;
+    let mut differ = 0;
+    for (seed, n, unknown) in [(11, 1000, false), (12, 777, true), (13, 1, true)] {
+        let c = case(seed, n, unknown);
+        for double in models().into_iter().chain(common_models()) {
+            let single = double.clone().with_precision(Precision::Single);
+            assert_eq!(single.precision(), Precision::Single);
+            let [mut lw_s, mut lw_d] = [vec![0.0; n], vec![0.0; n]];
+            for (m, lw) in [(&single, &mut lw_s), (&double, &mut lw_d)] {
+                m.accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, lw)
+                    .unwrap();
+            }
+            for i in 0..n {
+                let pose = Pose2::new_unchecked(c.x[i], c.y[i], c.theta[i]);
+                let want = double.log_likelihood(&pose, &c.frame, &c.map).unwrap();
+                let bound = single_bound(&single, &pose, &c.frame, &c.map);
+                let err = (lw_s[i] - want).abs();
+                assert!(
+                    err <= bound + 1e-10 * want.abs().max(1.0),
+                    "seed {seed} particle {i}: single {} vs scalar {want}, bound {bound} ({double:?})",
+                    lw_s[i]
+                );
+                // Only where the bound is well above the double-precision noise.
+                if bound > 1e3 * 1e-10 * want.abs().max(1.0) {
+                    worst = worst.max(err / bound);
+                }
+                differ += usize::from(lw_s[i] != lw_d[i]);
+            }
+        }
+    }
+    assert!(differ > 1000, "{differ}");
+    eprintln!("largest error / bound: {worst}");
+    assert!(worst > 0.05, "{worst}");
 }

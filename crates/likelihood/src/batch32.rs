@@ -1,0 +1,231 @@
+//! The single-precision pair loops of the batch form ([`Precision::Single`](crate::Precision)).
+//!
+//! # Layout
+//! A loop that mixes `f64` and `f32` is vectorised at the width of its `f64` values (8 lanes
+//! with AVX-512), so the `f32` half would run at half the register width and gain nothing
+//! (measured: a pair with only the square root and `atan2` in `f32` was no faster than the
+//! `f64` one). So each (block, detection) runs three loops, the middle one pure `f32`:
+//!
+//! 1. `Δx`, `Δy` from the landmark to the block's sensor poses, in `f64`, rounded to `f32`;
+//! 2. the pair's log-term (without `c0`) and wrapped bearing residual in `f32`: range or depth,
+//!    `atan2_f32`, the residuals, the wrap, the weighted squares (16 lanes with AVX-512);
+//! 3. the terms converted to `f64` and added to the log-weights with `c0` (or through the robust
+//!    mixture), and for the common bearing error the residuals and counts to the block sums.
+//!
+//! The sensor headings (and for depth their cosines and sines) are rounded to `f32` once per
+//! block. Everything stays in L1 (7 KiB of `f32` scratch per block of 256).
+//!
+//! # Error
+//! With `u = 2⁻²⁴` (one `f32` rounding) and `r̂`, `e_r`, `e_φ`, `φ`, `θ` the exact predicted
+//! range, range residual, bearing residual, measured bearing and sensor heading, the computed
+//! residuals are within
+//! `ε_r = 16u·(|r̂| + |e_r|)` and `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)` of the
+//! exact ones (the `f32` rounding of `Δ`, of the heading and of every operation, `atan2_f32`'s
+//! error, and the wrap by a rounded 2π), and the pair's log-term within
+//! `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r e_r² + k_φ e_φ²)` (the last part
+//! the rounding of the weighted squares). The tests check this bound against the scalar `f64`
+//! path (`tests/batch.rs`). Headings must be below 2²² rad for the wrap's rounding trick (any
+//! heading a motion model produces is wrapped to (−π, π]).
+
+use super::{BLOCK, Block, Pair, Robust, mix};
+
+/// 1.5·2²³: `(v + M) − M` rounds an `f32` v to the nearest integer (ties to even) for |v| < 2²².
+const ROUND_MAGIC32: f32 = 12_582_912.0;
+const TAU32: f32 = std::f32::consts::TAU;
+const INV_TAU32: f32 = 1.0 / std::f32::consts::TAU;
+
+/// The single-precision loops' per-block data and per-detection scratch (on the stack of
+/// the batch call, reused by every block and detection).
+pub(crate) struct Scratch32 {
+    /// The block's sensor headings, and for depth their cosines and sines, rounded to `f32`.
+    t: [f32; BLOCK],
+    c: [f32; BLOCK],
+    s: [f32; BLOCK],
+    /// One detection's differences, terms and residuals.
+    dx: [f32; BLOCK],
+    dy: [f32; BLOCK],
+    q: [f32; BLOCK],
+    e: [f32; BLOCK],
+}
+
+impl Scratch32 {
+    pub(crate) fn new() -> Self {
+        Self {
+            t: [0.0; BLOCK],
+            c: [0.0; BLOCK],
+            s: [0.0; BLOCK],
+            dx: [0.0; BLOCK],
+            dy: [0.0; BLOCK],
+            q: [0.0; BLOCK],
+            e: [0.0; BLOCK],
+        }
+    }
+
+    /// Rounds a block's headings (and with `depth` their cosines and sines) to `f32`, through
+    /// the widest vector build.
+    pub(crate) fn load_block(&mut self, b: &Block<'_>, depth: bool) {
+        mcl_math::dispatch(
+            #[inline(always)]
+            || {
+                let n = b.t.len();
+                round_into(b.t, &mut self.t[..n]);
+                if depth {
+                    round_into(b.c, &mut self.c[..n]);
+                    round_into(b.s, &mut self.s[..n]);
+                }
+            },
+        )
+    }
+}
+
+#[inline(always)]
+fn round_into(src: &[f64], dst: &mut [f32]) {
+    let src = &src[..dst.len()];
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s as f32;
+    }
+}
+
+/// A detection's constants in `f32`.
+#[derive(Clone, Copy)]
+struct Pair32 {
+    r: f32,
+    phi: f32,
+    k_range: f32,
+    k_bearing: f32,
+    bearing_undefined: f32,
+}
+
+impl Pair32 {
+    fn new(p: &Pair) -> Self {
+        Self {
+            r: p.r as f32,
+            phi: p.phi as f32,
+            k_range: p.k_range as f32,
+            k_bearing: p.k_bearing as f32,
+            bearing_undefined: p.bearing_undefined as f32,
+        }
+    }
+
+    /// The log-term (without c0) and wrapped bearing residual at one sensor pose, all in
+    /// `f32`: the `f32` counterpart of `Pair::quad_and_residual` (and with `DEPTH` of
+    /// `Pair::quad_depth_and_residual`, with the heading's cosine `c` and sine `s`). The bearing
+    /// is undefined where `Δx = Δy = 0` in `f32`; the residual is 0 there.
+    #[inline(always)]
+    fn term<const DEPTH: bool>(&self, dx: f32, dy: f32, t: f32, c: f32, s: f32) -> (f32, f32) {
+        let defined = (dx != 0.0) | (dy != 0.0);
+        let er = if DEPTH {
+            self.r - (dx * c + dy * s)
+        } else {
+            self.r - (dx * dx + dy * dy).sqrt()
+        };
+        let e = self.phi + t - mcl_math::atan2_f32(dy, dx);
+        let k = e * INV_TAU32;
+        let eb = e - TAU32 * ((k + ROUND_MAGIC32) - ROUND_MAGIC32);
+        let (b, eb) = if defined {
+            (-self.k_bearing * eb * eb, eb)
+        } else {
+            (self.bearing_undefined, 0.0)
+        };
+        (b - self.k_range * er * er, eb)
+    }
+}
+
+/// Loops 1 and 2 of the module docs over a block of `n` particles: the differences, then the
+/// `f32` terms into `sc.q` (and the residuals into `sc.e`).
+#[inline(always)]
+fn terms<const DEPTH: bool>(p: &Pair, b: &Block<'_>, sc: &mut Scratch32, n: usize) {
+    let (x, y) = (&b.x[..n], &b.y[..n]);
+    let (dx, dy) = (&mut sc.dx[..n], &mut sc.dy[..n]);
+    for i in 0..n {
+        dx[i] = (p.mx - x[i]) as f32;
+        dy[i] = (p.my - y[i]) as f32;
+    }
+    let p32 = Pair32::new(p);
+    let (dx, dy, t) = (&sc.dx[..n], &sc.dy[..n], &sc.t[..n]);
+    let (c, s) = (&sc.c[..n], &sc.s[..n]);
+    let (q, e) = (&mut sc.q[..n], &mut sc.e[..n]);
+    for i in 0..n {
+        (q[i], e[i]) = p32.term::<DEPTH>(dx[i], dy[i], t[i], c[i], s[i]);
+    }
+}
+
+/// The Gaussian pair loops of a block in single precision, through the widest vector build:
+/// `lw[i] += c0 + f64(q_i)`, and with `COMMON` the residuals and counts of the defined
+/// bearings added to `s1` and `k` (as the double-precision `gaussian_body`).
+pub(crate) fn gaussian<const DEPTH: bool, const COMMON: bool>(
+    p: &Pair,
+    b: Block<'_>,
+    sc: &mut Scratch32,
+    lw: &mut [f64],
+    s1: &mut [f64],
+    k: &mut [f64],
+) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || gaussian_body::<DEPTH, COMMON>(p, b, sc, lw, s1, k),
+    )
+}
+
+/// The body of [`gaussian`] (for the vector-level tests).
+#[inline(always)]
+pub(crate) fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
+    p: &Pair,
+    b: Block<'_>,
+    sc: &mut Scratch32,
+    lw: &mut [f64],
+    s1: &mut [f64],
+    k: &mut [f64],
+) {
+    let n = lw.len();
+    terms::<DEPTH>(p, &b, sc, n);
+    let q = &sc.q[..n];
+    for i in 0..n {
+        lw[i] += p.c0 + f64::from(q[i]);
+    }
+    if COMMON {
+        let (s1, k, e) = (&mut s1[..n], &mut k[..n], &sc.e[..n]);
+        let (dx, dy) = (&sc.dx[..n], &sc.dy[..n]);
+        for i in 0..n {
+            s1[i] += f64::from(e[i]);
+            k[i] += if (dx[i] != 0.0) | (dy[i] != 0.0) {
+                1.0
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
+/// The robust pair loops of a block in single precision, through the widest vector build:
+/// `lw[i] += mix(c0 − signature + ln(1 − z_rand) + f64(q_i))` (the mixture in `f64`).
+pub(crate) fn robust<const DEPTH: bool>(
+    p: &Pair,
+    r: &Robust,
+    b: Block<'_>,
+    sc: &mut Scratch32,
+    lw: &mut [f64],
+) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || robust_body::<DEPTH>(p, r, b, sc, lw),
+    )
+}
+
+/// The body of [`robust`] (for the vector-level tests).
+#[inline(always)]
+pub(crate) fn robust_body<const DEPTH: bool>(
+    p: &Pair,
+    r: &Robust,
+    b: Block<'_>,
+    sc: &mut Scratch32,
+    lw: &mut [f64],
+) {
+    let n = lw.len();
+    terms::<DEPTH>(p, &b, sc, n);
+    let q = &sc.q[..n];
+    let g0 = p.c0 - r.signature + r.ln_in;
+    for i in 0..n {
+        lw[i] += mix(g0 + f64::from(q[i]), r);
+    }
+}
