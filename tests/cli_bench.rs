@@ -154,4 +154,41 @@ fn bad_flags_are_named_and_exit_2() {
     fails_with(&["bench", "--steps", "0"], "--steps 0");
     fails_with(&["bench", "--landmarks", "0"], "--landmarks 0");
     fails_with(&["bench", "--rounds", "0"], "--rounds 0");
+    fails_with(&["bench", "--precision", "half"], "--precision");
+}
+
+/// `--precision single`: the JSON says so and keeps every run key; the table says so.
+#[test]
+fn single_precision_is_reported() {
+    let args = [
+        "--particles",
+        "300",
+        "--threads",
+        "1",
+        "--landmarks",
+        "4",
+        "--steps",
+        "2",
+    ];
+    let mut single = args.to_vec();
+    single.extend(["--precision", "single"]);
+    let v = bench_json(&single);
+    assert_eq!(v["precision"], "single", "{v}");
+    let runs = v["runs"].as_array().expect("runs is an array");
+    assert_eq!(runs.len(), 1);
+    for k in KEYS {
+        assert!(runs[0][k].as_f64().is_some_and(f64::is_finite), "{k}");
+    }
+    // `--precision double` (the default) keeps the object to `runs` alone.
+    let mut double = args.to_vec();
+    double.extend(["--precision", "double"]);
+    let v = bench_json(&double);
+    assert_eq!(v.as_object().expect("an object").len(), 1, "{v}");
+    single.retain(|a| *a != "--json");
+    let mut all = vec!["bench"];
+    all.extend_from_slice(&single);
+    let out = mcl(&all);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("single-precision likelihood"), "{text}");
 }

@@ -72,6 +72,48 @@ fn default_scenario_golden_and_thread_invariant() {
     assert_eq!(one.track.len(), dataset.frames.len());
 }
 
+/// The default scenario with the single-precision likelihood (`measurement.precision =
+/// "single"`): 1 and 2 threads byte-identical, the track not the double-precision one (the
+/// setting reached the filter), and the accuracy that of the double-precision run: the
+/// particles follow another random path (a weight differs in its last bits, so resampling
+/// picks other particles now and then), hence a tolerance rather than equality: within 20 %
+/// of the double run's RMSE and inside the golden test's bounds.
+#[test]
+fn default_scenario_single_precision() {
+    let dataset =
+        mcl::data::read_native(&root().join("data/datasets/default")).expect("bundled dataset");
+    let double = RunConfig::default();
+    let mut single = double.clone();
+    single.measurement.precision = mcl::run::PrecisionKind::Single;
+    let one = run_at(&dataset, &single, 1);
+    let two = run_at(&dataset, &single, 2);
+    let csv = track_csv(&one.track);
+    assert_eq!(csv, track_csv(&two.track), "1 and 2 threads differ");
+    let reference = run_at(&dataset, &double, 2);
+    assert_ne!(
+        csv,
+        track_csv(&reference.track),
+        "single = double: not applied"
+    );
+    let a = one.summary.accuracy.expect("ground truth");
+    let d = reference.summary.accuracy.expect("ground truth");
+    eprintln!("single: {a:?}\ndouble: {d:?}");
+    assert!(a.position_rmse < 0.08, "position RMSE {}", a.position_rmse);
+    assert!(a.heading_rmse < 0.05, "heading RMSE {}", a.heading_rmse);
+    assert!(
+        (a.position_rmse - d.position_rmse).abs() < 0.2 * d.position_rmse,
+        "position RMSE {} vs {}",
+        a.position_rmse,
+        d.position_rmse
+    );
+    assert!(
+        (a.heading_rmse - d.heading_rmse).abs() < 0.2 * d.heading_rmse,
+        "heading RMSE {} vs {}",
+        a.heading_rmse,
+        d.heading_rmse
+    );
+}
+
 /// The first `seconds` of a dataset (controls, frames and ground truth by time).
 fn segment(d: &Dataset, seconds: f64) -> Dataset {
     let t_start = d.controls.time(0).unwrap_or(0.0);

@@ -14,6 +14,10 @@
 //!   more than the total: the fused pass saves one trip through memory, and the stage loop skips
 //!   the ESS that `step` reports.
 //!
+//! `--precision single` runs the same workload with the single-precision likelihood
+//! (`mcl_likelihood::Precision::Single`: the pairs' square roots and `atan2` in `f32`); the
+//! JSON object then also has `"precision": "single"`.
+//!
 //! `bytes_per_particle` is `ParticleFilter::buffer_bytes() / N` (every per-particle buffer the
 //! filter holds, by capacity); the text output also prints the process's peak RSS.
 //!
@@ -33,7 +37,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use mcl_filter::{FilterConfig, Initialization, ParticleFilter, ResamplePolicy, Scheme};
 use mcl_geometry::{Pose2, PoseGaussian};
-use mcl_likelihood::{Detection, Landmark, LandmarkMap, LandmarkModel};
+use mcl_likelihood::{Detection, Landmark, LandmarkMap, LandmarkModel, Precision};
 use mcl_sampling::{MotionModel, OdometryControl, OdometryModel};
 
 /// Time the full MCL step (predict, K landmark updates, normalise, systematic resample).
@@ -76,6 +80,29 @@ pub(crate) struct BenchArgs {
     /// The seed of the synthetic world and of the filter.
     #[arg(long, value_name = "SEED", default_value_t = 1)]
     seed: u64,
+    /// The likelihood's precision of the predicted range and bearing: `double` (the default)
+    /// or `single` (`mcl_likelihood::Precision::Single`).
+    #[arg(long, value_enum, default_value_t = PrecisionArg::Double)]
+    precision: PrecisionArg,
+}
+
+/// `--precision`: the values of `mcl_likelihood::Precision`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+enum PrecisionArg {
+    /// Every operation in f64.
+    Double,
+    /// The pairs' square roots and `atan2` in f32.
+    Single,
+}
+
+impl From<PrecisionArg> for Precision {
+    fn from(p: PrecisionArg) -> Self {
+        match p {
+            PrecisionArg::Double => Precision::Double,
+            PrecisionArg::Single => Precision::Single,
+        }
+    }
 }
 
 /// Untimed steps before each measurement (buffers, pools and caches warm up).
@@ -101,6 +128,8 @@ struct Run {
 
 #[derive(serde::Serialize)]
 struct Report<'a> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    precision: Option<PrecisionArg>,
     runs: &'a [Run],
     #[serde(skip_serializing_if = "Option::is_none")]
     rounds: Option<usize>,
@@ -197,7 +226,7 @@ struct World {
     frames: Vec<Vec<Detection>>,
 }
 
-fn world(landmarks: usize, steps: usize, seed: u64) -> anyhow::Result<World> {
+fn world(landmarks: usize, steps: usize, seed: u64, precision: Precision) -> anyhow::Result<World> {
     let motion = OdometryModel::new([0.05, 0.001, 0.05, 0.01]).context("odometry alphas")?;
     let sensor = LandmarkModel::new(0.1, 0.05).context("sensor sigmas")?;
     let lms = (0..landmarks)
@@ -221,7 +250,7 @@ fn world(landmarks: usize, steps: usize, seed: u64) -> anyhow::Result<World> {
     }
     Ok(World {
         motion,
-        sensor,
+        sensor: sensor.with_precision(precision),
         map,
         start,
         controls,
@@ -302,7 +331,7 @@ fn max_particles_at(rate: f64, ns_per_particle_step: f64) -> u64 {
     (1e9 / rate / ns_per_particle_step).floor() as u64
 }
 
-fn table(runs: &[Run], speedups: &[Speedup], steps: usize, rounds: usize) -> String {
+fn table(runs: &[Run], speedups: &[Speedup], steps: usize, rounds: usize, single: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -310,6 +339,12 @@ fn table(runs: &[Run], speedups: &[Speedup], steps: usize, rounds: usize) -> Str
          normalise + systematic resample every step; {steps} timed steps per configuration",
         runs.first().map_or(0, |r| r.landmarks)
     );
+    if single {
+        let _ = writeln!(
+            s,
+            "single-precision likelihood (--precision single: the pairs' square roots and atan2 in f32)"
+        );
+    }
     if rounds > 1 {
         let _ = writeln!(
             s,
@@ -408,7 +443,12 @@ pub(crate) fn run(args: BenchArgs) -> anyhow::Result<()> {
     if args.rounds == 0 || args.rounds > 1000 {
         bail!("--rounds {}: must be in 1..=1000", args.rounds);
     }
-    let w = world(args.landmarks, WARM_UP + 2 * args.steps, args.seed)?;
+    let w = world(
+        args.landmarks,
+        WARM_UP + 2 * args.steps,
+        args.seed,
+        args.precision.into(),
+    )?;
     let pools = args
         .threads
         .iter()
@@ -442,13 +482,23 @@ pub(crate) fn run(args: BenchArgs) -> anyhow::Result<()> {
     if args.json {
         let many = args.rounds > 1;
         let report = Report {
+            precision: (args.precision == PrecisionArg::Single).then_some(args.precision),
             runs: &runs,
             rounds: many.then_some(args.rounds),
             speedups: many.then_some(&speedups[..]),
         };
         println!("{}", serde_json::to_string(&report)?);
     } else {
-        print!("{}", table(&runs, &speedups, args.steps, args.rounds));
+        print!(
+            "{}",
+            table(
+                &runs,
+                &speedups,
+                args.steps,
+                args.rounds,
+                args.precision == PrecisionArg::Single
+            )
+        );
     }
     Ok(())
 }

@@ -120,6 +120,21 @@ pub struct MeasurementConfig {
     pub field_of_view: f64,
     /// Sensor mounting pose on the robot `(x, y, θ)`.
     pub robot_from_sensor: [f64; 3],
+    /// The precision of the filter's likelihood loop: `"double"` (the default) or
+    /// `"single"` (the predicted ranges' square roots and bearings' `atan2` in `f32`, about
+    /// 1.5× faster on that loop, within the bound of `mcl_likelihood::Precision`).
+    pub precision: PrecisionKind,
+}
+
+/// The precision of the filter's likelihood loop (`mcl_likelihood::Precision`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PrecisionKind {
+    /// Every operation in `f64`.
+    #[default]
+    Double,
+    /// The predicted ranges' square roots and bearings' `atan2` in `f32`.
+    Single,
 }
 
 impl Default for MeasurementConfig {
@@ -136,6 +151,7 @@ impl Default for MeasurementConfig {
             max_range: f64::INFINITY,
             field_of_view: std::f64::consts::TAU,
             robot_from_sensor: [0.0; 3],
+            precision: PrecisionKind::Double,
         }
     }
 }
@@ -552,6 +568,10 @@ mod tests {
         assert!(e.to_string().contains("-0.1"), "{e}");
         let e = RunConfig::from_toml("[motion]\ncommand_lag = nan\n").unwrap_err();
         assert_eq!(e.key, "motion.command_lag");
+        let e = RunConfig::from_toml("[measurement]\nprecision = \"half\"\n").unwrap_err();
+        assert_eq!(e.key, "measurement.precision", "{e}");
+        let c = RunConfig::from_toml("[measurement]\nprecision = \"single\"\n").unwrap();
+        assert_eq!(c.measurement.precision, PrecisionKind::Single);
         for v in ["-0.01", "nan", "inf"] {
             let text = format!("[measurement]\ncommon_bearing = {v}\n");
             let e = RunConfig::from_toml(&text).unwrap_err();

@@ -10,7 +10,7 @@ mod plot;
 
 pub use config::{
     AugmentedSection, ConfigError, FilterSection, Growth, InitConfig, InitMode, InjectionKind,
-    KldSection, MeasurementConfig, MotionConfig, MotionKind, RangeKind, RunConfig,
+    KldSection, MeasurementConfig, MotionConfig, MotionKind, PrecisionKind, RangeKind, RunConfig,
 };
 pub use output::{TRACK_HEADER, summary_json, summary_text, track_csv};
 pub use pipeline::{

@@ -1,6 +1,8 @@
 //! The run itself: a dataset and a configuration in, an estimate track and its accuracy out.
 
-use super::config::{Growth, InitMode, InjectionKind, MotionKind, RangeKind, RunConfig};
+use super::config::{
+    Growth, InitMode, InjectionKind, MotionKind, PrecisionKind, RangeKind, RunConfig,
+};
 use mcl_data::{CommandIntegrator, Controls, Dataset, GroundTruthTrack};
 use mcl_filter::{
     AugmentedConfig, Estimate, FilterConfig, FilterError, Initialization, Injection, KldConfig,
@@ -8,7 +10,8 @@ use mcl_filter::{
 };
 use mcl_geometry::{Pose2, PoseGaussian, angle_diff};
 use mcl_likelihood::{
-    Detection, Landmark, LandmarkMap, LandmarkModel, RangeBearing, RangeMeasure, SensorSpec,
+    Detection, Landmark, LandmarkMap, LandmarkModel, Precision, RangeBearing, RangeMeasure,
+    SensorSpec,
 };
 use mcl_sampling::{
     MotionModel, OdometryControl, OdometryModel, VarianceGrowth, VelocityControl, VelocityModel,
@@ -510,6 +513,10 @@ fn sensor_model(config: &RunConfig) -> Result<LandmarkModel, RunError> {
     if m.range_kind == RangeKind::DepthExact {
         model = model.with_range_measure(RangeMeasure::Depth);
     }
+    model = model.with_precision(match m.precision {
+        PrecisionKind::Double => Precision::Double,
+        PrecisionKind::Single => Precision::Single,
+    });
     let [x, y, t] = m.robot_from_sensor;
     let mount =
         Pose2::new(x, y, t).map_err(|e| config_error("measurement.robot_from_sensor", e))?;

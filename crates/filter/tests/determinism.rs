@@ -7,12 +7,12 @@
 
 mod common;
 
-use common::{arena, filter, start_pose, world};
+use common::{arena, filter, motion_model, sensor_model, start_pose, world};
 use mcl_filter::{
     AugmentedConfig, FilterConfig, Initialization, Injection, KldConfig, ParticleFilter,
 };
 use mcl_geometry::PoseGaussian;
-use mcl_likelihood::LandmarkModel;
+use mcl_likelihood::{LandmarkModel, Precision};
 use mcl_sampling::OdometryModel;
 
 /// FNV-1a over the bits of every particle, log-weight and estimate coordinate.
@@ -72,12 +72,34 @@ fn run_all() -> [u64; 3] {
     [digest(&plain), digest(&aug), digest(&kld)]
 }
 
-fn in_pool(threads: usize) -> [u64; 3] {
+/// The plain configuration of [`run_all`] with the single-precision likelihood
+/// (`Precision::Single`): its digest.
+fn run_single() -> u64 {
+    let steps = 25;
+    let w = world(21, 10, steps, Some(12));
+    let prior = Initialization::Gaussian(
+        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
+    );
+    let mut f = ParticleFilter::new(
+        motion_model(),
+        sensor_model().with_precision(Precision::Single),
+        FilterConfig::new(10 * mcl_filter::PARTICLE_CHUNK + 17, 5),
+        prior,
+    )
+    .expect("valid filter");
+    for t in 0..steps {
+        f.step(&w.controls[t], &w.frames[t], &w.map)
+            .expect("valid frame");
+    }
+    digest(&f)
+}
+
+fn in_pool<T: Send>(threads: usize, run: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .expect("thread pool")
-        .install(run_all)
+        .install(run)
 }
 
 /// The digests on x86-64 Linux. Any change to them is a value-breaking change (CHANGELOG.md).
@@ -90,13 +112,38 @@ const GOLDEN: Option<[u64; 3]> = Some([
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN: Option<[u64; 3]> = None;
 
+/// The digest of [`run_single`] on x86-64 Linux.
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+const GOLDEN_SINGLE: Option<u64> = Some(0x3f16_b321_b1a2_b097);
+#[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
+const GOLDEN_SINGLE: Option<u64> = None;
+
 #[test]
 fn bit_identical_at_any_thread_count() {
-    let one = in_pool(1);
+    let one = in_pool(1, run_all);
     eprintln!("digests: {one:#x?}");
-    assert_eq!(one, in_pool(2), "1 vs 2 threads");
-    assert_eq!(one, in_pool(8), "1 vs 8 threads");
+    assert_eq!(one, in_pool(2, run_all), "1 vs 2 threads");
+    assert_eq!(one, in_pool(8, run_all), "1 vs 8 threads");
     if let Some(golden) = GOLDEN {
+        assert_eq!(
+            one, golden,
+            "digest differs from the golden value of this platform"
+        );
+    } else {
+        eprintln!("SKIPPED: no golden digest for this platform; thread counts still compared");
+    }
+}
+
+/// The same promise with the single-precision likelihood. Power: its digest differs from the
+/// double-precision run of the same configuration (the single-precision loop ran).
+#[test]
+fn single_precision_bit_identical_at_any_thread_count() {
+    let one = in_pool(1, run_single);
+    eprintln!("single-precision digest: {one:#x}");
+    assert_eq!(one, in_pool(2, run_single), "1 vs 2 threads");
+    assert_eq!(one, in_pool(8, run_single), "1 vs 8 threads");
+    assert_ne!(one, in_pool(1, run_all)[0], "single vs double precision");
+    if let Some(golden) = GOLDEN_SINGLE {
         assert_eq!(
             one, golden,
             "digest differs from the golden value of this platform"
