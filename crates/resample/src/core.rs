@@ -97,6 +97,55 @@ pub(crate) fn chunk_totals_n<const G: usize>(data: &[f64], b: usize, start: usiz
     })
 }
 
+/// [`chunk_totals_n`] that also overwrites each weight with its chunk's running sum up to and
+/// including it (`data[i] = w_start + … + w_i`, from 0 in index order: the very additions of
+/// the total and of [`Cdf::merge_counts`]'s running sum, so the same bits), for a merge that
+/// reads the sums instead of adding them up again ([`Cdf::prefix`]).
+pub(crate) fn chunk_prefix_n<const G: usize>(
+    data: &mut [f64],
+    b: usize,
+    start: usize,
+) -> [Totals; G] {
+    let chunks: [&mut [f64]; G] = {
+        let mut rest = &mut data[..G * b];
+        std::array::from_fn(|_| {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(b);
+            rest = tail;
+            head
+        })
+    };
+    let mut t = [0.0; G];
+    let mut last = [usize::MAX; G];
+    for j in 0..b {
+        for l in 0..G {
+            let x = chunks[l][j];
+            t[l] += x;
+            chunks[l][j] = t[l];
+            if x > 0.0 {
+                last[l] = j;
+            }
+        }
+    }
+    std::array::from_fn(|l| Totals {
+        total: t[l],
+        last_positive: (last[l] != usize::MAX).then(|| start + l * b + last[l]),
+    })
+}
+
+/// [`chunk_prefix_n`] of one chunk of any length.
+pub(crate) fn chunk_prefix(data: &mut [f64], start: usize) -> Totals {
+    let mut t = Totals::default();
+    for (j, v) in data.iter_mut().enumerate() {
+        let x = *v;
+        t.total += x;
+        *v = t.total;
+        if x > 0.0 {
+            t.last_positive = Some(start + j);
+        }
+    }
+    t
+}
+
 /// Chunks per task for [`chunk_totals_n`] with `nc` chunks: four when there are many, fewer
 /// when four would leave too few tasks to share between two threads evenly (13 chunks at
 /// N = 1e5 in groups of four give 8 + 5 chunks; in groups of two, 6 + 7).
@@ -148,6 +197,10 @@ pub(crate) struct Cdf<'a, W> {
     pub(crate) chunk_len: usize,
     pub(crate) offsets: &'a [f64],
     pub(crate) last_positive: usize,
+    /// `w(i)` is the running sum of its chunk up to and including `i` ([`chunk_prefix_n`]),
+    /// not the weight: [`Cdf::merge_counts`] reads it instead of adding up (only the count
+    /// merge reads it so; the cursor needs the weights).
+    pub(crate) prefix: Option<&'a [f64]>,
 }
 
 impl<W: Fn(usize) -> f64> Cdf<'_, W> {
@@ -215,14 +268,28 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         );
         bounds.push(m);
         let bounds: &[usize] = bounds;
-        let task =
-            |c: usize, outs: Outs<'_, K>| self.merge_chunk(c, count_upto, bounds[c], &src, outs);
+        let prefix = self.prefix.is_some();
+        let task = |c: usize, outs: Outs<'_, K>| {
+            if prefix {
+                self.merge_chunk::<C, K, true>(c, count_upto, bounds[c], &src, outs)
+            } else {
+                self.merge_chunk::<C, K, false>(c, count_upto, bounds[c], &src, outs)
+            }
+        };
         split_outputs(exec, par, 0..last_chunk + 1, bounds, outs, &task);
     }
 
     /// Chunk `c`'s share of [`merge_counts`](Self::merge_counts): its outputs start at `first`.
+    /// With `PREFIX` the running sums are read from [`Cdf::prefix`] instead of added up.
+    ///
+    /// # Why raw pointers
+    /// The loop keeps a dozen slices live (the sums or weights, `K` source columns, the
+    /// ancestors and `K` output columns); with checked indexing LLVM spilled their lengths and
+    /// re-checked every access, about 60 instructions per input. The accesses are in bounds by
+    /// construction (below), and unchecked they made the fused systematic call 16 % faster at
+    /// N = 4096 and 8 % at 1e6 on one thread (NOTES.md, sixth session).
     #[inline]
-    fn merge_chunk<C, const K: usize>(
+    fn merge_chunk<C, const K: usize, const PREFIX: bool>(
         &self,
         c: usize,
         count_upto: &C,
@@ -237,18 +304,20 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
             .min(self.n)
             .min(self.last_positive + 1);
         let off = self.offsets[c];
-        // Every slice cut to one length variable, so that one comparison bounds them all and
-        // the compiler drops the per-store checks.
-        let len = outs.len();
-        let anc = &mut outs.anc[..len];
-        let mut cols = outs.cols.map(|col| &mut col[..len]);
         let r_len = end - start;
+        // Checked once here: every slice the loop reads has length r_len.
         let src: [&[f64]; K] = std::array::from_fn(|j| &src[j][start..end]);
-        let src = src.map(|s| &s[..r_len]);
+        let sums: &[f64] = match (PREFIX, self.prefix) {
+            (true, Some(sums)) => &sums[start..end],
+            (true, None) => unreachable!("a PREFIX merge without the running sums"),
+            (false, _) => &[],
+        };
+        let len = outs.len();
         let end_count = first + len;
         // The closure, copied: a local the stores cannot alias, so nothing is reloaded.
         let count_upto = *count_upto;
         let w = &self.w;
+        let out = RawOuts::new(outs);
         // Under `dispatch` for the wider stores (integer and exact float operations only: the
         // same bits on every level).
         // `move`: the closure owns copies of every value it reads, which then stay in
@@ -264,10 +333,20 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
                 // Every input is visited (no early exit: the loop stays branch-free; runs past
                 // the share are clipped to empty).
                 for j in 0..r_len {
-                    acc += w(start + j);
+                    acc = if PREFIX {
+                        // SAFETY: j < r_len = sums.len().
+                        unsafe { *sums.get_unchecked(j) }
+                    } else {
+                        acc + w(start + j)
+                    };
+                    // Non-decreasing in j (the running sum of non-negative weights and the
+                    // count are), so prev ≤ k ≤ len.
                     let k = count_upto(off + acc).min(end_count) - first;
-                    let vals: [f64; K] = std::array::from_fn(|c| src[c][j]);
-                    write_run(anc, &mut cols, (start + j) as u32, vals, prev, k);
+                    // SAFETY: j < r_len, the length of every `src` slice.
+                    let vals: [f64; K] =
+                        std::array::from_fn(|c| unsafe { *src[c].get_unchecked(j) });
+                    // SAFETY: prev ≤ k ≤ len (above).
+                    unsafe { out.write_run((start + j) as u32, vals, prev, k) };
                     prev = k;
                 }
                 if prev < len {
@@ -275,42 +354,82 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
                     // at the end of the cumulative weights, the rest is that input's, as in
                     // `Cursor::seek`.
                     let vals: [f64; K] = std::array::from_fn(|c| src[c][r_len - 1]);
-                    write_run(anc, &mut cols, (end - 1) as u32, vals, prev, len);
+                    // SAFETY: prev < len.
+                    unsafe { out.write_run((end - 1) as u32, vals, prev, len) };
                 }
             },
         );
     }
 }
 
-/// Writes one input's run `[start, end)` (`end ≤ len`) of ancestor `v` and column values `vals`.
-#[inline(always)]
-fn write_run<const K: usize>(
-    anc: &mut [u32],
-    cols: &mut [&mut [f64]; K],
-    v: u32,
-    vals: [f64; K],
-    start: usize,
-    end: usize,
-) {
-    let len = anc.len();
-    if start + RUN <= len {
-        // RUN unconditional stores cover most runs without a data-dependent branch; a longer
-        // run continues below, and stores past the run's end are overwritten by the next input
-        // (which starts there), or by the chunk's last run.
-        anc[start..start + RUN].fill(v);
-        for (col, x) in cols.iter_mut().zip(vals) {
-            col[start..start + RUN].fill(x);
+/// The outputs of one chunk's share as raw pointers, for [`Cdf::merge_chunk`]'s loop; borrows
+/// the slices they come from for `'a`.
+#[derive(Clone, Copy)]
+struct RawOuts<'a, const K: usize> {
+    anc: *mut u32,
+    cols: [*mut f64; K],
+    len: usize,
+    _outs: std::marker::PhantomData<&'a mut [f64]>,
+}
+
+impl<'a, const K: usize> RawOuts<'a, K> {
+    fn new(outs: Outs<'a, K>) -> Self {
+        let len = outs.len();
+        let Outs { anc, cols } = outs;
+        Self {
+            anc: anc.as_mut_ptr(),
+            cols: cols.map(|c| {
+                assert_eq!(
+                    c.len(),
+                    len,
+                    "the output columns have the ancestors' length"
+                );
+                c.as_mut_ptr()
+            }),
+            len,
+            _outs: std::marker::PhantomData,
         }
-        if end > start + RUN {
-            anc[start + RUN..end].fill(v);
-            for (col, x) in cols.iter_mut().zip(vals) {
-                col[start + RUN..end].fill(x);
+    }
+
+    /// Writes one input's run `[start, end)` of ancestor `v` and column values `vals`:
+    /// [`RUN`] unconditional stores when they fit (most runs, without a data-dependent
+    /// branch; stores past the run's end are overwritten by the next input, which starts
+    /// there, or by the chunk's last run), then the rest of a longer run.
+    ///
+    /// # Safety
+    /// `start ≤ end ≤ self.len`.
+    #[inline(always)]
+    unsafe fn write_run(&self, v: u32, vals: [f64; K], start: usize, end: usize) {
+        debug_assert!(
+            start <= end && end <= self.len,
+            "{start}..{end} of {}",
+            self.len
+        );
+        // SAFETY (every store below): at an index < self.len, the length of the ancestors and
+        // of every column: [start, start + RUN) when start + RUN ≤ len, else [start, end) with
+        // end ≤ len (the caller's contract).
+        unsafe {
+            let mut o = start;
+            if start + RUN <= self.len {
+                // Column by column with a constant trip count: one vector store each.
+                for r in 0..RUN {
+                    *self.anc.add(start + r) = v;
+                }
+                for (col, x) in self.cols.iter().zip(vals) {
+                    for r in 0..RUN {
+                        *col.add(start + r) = x;
+                    }
+                }
+                o = start + RUN;
             }
-        }
-    } else if start < end {
-        anc[start..end].fill(v);
-        for (col, x) in cols.iter_mut().zip(vals) {
-            col[start..end].fill(x);
+            // The rest of a longer run (rare), position by position.
+            while o < end {
+                *self.anc.add(o) = v;
+                for (col, x) in self.cols.iter().zip(vals) {
+                    *col.add(o) = x;
+                }
+                o += 1;
+            }
         }
     }
 }
@@ -465,6 +584,7 @@ mod tests {
             chunk_len,
             offsets: off,
             last_positive: last,
+            prefix: None,
         }
     }
 
@@ -575,6 +695,44 @@ mod tests {
         }
         assert_eq!(four[2].last_positive, None);
         assert_eq!(four[3].last_positive, Some(1000 + 4 * b - 1));
+    }
+
+    /// The prefix forms give the totals of [`chunk_totals`] bit for bit, and each entry is the
+    /// running sum the count merge adds up (`acc += w` from 0 in index order), for groups of
+    /// four, two and one chunk.
+    #[test]
+    fn chunk_prefix_sums_equal_the_running_sum() {
+        let b = 37;
+        let mut w: Vec<f64> = (0..4 * b)
+            .map(|i| match i % 11 {
+                0 | 5 => 0.0,
+                k => (k as f64 * 0.37).exp() * 1e-3 + 1e-17 * i as f64,
+            })
+            .collect();
+        w[2 * b..3 * b].fill(0.0);
+        let mut four = w.clone();
+        let t4 = chunk_prefix_n::<4>(&mut four, b, 1000);
+        let mut two = w[2 * b..].to_vec();
+        let t2 = chunk_prefix_n::<2>(&mut two, b, 1000 + 2 * b);
+        assert_eq!(&t4[2..], &t2[..]);
+        assert_eq!(&four[2 * b..], &two[..]);
+        for l in 0..4 {
+            let chunk = &w[l * b..(l + 1) * b];
+            let mut one = chunk.to_vec();
+            let t1 = chunk_prefix(&mut one, 1000 + l * b);
+            let want = chunk_totals(&|i| w[i - 1000], 1000 + l * b..1000 + (l + 1) * b);
+            assert_eq!(t4[l].total.to_bits(), want.total.to_bits(), "chunk {l}");
+            assert_eq!(t4[l].last_positive, want.last_positive, "chunk {l}");
+            assert_eq!(t1, t4[l], "chunk {l}");
+            let mut acc = 0.0;
+            for (j, x) in chunk.iter().enumerate() {
+                acc += x;
+                assert_eq!(four[l * b + j].to_bits(), acc.to_bits(), "chunk {l}, {j}");
+                assert_eq!(one[j].to_bits(), acc.to_bits(), "chunk {l}, {j}");
+            }
+        }
+        // Power: the sums are not the weights (a no-op would pass the totals).
+        assert_ne!(four, w);
     }
 
     #[test]

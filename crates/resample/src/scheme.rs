@@ -5,8 +5,8 @@ use std::fmt;
 use rand::Rng;
 
 use crate::core::{
-    Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_totals, chunk_totals_n, prefix, totals_group,
-    totals_of,
+    Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_prefix, chunk_prefix_n, chunk_totals,
+    chunk_totals_n, prefix, totals_group, totals_of,
 };
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::{SoaGather, gather_into};
@@ -382,6 +382,7 @@ impl Resampler {
             totals.resize(exec.chunks(n), Totals::default());
             let b = exec.chunk_len();
             let group = totals_group(totals.len());
+            let prefix = self.scheme == Scheme::Systematic;
             map_chunk_groups_mut(&exec, par, group, buf, &mut totals, |start, data, out| {
                 mcl_math::dispatch(
                     #[inline(always)]
@@ -392,9 +393,25 @@ impl Resampler {
                     },
                 );
                 // Each chunk's total in index order from 0, as the merge's running sum adds it
-                // up; a full group's chunks at once (several add chains in flight).
-                let data: &[f64] = data;
+                // up; a full group's chunks at once (several add chains in flight). For the
+                // systematic merge, each weight is replaced by its chunk's running sum on the
+                // way (the same additions), so the merge reads the sums instead of adding up
+                // again: no add chain through its loop.
                 let full = data.len() == out.len() * b;
+                if prefix {
+                    if let (Ok(out), true) = (<&mut [Totals; 4]>::try_from(&mut *out), full) {
+                        *out = chunk_prefix_n::<4>(data, b, start);
+                    } else if let (Ok(out), true) = (<&mut [Totals; 2]>::try_from(&mut *out), full)
+                    {
+                        *out = chunk_prefix_n::<2>(data, b, start);
+                    } else {
+                        for (k, (o, chunk)) in out.iter_mut().zip(data.chunks_mut(b)).enumerate() {
+                            *o = chunk_prefix(chunk, start + k * b);
+                        }
+                    }
+                    return;
+                }
+                let data: &[f64] = data;
                 if let (Ok(out), true) = (<&mut [Totals; 4]>::try_from(&mut *out), full) {
                     *out = chunk_totals_n::<4>(data, b, start);
                 } else if let (Ok(out), true) = (<&mut [Totals; 2]>::try_from(&mut *out), full) {
@@ -408,7 +425,16 @@ impl Resampler {
             });
             scratch.totals = totals;
             let buf: &[f64] = buf;
-            self.run(&|i| buf[i], n, par, scratch, outs, src, key);
+            self.run(
+                &|i| buf[i],
+                n,
+                par,
+                scratch,
+                outs,
+                src,
+                key,
+                prefix.then_some(buf),
+            );
         }
         weights.reset_uniform(n_out);
         Ok(())
@@ -531,7 +557,7 @@ impl Resampler {
             anc: ancestors,
             cols: [],
         };
-        self.run(&w, n, par, &mut scratch, outs, [], key);
+        self.run(&w, n, par, &mut scratch, outs, [], key, None);
     }
 
     /// The scheme's merge, given the per-chunk totals of `w` in `scratch.totals`: the ancestors
@@ -546,6 +572,7 @@ impl Resampler {
         outs: Outs<'_, K>,
         src: [&[f64]; K],
         key: u64,
+        prefix_sums: Option<&[f64]>,
     ) where
         W: Fn(usize) -> f64 + Sync,
     {
@@ -559,7 +586,7 @@ impl Resampler {
                 anc: &mut *anc,
                 cols: [],
             };
-            self.run(w, n, par, scratch, none, [], key);
+            self.run(w, n, par, scratch, none, [], key, prefix_sums);
             for (col, s) in cols.into_iter().zip(src) {
                 gather_into(&exec, par, anc, s, col);
             }
@@ -580,6 +607,7 @@ impl Resampler {
             chunk_len: b,
             offsets: &scratch.off_w,
             last_positive: last,
+            prefix: prefix_sums,
         };
         let total = cdf.total();
         match self.scheme {
@@ -656,6 +684,7 @@ impl Resampler {
                         chunk_len: b,
                         offsets: &scratch.off_a,
                         last_positive: last_floor,
+                        prefix: None,
                     };
                     // Copy m goes to the first input with F_i > m (F: the cumulative copy
                     // counts, exact integers): the count form of the strict rule with the
@@ -675,6 +704,7 @@ impl Resampler {
                             chunk_len: b,
                             offsets: &scratch.off_b,
                             last_positive: last_rem,
+                            prefix: None,
                         };
                         let t = rems.total();
                         stratified(&exec, par, &rems, t, rest, key);

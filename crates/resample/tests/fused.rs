@@ -149,3 +149,28 @@ fn fused_reuses_its_spares_and_refuses_short_columns() {
         rand::Rng::next_u64(&mut rng2)
     );
 }
+
+/// The systematic merge from log-weights reads the running sums that its totals pass leaves
+/// in the weight buffer; from linear weights it adds them up itself. Given the same linear
+/// weights (`mcl_math::exp` of the normalised log-weights, which is what the log-weight path
+/// exponentiates to) both must give the same ancestors, bit for bit: serial and parallel, at
+/// sizes whose chunks are summed one, two and four at a time (1, 13 and 37 chunks of 8192).
+#[test]
+fn systematic_from_log_weights_equals_from_linear_weights() {
+    for n in [5_000, 100_000, 300_000] {
+        for exec in [Execution::new(), Execution::new().serial()] {
+            let w = weights(n, 9, exec);
+            let linear: Vec<f64> = w.log_weights().iter().map(|&l| mcl_math::exp(l)).collect();
+            let r = Resampler::new(Scheme::Systematic).with_execution(exec);
+            for key in [0, 12_345, u64::MAX] {
+                let mut from_log = vec![0u32; n];
+                r.resample_keyed(&mut w.clone(), &mut from_log, key)
+                    .expect("valid");
+                let mut from_linear = vec![0u32; n];
+                r.ancestors_from_weights_keyed(&linear, &mut from_linear, key)
+                    .expect("valid");
+                assert_eq!(from_log, from_linear, "n {n}, key {key}, {exec:?}");
+            }
+        }
+    }
+}
