@@ -25,8 +25,8 @@
 
 use rand::Rng;
 
-use crate::NORMAL_BLOCK;
 use crate::normal::normals_from_words;
+use crate::{NORMAL_BLOCK, NORMAL_BLOCK_F32, box_muller_f32};
 
 /// Number of interleaved generators in a [`LaneRng`] (words per [`LaneRng::next_words`]).
 pub const RNG_LANES: usize = 8;
@@ -104,6 +104,44 @@ impl LaneRng {
         words[RNG_LANES..2 * RNG_LANES].copy_from_slice(&b);
         words[2 * RNG_LANES..].copy_from_slice(&c);
         normals_from_words(&words)
+    }
+
+    /// [`NORMAL_BLOCK_F32`] = 64 standard normals in single precision ([`box_muller_f32`], one
+    /// pair per word) from four steps of the lanes (32 words).
+    ///
+    /// Layout: word i (step ⌊i/8⌋, lane i mod 8; i < 32) gives the pair (R_i cos 2πT_i,
+    /// R_i sin 2πT_i) = `box_muller_f32(word_i)`; element `i` of the block is R_i cos 2πT_i and
+    /// element `32 + i` is R_i sin 2πT_i. The tail is that of [`box_muller_f32`]:
+    /// |z| ≤ 6.7637.
+    ///
+    /// Inline: call it inside your own loop under [`crate::dispatch`] and the whole block, RNG
+    /// included, is compiled for the widest vector set (the bits do not depend on it).
+    ///
+    /// # Example
+    /// ```
+    /// use mcl_math::{LaneRng, box_muller_f32};
+    /// use rand::SeedableRng;
+    /// use rand_xoshiro::Xoshiro256PlusPlus;
+    ///
+    /// let mut lanes = LaneRng::from_rng(&mut Xoshiro256PlusPlus::seed_from_u64(1));
+    /// let mut copy = lanes.clone();
+    /// let z = lanes.normal_block_f32();
+    /// let w = copy.next_words(); // words 0..8
+    /// assert_eq!((z[3], z[32 + 3]), box_muller_f32(w[3]));
+    /// ```
+    #[inline(always)]
+    pub fn normal_block_f32(&mut self) -> [f32; NORMAL_BLOCK_F32] {
+        const PAIRS: usize = NORMAL_BLOCK_F32 / 2;
+        let mut words = [0u64; PAIRS];
+        for step in words.chunks_exact_mut(RNG_LANES) {
+            step.copy_from_slice(&self.next_words());
+        }
+        let mut out = [0.0f32; NORMAL_BLOCK_F32];
+        let (lo, hi) = out.split_at_mut(PAIRS);
+        for i in 0..PAIRS {
+            (lo[i], hi[i]) = box_muller_f32(words[i]);
+        }
+        out
     }
 }
 

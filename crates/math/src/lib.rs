@@ -57,6 +57,7 @@
 
 mod error;
 mod explog;
+mod explog32;
 mod lanes;
 mod normal;
 mod simd;
@@ -65,15 +66,20 @@ mod trig32;
 
 pub use error::MathError;
 pub use explog::{exp, exp_slice, ln, ln_slice};
+pub use explog32::ln_f32;
 pub use lanes::{LaneRng, RNG_LANES};
 pub use normal::{
-    NORMAL_BLOCK, NORMAL_BLOCK_WORDS, box_muller, fill_standard_normal, standard_normal_block,
+    NORMAL_BLOCK, NORMAL_BLOCK_F32, NORMAL_BLOCK_WORDS, box_muller, box_muller_f32,
+    fill_standard_normal, standard_normal_block,
 };
 pub use simd::{SimdLevel, dispatch, dispatch_at};
 pub use trig::{
     SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns, wrap_angle,
 };
-pub use trig32::{atan2_f32, atan2_f32_slice};
+pub use trig32::{
+    SIN_COS_F32_MAX, SIN_COS_TURNS_F32_MAX, atan2_f32, atan2_f32_slice, sin_cos_f32,
+    sin_cos_turns_f32,
+};
 
 /// `1.5 · 2⁵²`: adding and subtracting it rounds an `f64` with |v| < 2⁵¹ to the nearest integer
 /// (ties to even), and the low mantissa bits of the sum hold that integer in two's complement.

@@ -27,7 +27,7 @@
 
 use rand::Rng;
 
-use crate::{dispatch, ln, sin_cos_turns};
+use crate::{dispatch, ln, ln_f32, sin_cos_turns, sin_cos_turns_f32};
 
 /// Normals produced per block by [`standard_normal_block`] and [`fill_standard_normal`].
 pub const NORMAL_BLOCK: usize = 32;
@@ -62,6 +62,56 @@ pub fn box_muller(radius_bits: u64, angle_bits: u32) -> (f64, f64) {
     let t = (a + 0.5) * TWO_M32;
     let (s, c) = sin_cos_turns(t);
     (r * c, r * s)
+}
+
+/// Normals produced by [`crate::LaneRng::normal_block_f32`]: 32 words, one pair per word.
+pub const NORMAL_BLOCK_F32: usize = 64;
+
+const TWO_M16_F32: f32 = 1.525_878_9e-5; // 2^-16
+const TWO_M24_F32: f32 = 5.960_464_5e-8; // 2^-24
+const TWO_M32_F32: f32 = 2.328_306_4e-10; // 2^-32
+
+/// Two independent standard normals in single precision from ONE random `u64` (Box–Muller),
+/// branch-free.
+///
+/// # Formula
+/// ```text
+/// k = word >> 32,  U = (k + ½) · 2⁻³² rounded once to f32      U ∈ [2⁻³³, 1]
+/// s = (word as u32 >> 8) − 2²³, T = (s + ½) · 2⁻²⁴  (exact)    T ∈ (−½, ½)
+/// R = sqrt(−2 ln_f32 U),  (z₀, z₁) = (R cos 2πT, R sin 2πT)
+/// ```
+/// U is built exactly in `f32` without `f64`: k = 2¹⁶·h + l, and h·2⁻¹⁶ and (l + ½)·2⁻³² are
+/// both exact `f32` (16 and 17 bits), so their sum is (k + ½)·2⁻³² correctly rounded; small U
+/// keep their full relative precision. T is the top 24 bits of the low half, exact, symmetric
+/// about 0 (the 2²⁴ angles are the midpoints of a uniform grid of 2⁻²⁴ turns, 3.7e-7 rad).
+/// [`crate::ln_f32`] (≤ 1 ulp) and [`crate::sin_cos_turns_f32`] (≤ 1 ulp) do the rest.
+///
+/// # Tail
+/// The largest radius comes from k = 0, U = 2⁻³³: **|z| ≤ R_max = sqrt(66 ln 2) = 6.7637**
+/// for every input. The truncation: P(R > R_max) = 2⁻³³ = 1.2e-10 for the pair, and for one
+/// component P(|Z| > 6.7637) = 1.3e-11 under N(0, 1) (the mass beyond R_max is put on the
+/// radii just below it). Near U = 1 the f32 grid (2⁻²⁴) rounds U, and k ≥ 2³² − 2⁷ gives
+/// U = 1, R = 0 (probability 2⁻²⁵); rounding U moves the CDF of R by at most 2⁻²⁵ = 3e-8.
+///
+/// # Example
+/// ```
+/// let (z0, z1) = mcl_math::box_muller_f32(0x9E37_79B9_7F4A_7C15);
+/// assert!(z0.is_finite() && z1.is_finite());
+/// let (z0, z1) = mcl_math::box_muller_f32(0); // the largest radius
+/// assert!((z0.hypot(z1) - 6.7637).abs() < 1e-4);
+/// ```
+#[inline(always)]
+pub fn box_muller_f32(word: u64) -> (f32, f32) {
+    let k = (word >> 32) as u32;
+    // i32 → f32 conversions of numbers below 2^24: exact, and vectorised (cvtdq2ps).
+    let h = (k >> 16) as i32 as f32;
+    let l = (k & 0xffff) as i32 as f32;
+    let u = h * TWO_M16_F32 + (l + 0.5) * TWO_M32_F32; // both terms exact: one rounding
+    let r = (-2.0 * ln_f32(u)).sqrt();
+    let s = ((word as u32 >> 8) as i32 - (1 << 23)) as f32; // exact, in [-2^23, 2^23)
+    let t = (s + 0.5) * TWO_M24_F32; // exact
+    let (sn, cs) = sin_cos_turns_f32(t);
+    (r * cs, r * sn)
 }
 
 /// [`NORMAL_BLOCK`] standard normals from [`NORMAL_BLOCK_WORDS`] words of `rng`.
@@ -158,6 +208,23 @@ mod tests {
         // all ones: U = 1 − 2^-53, R = sqrt(2·2^-53) ≈ 1.49e-8.
         let (z0, z1) = box_muller(u64::MAX, u32::MAX);
         assert!(z0.abs() <= 1.5e-8 && z1.abs() < 1e-15, "{z0} {z1}");
+    }
+
+    #[test]
+    fn box_muller_f32_smoke() {
+        // k = 0: U = 2^-33, the largest radius sqrt(66 ln 2); angle bits 2^31 → s = 0, T = 2^-25.
+        let (z0, z1) = box_muller_f32(0x0000_0000_8000_0000);
+        let r = (66.0 * core::f64::consts::LN_2).sqrt();
+        assert!(
+            (f64::from(z0) - r).abs() < 1e-5 && z1 > 0.0 && z1 < 1e-5,
+            "{z0} {z1}"
+        );
+        // All ones: U rounds to 1, R = 0.
+        assert_eq!(box_muller_f32(u64::MAX), (0.0, 0.0));
+        for w in [1u64, 0x1234_5678_9ABC_DEF0, 0xFFFF_0000_0000_FFFF] {
+            let (a, b) = box_muller_f32(w);
+            assert!(a.is_finite() && b.is_finite() && a.hypot(b) <= 6.7638);
+        }
     }
 
     #[test]

@@ -1,8 +1,11 @@
-//! Single-precision `atan2` with the octant reduction of the `f64` [`crate::atan2`]; branch-free.
+//! Single-precision `atan2`, `sin_cos` and `sin_cos_turns`, branch-free.
 //!
-//! For the opt-in single-precision mode of the likelihood's hot loop: twice the lanes per vector
-//! register of the `f64` version. The polynomial is Cephes' `atanf` (public domain, S. L.
-//! Moshier); its coefficients are quoted with their `f32` bit patterns.
+//! For the opt-in single-precision modes of the likelihood's and the motion model's hot loops:
+//! twice the lanes per vector register of the `f64` versions. The `atan2` polynomial is Cephes'
+//! `atanf` (public domain, S. L. Moshier); the sine and cosine kernels are FreeBSD msun's
+//! `__kernel_sindf` / `__kernel_cosdf` minimax polynomials (derived from Sun's fdlibm), with
+//! the coefficients rounded to `f32` and evaluated in `f32`. Coefficients are quoted with their
+//! `f32` bit patterns.
 
 use crate::{MathError, check_len, dispatch};
 
@@ -157,6 +160,177 @@ pub fn atan2_f32_slice(y: &[f32], x: &[f32], out: &mut [f32]) -> Result<(), Math
     Ok(())
 }
 
+// FreeBSD __kernel_sindf on |x| ≤ π/4: sin x ≈ x + KS1·x³ + KS2·x⁵ + KS3·x⁷ + KS4·x⁹
+// (|sin(x)/x − s(x)| < 2^-37.5 with the double coefficients), rounded to f32.
+const KS1: f32 = -0.166_666_67; // 0xBE2AAAAB
+const KS2: f32 = 0.008_333_329; // 0x3C088884
+const KS3: f32 = -0.000_198_393_35; // 0xB95007CF
+const KS4: f32 = 2.718_311_4e-6; // 0x36366C3C
+// FreeBSD __kernel_cosdf on |x| ≤ π/4: cos x ≈ 1 + C0·x² + KC1·x⁴ + KC2·x⁶ + KC3·x⁸ (|error| <
+// 2^-34.1), with C0 = −0.499999997251031 written as −1/2 + KC0D so that 1 − x²/2 can be summed
+// exactly (fdlibm's w + ((1 − w) − x²/2) trick).
+const KC0D: f32 = 2.748_969e-9; // 0x313CE860 = C0 + 1/2 rounded to f32
+const KC1: f32 = 0.041_666_623; // 0x3D2AAA9F
+const KC2: f32 = -0.001_388_676_3; // 0xBAB6043F
+const KC3: f32 = 2.439_044_9e-5; // 0x37CC9A17
+
+/// `1.5 · 2²³`: adding and subtracting it rounds an `f32` with |v| < 2²² to the nearest integer
+/// (ties to even), and the low mantissa bits of the sum hold that integer in two's complement.
+const ROUND32: f32 = 12_582_912.0;
+
+/// sin(x + y) for |x + y| ≤ π/4 (+ a hair), y a tail below ulp(x) (fdlibm's `__kernel_sin` form).
+#[inline(always)]
+fn kernel_sin_f32(x: f32, y: f32) -> f32 {
+    let z = x * x;
+    let v = z * x;
+    let r = KS2 + z * (KS3 + z * KS4);
+    x - ((z * (0.5 * y - v * r) - y) - v * KS1)
+}
+
+/// cos(x + y) for |x + y| ≤ π/4 (+ a hair), y a tail below ulp(x) (fdlibm's `__kernel_cos` form).
+#[inline(always)]
+fn kernel_cos_f32(x: f32, y: f32) -> f32 {
+    let z = x * x;
+    // cos x = 1 − z/2 + z·r.
+    let r = KC0D + z * (KC1 + z * (KC2 + z * KC3));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + (z * r - x * y))
+}
+
+/// Maps kernel values (sin r, cos r) to (sin x, cos x) for x = r + q·π/2 (q mod 4 in the low bits).
+#[inline(always)]
+fn quadrant_f32(ks: f32, kc: f32, q: u32) -> (f32, f32) {
+    let swap = q & 1 != 0;
+    let s = if swap { kc } else { ks };
+    let c = if swap { ks } else { kc };
+    // sin flips sign in quadrants 2, 3; cos in quadrants 1, 2.
+    let s_sign = (q & 2) << 30;
+    let c_sign = (q.wrapping_add(1) & 2) << 30;
+    (
+        f32::from_bits(s.to_bits() ^ s_sign),
+        f32::from_bits(c.to_bits() ^ c_sign),
+    )
+}
+
+/// The exclusive bound of [`sin_cos_turns_f32`]'s domain: |t| < 2²².
+pub const SIN_COS_TURNS_F32_MAX: f32 = 4_194_304.0;
+
+// π/2 = TP_HI + TP_LO: TP_HI = π/2 truncated to 12 bits (it has 8 significant bits, 0x3FC90000),
+// so TP_HI times a 16-bit number is exact; TP_LO the rest rounded to f32 (error 2.6e-12).
+const TP_HI: f32 = 1.570_312_5; // 0x3FC90000
+const TP_LO: f32 = 0.000_483_826_8; // 0x39FDAA22
+
+/// `(sin 2πt, cos 2πt)` in single precision for a phase `t` in turns, branch-free.
+///
+/// # Domain
+/// |t| < [`SIN_COS_TURNS_F32_MAX`] = 2²² (there every `f32` has at least one fractional bit
+/// below the quarter turn); `(NaN, NaN)` outside it and for non-finite t.
+///
+/// # Accuracy
+/// Within **1 ulp** of the `f64` std `sin`/`cos` of 2π·(t − round t) (the exactly reduced
+/// angle) rounded to `f32`, over the whole domain (measured maximum in `NOTES.md`, tests in
+/// `tests/accuracy_f32.rs`); absolute error ≤ 6e-8. Exact zeros and ones: `(0, 1)` at
+/// integer t, `(±1, 0)` at quarter turns.
+///
+/// # Algorithm
+/// As the `f64` [`crate::sin_cos_turns`]: t − round(t), then f = 4t − round(4t) ∈ [−½, ½],
+/// both exact (the 1.5·2²³ trick); the quadrant round(4t) mod 4 selects and negates by bit
+/// operations. The angle f·π/2 is formed as a hi + lo pair (f split in 16 + 8 bits, π/2 as
+/// TP_HI + TP_LO, the product of the top bits with TP_HI exact, the small rest added by
+/// Fast2Sum) so the kernels see the reduced angle to ~2⁻³⁵ relative; FreeBSD's `__kernel_sindf`/`__kernel_cosdf` polynomials evaluated in `f32`.
+/// No FMA, no libm: the same bits at every [`crate::SimdLevel`].
+///
+/// # Example
+/// ```
+/// use mcl_math::sin_cos_turns_f32;
+/// assert_eq!(sin_cos_turns_f32(0.25), (1.0, 0.0));
+/// assert_eq!(sin_cos_turns_f32(3.0), (0.0, 1.0));
+/// let (s, c) = sin_cos_turns_f32(0.1);
+/// let a = core::f64::consts::TAU * 0.1f32 as f64;
+/// assert!((s as f64 - a.sin()).abs() < 1e-7 && (c as f64 - a.cos()).abs() < 1e-7);
+/// ```
+#[inline(always)]
+pub fn sin_cos_turns_f32(t: f32) -> (f32, f32) {
+    let tr = t - ((t + ROUND32) - ROUND32); // exact, in [-0.5, 0.5]
+    let t4 = tr * 4.0; // exact
+    let kd = t4 + ROUND32;
+    let q = kd.to_bits(); // low bits: round(4·tr) in two's complement
+    let f = t4 - (kd - ROUND32); // exact, in [-0.5, 0.5]
+    // a = f·π/2 as ah + al: f = fh + fl (fh the top 16 significant bits, fl ≤ 8 bits).
+    let fh = f32::from_bits(f.to_bits() & 0xFFFF_FF00);
+    let fl = f - fh; // exact
+    let p1 = fh * TP_HI; // exact: 16 × 8 bits
+    let p2 = fl * TP_HI + f * TP_LO; // the rest, |p2| ≤ 3.1e-4·|f|, rounding ~2^-35 of the angle
+    let ah = p1 + p2;
+    let al = (p1 - ah) + p2; // Fast2Sum tail (|p1| ≥ |p2|): ah + al = p1 + p2 exactly
+    let ah = if f == 0.0 { f } else { ah }; // keeps sin(−0) = −0
+    let (s, c) = quadrant_f32(kernel_sin_f32(ah, al), kernel_cos_f32(ah, al), q);
+    let ok = t.abs() < SIN_COS_TURNS_F32_MAX; // false for NaN
+    (if ok { s } else { f32::NAN }, if ok { c } else { f32::NAN })
+}
+
+/// The largest |x| for which [`sin_cos_f32`] reduces its argument: 10⁴.
+///
+/// There the quadrant count n = round(x · 2/π) ≤ 6367 < 2¹³, so n times the 8- and 11-bit
+/// pieces of π/2 is exact (see [`sin_cos_f32`]); headings reduced to about [−2π, 2π] are far
+/// inside it.
+pub const SIN_COS_F32_MAX: f32 = 10_000.0;
+
+const FRAC_2_PI32: f32 = core::f32::consts::FRAC_2_PI; // 0x3F22F983
+// π/2 in three pieces (Cody–Waite): 8 and 11 significant bits, then the rest rounded to f32.
+const PIO2_1: f32 = 1.570_312_5; // 0x3FC90000
+const PIO2_2: f32 = 0.000_483_751_3; // 0x39FDA000
+const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.7e-15)
+
+/// `(sin x, cos x)` in single precision for |x| ≤ [`SIN_COS_F32_MAX`] = 10⁴, branch-free.
+///
+/// For the opt-in single-precision motion sampler, whose headings are already reduced to about
+/// [−2π, 2π].
+///
+/// # Accuracy
+/// Absolute error ≤ **2e-7** against `f64` std `sin`/`cos` of the same `f32` x over the whole
+/// domain, and within 2 ulp (of the `f32` result) for |x| ≤ 2π away from the zeros of the
+/// result (measured maxima in `NOTES.md`; tests in `tests/accuracy_f32.rs`). Near a multiple
+/// of π/2 the result is tiny and its relative error grows (the reduction carries π/2 to ~2⁻⁴⁸,
+/// an absolute error of at most 1.1e-11 in the reduced angle).
+///
+/// # Special values
+/// `sin_cos_f32(±0) = (±0, 1)`; subnormal x gives (x, 1); `±inf`, NaN and |x| > 10⁴ give
+/// `(NaN, NaN)`.
+///
+/// # Algorithm
+/// n = round(x · 2/π) (the 1.5·2²³ trick); r = x − n·PIO2_1 − n·PIO2_2 − n·PIO2_3 with π/2 in
+/// 8 + 11 + 24 bits (Cody–Waite): for |n| < 2¹³ both n·PIO2_1 and n·PIO2_2 are exact and so are
+/// the first two subtractions (every intermediate lies on a grid of 2⁻²² or finer with fewer
+/// than 24 bits), and the last subtraction's rounding error is passed to the kernels as a tail;
+/// FreeBSD's `__kernel_sindf`/`__kernel_cosdf` in `f32`; the quadrant n mod 4 selects and
+/// negates by bit operations. No FMA, no libm: the same bits at every [`crate::SimdLevel`].
+///
+/// # Example
+/// ```
+/// use mcl_math::sin_cos_f32;
+/// let (s, c) = sin_cos_f32(1.0);
+/// assert!((s as f64 - 1f64.sin()).abs() < 2e-7 && (c as f64 - 1f64.cos()).abs() < 2e-7);
+/// assert_eq!(sin_cos_f32(0.0), (0.0, 1.0));
+/// assert!(sin_cos_f32(2e4).0.is_nan());
+/// ```
+#[inline(always)]
+pub fn sin_cos_f32(x: f32) -> (f32, f32) {
+    let kd = x * FRAC_2_PI32 + ROUND32;
+    let q = kd.to_bits();
+    let n = kd - ROUND32;
+    let r1 = x - n * PIO2_1; // exact
+    let r2 = r1 - n * PIO2_2; // exact
+    let p3 = n * PIO2_3;
+    let r = r2 - p3;
+    let y = (r2 - r) - p3;
+    let (s, c) = quadrant_f32(kernel_sin_f32(r, y), kernel_cos_f32(r, y), q);
+    // False for NaN too, which keeps NaN → NaN.
+    let ok = x.abs() <= SIN_COS_F32_MAX;
+    (if ok { s } else { f32::NAN }, if ok { c } else { f32::NAN })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,6 +353,37 @@ mod tests {
             assert_eq!(hi, v as f32);
         }
         assert_eq!(TAN_PI_8, (2f64.sqrt() - 1.0) as f32);
+        assert_eq!(ROUND32, 1.5 * 2f32.powi(23));
+        assert_eq!(SIN_COS_TURNS_F32_MAX, 2f32.powi(22));
+        let pio2 = core::f64::consts::FRAC_PI_2;
+        assert_eq!(TP_HI.to_bits() & 0xFFFF, 0); // ≤ 8 significant bits
+        assert!((f64::from(TP_HI) + f64::from(TP_LO) - pio2).abs() < 3e-12);
+        assert_eq!(PIO2_1, TP_HI);
+        assert_eq!(PIO2_2.to_bits() & 0x1FFF, 0); // ≤ 11 significant bits
+        assert!((f64::from(PIO2_1) + f64::from(PIO2_2) + f64::from(PIO2_3) - pio2).abs() < 3e-15);
+        // n·PIO2_2 exact for |n| < 2^13 needs n ≤ round(10^4 · 2/π) = 6366 or 6367.
+        const { assert!(SIN_COS_F32_MAX * FRAC_2_PI32 < 8191.0) };
+        // The decimal literals are the quoted bit patterns.
+        let bits = [
+            KS1, KS2, KS3, KS4, KC0D, KC1, KC2, KC3, TP_LO, PIO2_2, PIO2_3,
+        ]
+        .map(f32::to_bits);
+        assert_eq!(
+            bits,
+            [
+                0xBE2A_AAAB,
+                0x3C08_8884,
+                0xB950_07CF,
+                0x3636_6C3C,
+                0x313C_E860,
+                0x3D2A_AA9F,
+                0xBAB6_043F,
+                0x37CC_9A17,
+                0x39FD_AA22,
+                0x39FD_A000,
+                0x33A2_2169
+            ]
+        );
         assert_eq!(TAN_3PI_8, (2f64.sqrt() + 1.0) as f32);
     }
 
@@ -211,5 +416,31 @@ mod tests {
         assert!(atan2_f32_slice(&x, &x, &mut out[..1]).is_err());
         atan2_f32_slice(&x, &x, &mut out).unwrap();
         assert_eq!(out, [FRAC_PI_4; 2]);
+    }
+
+    #[test]
+    fn sin_cos_f32_hand_values() {
+        assert_eq!(sin_cos_turns_f32(0.0), (0.0, 1.0));
+        assert!(sin_cos_turns_f32(-0.0).0.is_sign_negative());
+        assert_eq!(sin_cos_turns_f32(0.25), (1.0, 0.0));
+        assert_eq!(sin_cos_turns_f32(0.5), (0.0, -1.0));
+        assert_eq!(sin_cos_turns_f32(-0.25), (-1.0, 0.0));
+        assert_eq!(sin_cos_turns_f32(1000.0), (0.0, 1.0));
+        assert!(sin_cos_turns_f32(4_194_304.0).0.is_nan());
+        assert!(sin_cos_turns_f32(f32::INFINITY).1.is_nan());
+        let (s, c) = sin_cos_turns_f32(0.125);
+        let h = 0.5f64.sqrt() as f32; // √2/2 rounded to f32
+        assert!((s - h).abs() <= f32::EPSILON * 0.5 && (c - h).abs() <= f32::EPSILON * 0.5);
+        assert_eq!(sin_cos_f32(0.0), (0.0, 1.0));
+        assert!(sin_cos_f32(-0.0).0.is_sign_negative());
+        for x in [0.5f32, 1.0, 2.0, 3.0, -3.0, PI, 6.0, -6.25, 100.0, 9999.0] {
+            let (s, c) = sin_cos_f32(x);
+            let (s64, c64) = f64::from(x).sin_cos();
+            assert!(
+                (f64::from(s) - s64).abs() < 2e-7 && (f64::from(c) - c64).abs() < 2e-7,
+                "{x}"
+            );
+        }
+        assert!(sin_cos_f32(10_001.0).0.is_nan() && sin_cos_f32(f32::NAN).1.is_nan());
     }
 }
