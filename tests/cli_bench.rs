@@ -190,5 +190,8 @@ fn single_precision_is_reported() {
     let out = mcl(&all);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("single-precision likelihood"), "{text}");
+    assert!(
+        text.contains("single precision (--precision single"),
+        "{text}"
+    );
 }

@@ -72,8 +72,8 @@ fn default_scenario_golden_and_thread_invariant() {
     assert_eq!(one.track.len(), dataset.frames.len());
 }
 
-/// The default scenario with the single-precision likelihood (`measurement.precision =
-/// "single"`): 1 and 2 threads byte-identical, the track not the double-precision one (the
+/// The default scenario in single precision (`measurement.precision = "single"`,
+/// `motion.precision = "single"`): 1 and 2 threads byte-identical, the track not the double-precision one (the
 /// setting reached the filter), and the accuracy that of the double-precision run: the
 /// particles follow another random path (a weight differs in its last bits, so resampling
 /// picks other particles now and then), hence a tolerance rather than equality: within 20 %
@@ -85,6 +85,7 @@ fn default_scenario_single_precision() {
     let double = RunConfig::default();
     let mut single = double.clone();
     single.measurement.precision = mcl::run::PrecisionKind::Single;
+    single.motion.precision = mcl::run::PrecisionKind::Single;
     let one = run_at(&dataset, &single, 1);
     let two = run_at(&dataset, &single, 2);
     let csv = track_csv(&one.track);

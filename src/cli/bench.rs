@@ -14,9 +14,10 @@
 //!   more than the total: the fused pass saves one trip through memory, and the stage loop skips
 //!   the ESS that `step` reports.
 //!
-//! `--precision single` runs the same workload with the single-precision likelihood
-//! (`mcl_likelihood::Precision::Single`: the pairs' square roots and `atan2` in `f32`); the
-//! JSON object then also has `"precision": "single"`.
+//! `--precision single` runs the same workload with both models in single precision
+//! (`mcl_math::Precision::Single`: the likelihood's pair loop, and the odometry sampler's noise
+//! and heading, in `f32`; poses and log-weights in `f64`); the JSON object then also has
+//! `"precision": "single"`.
 //!
 //! `bytes_per_particle` is `ParticleFilter::buffer_bytes() / N` (every per-particle buffer the
 //! filter holds, by capacity); the text output also prints the process's peak RSS.
@@ -80,8 +81,8 @@ pub(crate) struct BenchArgs {
     /// The seed of the synthetic world and of the filter.
     #[arg(long, value_name = "SEED", default_value_t = 1)]
     seed: u64,
-    /// The likelihood's precision of the predicted range and bearing: `double` (the default)
-    /// or `single` (`mcl_likelihood::Precision::Single`).
+    /// The precision of the likelihood's pair loop and of the odometry sampler: `double` (the
+    /// default) or `single` (`mcl_math::Precision::Single` for both models).
     #[arg(long, value_enum, default_value_t = PrecisionArg::Double)]
     precision: PrecisionArg,
 }
@@ -92,7 +93,7 @@ pub(crate) struct BenchArgs {
 enum PrecisionArg {
     /// Every operation in f64.
     Double,
-    /// The pairs' square roots and `atan2` in f32.
+    /// Both models' batch loops in f32, the state in f64.
     Single,
 }
 
@@ -228,6 +229,7 @@ struct World {
 
 fn world(landmarks: usize, steps: usize, seed: u64, precision: Precision) -> anyhow::Result<World> {
     let motion = OdometryModel::new([0.05, 0.001, 0.05, 0.01]).context("odometry alphas")?;
+    // The world is sampled in double precision; the filter's models get `precision`.
     let sensor = LandmarkModel::new(0.1, 0.05).context("sensor sigmas")?;
     let lms = (0..landmarks)
         .map(|i| {
@@ -249,7 +251,7 @@ fn world(landmarks: usize, steps: usize, seed: u64, precision: Precision) -> any
         frames.push(frame);
     }
     Ok(World {
-        motion,
+        motion: motion.with_precision(precision),
         sensor: sensor.with_precision(precision),
         map,
         start,
@@ -342,7 +344,7 @@ fn table(runs: &[Run], speedups: &[Speedup], steps: usize, rounds: usize, single
     if single {
         let _ = writeln!(
             s,
-            "single-precision likelihood (--precision single: the pairs' square roots and atan2 in f32)"
+            "single precision (--precision single: the likelihood's pair loop and the odometry sampler in f32)"
         );
     }
     if rounds > 1 {

@@ -46,6 +46,11 @@ pub struct MotionConfig {
     /// acceleration response), applied before `scale`. 0 (the default) = the commands act at
     /// once. Only for velocity commands; `mcl calibrate --command-lag` fits it.
     pub command_lag: f64,
+    /// The precision of the filter's prediction loop: `"double"` (the default) or `"single"`
+    /// (the odometry model's noise samples and heading `sin_cos` in `f32`, the poses in `f64`;
+    /// see `mcl_sampling::OdometryModel::with_precision`). The velocity model samples in `f64`
+    /// only.
+    pub precision: PrecisionKind,
 }
 
 impl Default for MotionConfig {
@@ -57,6 +62,7 @@ impl Default for MotionConfig {
             scale: [1.0, 1.0],
             scale_right_turn: None,
             command_lag: 0.0,
+            precision: PrecisionKind::Double,
         }
     }
 }
@@ -121,19 +127,21 @@ pub struct MeasurementConfig {
     /// Sensor mounting pose on the robot `(x, y, θ)`.
     pub robot_from_sensor: [f64; 3],
     /// The precision of the filter's likelihood loop: `"double"` (the default) or
-    /// `"single"` (the predicted ranges' square roots and bearings' `atan2` in `f32`, about
-    /// 1.5× faster on that loop, within the bound of `mcl_likelihood::Precision`).
+    /// `"single"` (each (particle, detection) pair computed in `f32`, the log-weights in
+    /// `f64`: about 1.7× faster on that loop, within the bound documented on
+    /// `mcl_likelihood::LandmarkModel::with_precision`).
     pub precision: PrecisionKind,
 }
 
-/// The precision of the filter's likelihood loop (`mcl_likelihood::Precision`).
+/// The precision of a model's batch loop (`mcl_math::Precision`): `measurement.precision` and
+/// `motion.precision`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PrecisionKind {
     /// Every operation in `f64`.
     #[default]
     Double,
-    /// The predicted ranges' square roots and bearings' `atan2` in `f32`.
+    /// The loop's arithmetic in `f32`, the state in `f64`.
     Single,
 }
 
@@ -410,6 +418,14 @@ impl RunConfig {
                 ));
             }
         }
+        if m.model == MotionKind::Velocity && m.precision == PrecisionKind::Single {
+            return Err(bad(
+                "motion.precision",
+                "\"single\" is available for the odometry model only; the velocity model \
+                 samples in double precision"
+                    .to_string(),
+            ));
+        }
         if m.scale.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
             return Err(bad(
                 "motion.scale",
@@ -568,6 +584,11 @@ mod tests {
         assert!(e.to_string().contains("-0.1"), "{e}");
         let e = RunConfig::from_toml("[motion]\ncommand_lag = nan\n").unwrap_err();
         assert_eq!(e.key, "motion.command_lag");
+        let c = RunConfig::from_toml("[motion]\nprecision = \"single\"\n").unwrap();
+        assert_eq!(c.motion.precision, PrecisionKind::Single);
+        let text = "[motion]\nmodel = \"velocity\"\nalphas = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]\nprecision = \"single\"\n";
+        let e = RunConfig::from_toml(text).unwrap_err();
+        assert_eq!(e.key, "motion.precision", "{e}");
         let e = RunConfig::from_toml("[measurement]\nprecision = \"half\"\n").unwrap_err();
         assert_eq!(e.key, "measurement.precision", "{e}");
         let c = RunConfig::from_toml("[measurement]\nprecision = \"single\"\n").unwrap();

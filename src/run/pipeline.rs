@@ -472,7 +472,12 @@ impl BuildModel for OdometryModel {
             Growth::Quadratic => VarianceGrowth::Quadratic,
             Growth::Linear => VarianceGrowth::Linear,
         };
+        let precision = match config.motion.precision {
+            PrecisionKind::Double => Precision::Double,
+            PrecisionKind::Single => Precision::Single,
+        };
         OdometryModel::with_growth([a[0], a[1], a[2], a[3]], growth)
+            .map(|m| m.with_precision(precision))
             .map_err(|e| config_error("motion.alphas", e))
     }
 }

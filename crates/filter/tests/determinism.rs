@@ -72,8 +72,8 @@ fn run_all() -> [u64; 3] {
     [digest(&plain), digest(&aug), digest(&kld)]
 }
 
-/// The plain configuration of [`run_all`] with the single-precision likelihood
-/// (`Precision::Single`): its digest.
+/// The plain configuration of [`run_all`] with both models in single precision
+/// (`Precision::Single`: the likelihood's pair loop and the odometry sampler): its digest.
 fn run_single() -> u64 {
     let steps = 25;
     let w = world(21, 10, steps, Some(12));
@@ -81,7 +81,7 @@ fn run_single() -> u64 {
         PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
     );
     let mut f = ParticleFilter::new(
-        motion_model(),
+        motion_model().with_precision(Precision::Single),
         sensor_model().with_precision(Precision::Single),
         FilterConfig::new(10 * mcl_filter::PARTICLE_CHUNK + 17, 5),
         prior,
@@ -114,7 +114,7 @@ const GOLDEN: Option<[u64; 3]> = None;
 
 /// The digest of [`run_single`] on x86-64 Linux.
 #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-const GOLDEN_SINGLE: Option<u64> = Some(0x3f16_b321_b1a2_b097);
+const GOLDEN_SINGLE: Option<u64> = Some(0x4ae0_680d_5240_51a6);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN_SINGLE: Option<u64> = None;
 
@@ -134,7 +134,7 @@ fn bit_identical_at_any_thread_count() {
     }
 }
 
-/// The same promise with the single-precision likelihood. Power: its digest differs from the
+/// The same promise in single precision. Power: its digest differs from the
 /// double-precision run of the same configuration (the single-precision loop ran).
 #[test]
 fn single_precision_bit_identical_at_any_thread_count() {

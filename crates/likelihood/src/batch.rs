@@ -48,9 +48,10 @@
 mod single;
 
 use crate::map::LandmarkMap;
-use crate::measurement::{Detection, Precision, RangeMeasure};
+use crate::measurement::{Detection, RangeMeasure};
 use crate::model::{LandmarkModel, LikelihoodError};
 use mcl_geometry::DVec2;
+use mcl_math::Precision;
 use std::f64::consts::TAU;
 
 /// Particles per block: 4 slices × 256 × 8 bytes = 8 KiB of the block's data, plus 6 KiB of

@@ -1,4 +1,4 @@
-//! The single-precision pair loops of the batch form ([`Precision::Single`](crate::Precision)).
+//! The single-precision pair loops of the batch form ([`Precision::Single`](mcl_math::Precision::Single)).
 //!
 //! # Layout
 //! A loop that mixes `f64` and `f32` is vectorised at the width of its `f64` values (8 lanes

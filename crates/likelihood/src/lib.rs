@@ -41,9 +41,9 @@ mod noise;
 mod sensor;
 
 pub use map::{Landmark, LandmarkId, LandmarkMap, MapError};
+pub use mcl_math::Precision;
 pub use measurement::{
-    Detection, Precision, RangeBearing, RangeMeasure, SINGLE_BEARING_ERROR, measurement_jacobian,
-    predict,
+    Detection, RangeBearing, RangeMeasure, SINGLE_BEARING_ERROR, measurement_jacobian, predict,
 };
 pub use model::{Association, LandmarkModel, LikelihoodError};
 pub use noise::{RangeBearingNoise, SamplePoseError};

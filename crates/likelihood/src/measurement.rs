@@ -50,53 +50,7 @@ pub enum RangeMeasure {
     Depth,
 }
 
-/// The floating-point precision of the batch likelihood's pair loop
-/// ([`crate::LandmarkModel::with_precision`]), the filter's hot path.
-///
-/// # Why there is a choice
-/// The pair loop (one landmark, one particle: predicted range and bearing, residuals, wrap,
-/// weighted squares) is bound by its vector arithmetic. In `f32` a vector register holds
-/// twice the lanes, and the square root and the division inside `atan2` are cheaper, so
-/// `Single` is about 1.7× faster on that loop (`likelihood/gaussian-single` against
-/// `likelihood/gaussian` in the crate's bench; figures in `docs/performance.md`). It is an
-/// opt-in speed-for-precision trade: `Double` stays the default and keeps every golden output.
-///
-/// # What changes with `Single`
-/// The differences `Δ = m − t` from the sensor to the landmark are taken in `f64` and rounded to
-/// `f32`, the sensor heading (and for depth readings its cosine and sine) is rounded to `f32`;
-/// then the predicted range or depth, `mcl_math::atan2_f32`, both residuals, the wrap of the
-/// bearing residual and the weighted squares are computed in `f32`. The pair's log-term is
-/// converted to `f64` and added to the log-weight in `f64`, as are the normaliser, the
-/// signature factor, the robust mixture and the common-bearing correction; the sums over a
-/// frame's detections and over steps are `f64` sums.
-///
-/// # Error bound (per pair; tested against the scalar `f64` path in `tests/batch.rs`)
-/// With `u = 2⁻²⁴`, the exact predicted range `r̂`, residuals `e_r`, `e_φ`, measured bearing
-/// `φ` and sensor heading `θ`, the computed residuals are within `ε_r = 16u·(r̂ + |e_r|)` and
-/// `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)` (with |φ|, |θ| ≤ π about 3.6e-6 rad),
-/// and the log-term within `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r·e_r² +
-/// k_φ·e_φ²)`, `k = 1/(2σ²)`. For a particle 10 m from the landmark with σ_r = 0.1 m,
-/// σ_φ = 0.05 rad and one-σ residuals that is about 1e-4 in the log-weight (a weight ratio of
-/// 1 ± 1e-4), far below the Monte Carlo error of any particle set. Limits: the sensor heading
-/// must be below 2²² rad in magnitude (the wrap's rounding trick; motion models keep headings
-/// in (−π, π]); a sensor closer to a landmark than about 1e-22 m predicts `r̂ = 0` (the bearing
-/// counts as undefined only where `Δ` is zero in `f32`, below 1e-45 m); one farther than
-/// about 1.8e19 m predicts `r̂ = ∞`.
-///
-/// The scalar methods ([`crate::MeasurementModel::log_likelihood`] and the others) always run
-/// in `f64`: they are the reference the batch is tested against. `Single` gives the same bits
-/// at every thread count and every vector level, like `Double` (tested).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-#[non_exhaustive]
-pub enum Precision {
-    /// Every operation in `f64` (the default).
-    #[default]
-    Double,
-    /// The pair loop in `f32`, the log-weights in `f64` (see the type's docs for the bound).
-    Single,
-}
-
-/// The part of [`Precision::Single`]'s bearing error bound that does not scale with the
+/// The part of [`Precision::Single`](mcl_math::Precision::Single)'s bearing error bound that does not scale with the
 /// angles, in radians: `mcl_math::atan2_f32`'s maximum absolute error (2.4e-7 rad, see its
 /// docs) plus the effect of rounding `Δx`, `Δy` to `f32` (each a relative 2⁻²⁴, which moves the
 /// angle by at most 2⁻²⁴ ≈ 6e-8 rad).

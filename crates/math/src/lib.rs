@@ -60,6 +60,7 @@ mod explog;
 mod explog32;
 mod lanes;
 mod normal;
+mod precision;
 mod simd;
 mod trig;
 mod trig32;
@@ -72,6 +73,7 @@ pub use normal::{
     NORMAL_BLOCK, NORMAL_BLOCK_F32, NORMAL_BLOCK_WORDS, box_muller, box_muller_f32,
     fill_standard_normal, standard_normal_block,
 };
+pub use precision::Precision;
 pub use simd::{SimdLevel, dispatch, dispatch_at};
 pub use trig::{
     SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns, wrap_angle,

@@ -24,7 +24,7 @@
 //! quadrant logic) was ≈ 3 ns per particle slower than [`sin_cos_small`], whose arguments are
 //! already reduced to [−π, π].
 
-use mcl_math::{LaneRng, NORMAL_BLOCK, SimdLevel};
+use mcl_math::{LaneRng, NORMAL_BLOCK, NORMAL_BLOCK_F32, SimdLevel};
 use std::f64::consts::{PI, TAU};
 
 /// Particles per chunk (one buffer of normals per noise channel).
@@ -136,6 +136,136 @@ pub(crate) fn odometry_batch<R: rand::Rng + ?Sized>(
         #[inline(always)]
         |z, x, y, t| lanes(c, s, z, x, y, t),
     );
+}
+
+/// Particles per chunk of the single-precision kernels (one [`NORMAL_BLOCK_F32`] of normals
+/// per noise channel).
+pub(crate) const CHUNK32: usize = NORMAL_BLOCK_F32;
+
+/// [`odometry_batch`] in single precision (`Precision::Single`): the three noise samples and
+/// the heading's `sin_cos` in `f32` from `f32` normals ([`LaneRng::normal_block_f32`]), the
+/// pose update in `f64`. Three loops per chunk, the middle one pure `f32` (a loop that mixes
+/// `f64` and `f32` vectorises at the `f64` width):
+///
+/// 1. the headings reduced to [−π, π] in `f64` and rounded to `f32`;
+/// 2. `r1 = rot1 − σ1 z1`, `t = trans − σ2 z2`, `r2 = rot2 − σ3 z3` and `sin_cos(θ + r1)`, in
+///    `f32`;
+/// 3. `x += t cos`, `y += t sin`, `θ = wrap(θ + r1 + r2)` in `f64` (the `f32` values converted
+///    exactly).
+///
+/// So θ keeps its `f64` precision across steps; the displacement's direction carries the
+/// `f32` error of the rounded heading and of `sin_cos_f32` (a few 1e-7 rad), its length the
+/// `f32` rounding of `t` (relative 6e-8).
+pub(crate) fn odometry_batch_single<R: rand::Rng + ?Sized>(
+    c: [f64; 3],
+    s: [f64; 3],
+    x: &mut [f64],
+    y: &mut [f64],
+    theta: &mut [f64],
+    rng: &mut R,
+) {
+    odometry_batch_single_at(SimdLevel::detect(), c, s, x, y, theta, rng);
+}
+
+/// [`odometry_batch_single`] compiled for `level` (the tests compare the levels bit for bit).
+fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
+    level: SimdLevel,
+    c: [f64; 3],
+    s: [f64; 3],
+    x: &mut [f64],
+    y: &mut [f64],
+    theta: &mut [f64],
+    rng: &mut R,
+) {
+    let (c32, s32) = (c.map(|v| v as f32), s.map(|v| v as f32));
+    #[inline(always)]
+    fn lanes(
+        c: [f32; 3],
+        s: [f32; 3],
+        z: &[[f32; CHUNK32]; 3],
+        x: &mut [f64],
+        y: &mut [f64],
+        t: &mut [f64],
+    ) {
+        let n = x.len();
+        let (y, t) = (&mut y[..n], &mut t[..n]);
+        let mut h = [0.0f32; CHUNK32];
+        for j in 0..n {
+            h[j] = reduce(t[j]) as f32;
+        }
+        let [mut r1, mut tr, mut r2, mut sn, mut cs] = [[0.0f32; CHUNK32]; 5];
+        for j in 0..CHUNK32 {
+            r1[j] = c[0] - s[0] * z[0][j];
+            tr[j] = c[1] - s[1] * z[1][j];
+            r2[j] = c[2] - s[2] * z[2][j];
+            (sn[j], cs[j]) = mcl_math::sin_cos_f32(h[j] + r1[j]);
+        }
+        for j in 0..n {
+            let d = f64::from(tr[j]);
+            x[j] += d * f64::from(cs[j]);
+            y[j] += d * f64::from(sn[j]);
+            t[j] = wrap_fast(t[j] + f64::from(r1[j]) + f64::from(r2[j]));
+        }
+    }
+    chunked_single_at(
+        level,
+        x,
+        y,
+        theta,
+        rng,
+        #[inline(always)]
+        |z, x, y, t| lanes(c32, s32, z, x, y, t),
+    );
+}
+
+/// [`chunked_at`] for the single-precision kernels: chunks of [`CHUNK32`] particles, three
+/// blocks of [`NORMAL_BLOCK_F32`] `f32` normals each (a partial last chunk still draws three
+/// whole blocks).
+#[inline(always)]
+fn chunked_single_at<R: rand::Rng + ?Sized>(
+    level: SimdLevel,
+    x: &mut [f64],
+    y: &mut [f64],
+    theta: &mut [f64],
+    rng: &mut R,
+    mut lanes: impl FnMut(&[[f32; CHUNK32]; 3], &mut [f64], &mut [f64], &mut [f64]),
+) {
+    if x.is_empty() {
+        return;
+    }
+    let mut normals = LaneRng::from_rng(rng);
+    let body = mcl_math::dispatch_at(
+        level,
+        #[inline(always)]
+        move || {
+            let mut fill = || {
+                [
+                    normals.normal_block_f32(),
+                    normals.normal_block_f32(),
+                    normals.normal_block_f32(),
+                ]
+            };
+            let mut xs = x.chunks_exact_mut(CHUNK32);
+            let mut ys = y.chunks_exact_mut(CHUNK32);
+            let mut ts = theta.chunks_exact_mut(CHUNK32);
+            for ((xc, yc), tc) in (&mut xs).zip(&mut ys).zip(&mut ts) {
+                let z = fill();
+                lanes(&z, xc, yc, tc);
+            }
+            let (xr, yr, tr) = (
+                xs.into_remainder(),
+                ys.into_remainder(),
+                ts.into_remainder(),
+            );
+            if !xr.is_empty() {
+                let z = fill();
+                lanes(&z, xr, yr, tr);
+            }
+        },
+    );
+    if let Err(baseline) = body {
+        baseline();
+    }
 }
 
 /// `(x, y, θ) += velocity step` (chord/sinc form) for every particle; `u` = (v, ω, Δt), `s` =
@@ -290,6 +420,30 @@ mod tests {
                 } else {
                     eprintln!("skipped: {level:?} not supported by this CPU");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn single_precision_every_vector_level_gives_the_same_bits() {
+        // 150 particles = 2 whole chunks of 64 and a partial one; headings across (−π, π].
+        use rand::SeedableRng;
+        let run = |level: SimdLevel| {
+            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(6);
+            let mut x: Vec<f64> = (0..150).map(|i| 0.1 * i as f64).collect();
+            let mut y: Vec<f64> = (0..150).map(|i| -0.05 * i as f64).collect();
+            let mut t: Vec<f64> = (0..150).map(|i| -3.1 + 0.0414 * i as f64).collect();
+            let (c, s) = ([0.3, 0.5, -0.1], [0.05, 0.02, 0.04]);
+            odometry_batch_single_at(level, c, s, &mut x, &mut y, &mut t, &mut rng);
+            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+            (bits(&x), bits(&y), bits(&t))
+        };
+        let base = run(SimdLevel::Baseline);
+        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+            if level.is_supported() {
+                assert_eq!(run(level), base, "{level:?}");
+            } else {
+                eprintln!("skipped: {level:?} not supported by this CPU");
             }
         }
     }

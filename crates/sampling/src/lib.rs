@@ -51,6 +51,7 @@ mod velocity;
 
 pub use error::ParameterError;
 pub use euler::UnicycleEuler;
+pub use mcl_math::Precision;
 pub use odometry::{
     AMCL_UPDATE_MIN_A, AMCL_UPDATE_MIN_D, OdometryControl, OdometryModel, OdometryRules,
     VarianceGrowth, legacy_amcl_diff_alphas,

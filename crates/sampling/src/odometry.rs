@@ -3,6 +3,7 @@
 use crate::error::check_noise;
 use crate::{DensityVariant, MotionModel, ParameterError, check_lengths, log_add_exp, log_normal};
 use mcl_geometry::{DMat3, DVec3, Pose2, PoseGaussian, angle_diff, wrap_angle};
+use mcl_math::Precision;
 use rand_distr::{Distribution, StandardNormal};
 use std::f64::consts::PI;
 
@@ -226,6 +227,7 @@ pub enum VarianceGrowth {
 pub struct OdometryModel {
     alpha: [f64; 4],
     growth: VarianceGrowth,
+    precision: Precision,
 }
 
 impl OdometryModel {
@@ -237,13 +239,44 @@ impl OdometryModel {
         Self::with_growth(alpha, VarianceGrowth::Quadratic)
     }
 
+    /// The same model with its batch sampler ([`MotionModel::sample_batch`], the filter's
+    /// predict) in `precision` ([`Precision::Double`] by default). The scalar methods
+    /// (`sample`, `log_density`, `propagate`) always run in `f64`.
+    ///
+    /// With [`Precision::Single`] the three standard normals come from
+    /// `mcl_math::LaneRng::normal_block_f32` (single-precision Box–Muller, 64 normals from 32
+    /// words instead of 32 from 24), the noisy increments `δ̂ = δ − σ z` and the heading's
+    /// `sin_cos(θ + δ̂rot1)` are computed in `f32` (the heading reduced to [−π, π] in `f64`
+    /// and rounded), and the pose update `x += δ̂trans cos`, `y += δ̂trans sin`,
+    /// `θ = wrap(θ + δ̂rot1 + δ̂rot2)` in `f64`, so the heading keeps its `f64` precision from
+    /// step to step. What changes: the noise samples are `f32` numbers (a relative rounding
+    /// of 6e-8, irrelevant beside the noise itself; the tails of the normals are those of
+    /// `mcl_math::box_muller_f32`), and each displacement's direction carries an absolute error
+    /// of a few 1e-7 rad (a 10 cm step moves by a few 1e-8 m). The statistical tests of the
+    /// batch sampler run in both precisions (`tests/odometry_stats.rs`). About 1.7× faster on
+    /// the sampler (docs/performance.md); the same bits at every thread count and every vector
+    /// level.
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.precision = precision;
+        self
+    }
+
+    /// The precision of the batch sampler ([`OdometryModel::with_precision`]).
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
     /// A model with `[α1, α2, α3, α4]` and the chosen variance growth law.
     ///
     /// # Errors
     /// [`ParameterError::InvalidNoise`] naming the first α that is negative or non-finite.
     pub fn with_growth(alpha: [f64; 4], growth: VarianceGrowth) -> Result<Self, ParameterError> {
         let alpha = check_noise(["alpha1", "alpha2", "alpha3", "alpha4"], alpha)?;
-        Ok(Self { alpha, growth })
+        Ok(Self {
+            alpha,
+            growth,
+            precision: Precision::Double,
+        })
     }
 
     /// The coefficients `[α1, α2, α3, α4]`.
@@ -397,14 +430,11 @@ impl MotionModel for OdometryModel {
     ) {
         check_lengths(x, y, theta);
         let sigma = self.variances(control).map(f64::sqrt);
-        crate::kernel::odometry_batch(
-            [control.rot1, control.trans, control.rot2],
-            sigma,
-            x,
-            y,
-            theta,
-            rng,
-        );
+        let c = [control.rot1, control.trans, control.rot2];
+        match self.precision {
+            Precision::Single => crate::kernel::odometry_batch_single(c, sigma, x, y, theta, rng),
+            _ => crate::kernel::odometry_batch(c, sigma, x, y, theta, rng),
+        }
     }
 
     fn log_density(&self, from: &Pose2, control: &OdometryControl, to: &Pose2) -> f64 {

@@ -1,12 +1,16 @@
 //! Statistical tests of the odometry model, through the batch path (`sample_batch`).
 //!
 //! Fixed seeds; α and the critical value beside each check; `*_fails_*` tests show power.
+//! The distribution tests run the batch sampler in both precisions (`Precision::Double` and
+//! `Precision::Single`): each must pass the same checks.
 
 mod common;
 
 use common::*;
 use mcl_geometry::{Pose2, PoseGaussian, angle_diff};
-use mcl_sampling::{DensityVariant, MotionModel, OdometryControl, OdometryModel, OdometryRules};
+use mcl_sampling::{
+    DensityVariant, MotionModel, OdometryControl, OdometryModel, OdometryRules, Precision,
+};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -60,9 +64,16 @@ fn residuals(
     out
 }
 
+const PRECISIONS: [Precision; 2] = [Precision::Double, Precision::Single];
+
 #[test]
 fn increment_space_ks_forward_and_reverse() {
-    let model = OdometryModel::new([0.01; 4]).unwrap();
+    for p in PRECISIONS {
+        increment_space_ks(OdometryModel::new([0.01; 4]).unwrap().with_precision(p));
+    }
+}
+
+fn increment_space_ks(model: OdometryModel) {
     let cases = [
         // §3.3 test 1 (forward) and the §3.2 reverse example (folded noise).
         (
@@ -85,17 +96,21 @@ fn increment_space_ks_forward_and_reverse() {
             let mean = z.iter().sum::<f64>() / n;
             let sd = (z.iter().map(|a| (a - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
             // |mean| < 4/√N, |sd − 1| < 4/√(2N) in standardised units.
+            let p = model.precision();
             assert!(
                 mean.abs() < 4.0 / n.sqrt(),
-                "case {k} channel {ch}: mean {mean}"
+                "{p:?} case {k} channel {ch}: mean {mean}"
             );
             assert!(
                 (sd - 1.0).abs() < 4.0 / (2.0 * n).sqrt(),
-                "case {k} channel {ch}: sd {sd}"
+                "{p:?} case {k} channel {ch}: sd {sd}"
             );
             // KS: α = 1e-3, critical value 1.9495/√N = 0.004359 at N = 2e5.
             let d = ks_standard_normal(z);
-            assert!(d < ks_critical_1e3(N_KS), "case {k} channel {ch}: D = {d}");
+            assert!(
+                d < ks_critical_1e3(N_KS),
+                "{p:?} case {k} channel {ch}: D = {d}"
+            );
         }
     }
 }
@@ -151,6 +166,10 @@ fn batch_is_deterministic_and_noise_free_equals_scalar() {
     let model = OdometryModel::new([0.02, 0.01, 0.03, 0.01]).unwrap();
     assert!(run(&model, 8) == run(&model, 8));
     assert!(run(&model, 8).0 != run(&model, 9).0);
+    let single = model.with_precision(Precision::Single);
+    assert!(run(&single, 8) == run(&single, 8));
+    assert!(run(&single, 8).0 != run(&single, 9).0);
+    assert!(run(&single, 8).0 != run(&model, 8).0);
     // Without noise the kernel is the scalar map up to the kernel's ≤ 1-ulp sin_cos: 1e-14
     // absolute on coordinates up to 20 m.
     let quiet = OdometryModel::new([0.0; 4]).unwrap();
@@ -163,12 +182,29 @@ fn batch_is_deterministic_and_noise_free_equals_scalar() {
             "{i}"
         );
     }
+    // In single precision: the heading exactly (f64 θ + f32 increments that are exact here:
+    // rot1 and rot2 rounded to f32 differ from the f64 ones by 6e-8 relative, 3e-8 rad),
+    // the position within δtrans · (4e-7 rad of direction error + 6e-8 of length): 1e-7 m.
+    let (x, y, t) = run(&quiet.with_precision(Precision::Single), 1);
+    for i in 0..n {
+        let p = quiet.sample(&starts[i], &u, &mut rng);
+        let e = (p.x() - x[i]).hypot(p.y() - y[i]);
+        assert!(e < 1e-7, "{i}: position error {e}");
+        assert!(angle_diff(p.theta(), t[i]).abs() < 1e-7, "{i}");
+    }
 }
 
 /// §3.3 test 3 and §8.3: small-noise cloud vs G Σ Gᵀ + V M Vᵀ with the §10 item 4 metric
 /// (e_ij < 4.5·sqrt((1 + ρ²)/N), Bonferroni over six entries), N = 4e5, α = 1e-4.
-fn linearisation_ratio_for(prior_var: f64, g_at_posterior: bool, seed: u64) -> f64 {
-    let model = OdometryModel::new([1e-4; 4]).unwrap();
+fn linearisation_ratio_for(
+    prior_var: f64,
+    g_at_posterior: bool,
+    seed: u64,
+    precision: Precision,
+) -> f64 {
+    let model = OdometryModel::new([1e-4; 4])
+        .unwrap()
+        .with_precision(precision);
     let u = OdometryControl::from_poses(&pose(0.0, 0.0, 0.1), &pose(0.30, 0.12, 0.5));
     let n = 400_000;
     let mean = pose(2.0, -1.0, 2.9);
@@ -216,20 +252,22 @@ fn linearisation_ratio_for(prior_var: f64, g_at_posterior: bool, seed: u64) -> f
 
 #[test]
 fn cloud_matches_linearisation() {
-    for (var, seed) in [(0.0, 41), (1e-4, 51)] {
-        let r = linearisation_ratio_for(var, false, seed);
-        eprintln!("odometry linearisation (prior var {var}): ratio {r:.3}");
-        assert!(
-            r < 1.0,
-            "prior var {var}: normalised error {r} × the §10 bound"
-        );
+    for p in PRECISIONS {
+        for (var, seed) in [(0.0, 41), (1e-4, 51)] {
+            let r = linearisation_ratio_for(var, false, seed, p);
+            eprintln!("odometry linearisation ({p:?}, prior var {var}): ratio {r:.3}");
+            assert!(
+                r < 1.0,
+                "{p:?} prior var {var}: normalised error {r} × the §10 bound"
+            );
+        }
     }
 }
 
 #[test]
 fn linearisation_check_fails_with_g_at_posterior_heading() {
     // With a prior spread, G matters: evaluated at θ + δrot1 + δrot2 it rotates the θ column.
-    let r = linearisation_ratio_for(1e-4, true, 51);
+    let r = linearisation_ratio_for(1e-4, true, 51, Precision::Double);
     eprintln!("G at posterior heading: ratio {r:.2}");
     assert!(r > 1.0, "posterior-heading G not detected: ratio {r}");
 }
@@ -238,7 +276,12 @@ fn linearisation_check_fails_with_g_at_posterior_heading() {
 /// bins, α = 1e-3. A 0.3 m move with α = 0.02 (the backward pre-image is negligible).
 #[test]
 fn sampler_matches_pose_space_density_chi2() {
-    let model = OdometryModel::new([0.02; 4]).unwrap();
+    for p in PRECISIONS {
+        sampler_chi2(OdometryModel::new([0.02; 4]).unwrap().with_precision(p));
+    }
+}
+
+fn sampler_chi2(model: OdometryModel) {
     let u = OdometryControl::from_poses(&pose(0.0, 0.0, 0.0), &pose(0.3, 0.05, 0.4));
     let start = pose(1.0, 2.0, -0.5);
     let n = 200_000;
@@ -251,7 +294,10 @@ fn sampler_matches_pose_space_density_chi2() {
         model.log_density(&start, &u, &Pose2::new_unchecked(px, py, pt))
     };
     let (chi2, crit, cells) = chi2_pose_grid(&x, &y, &t, lo, hi, 10, ps).unwrap();
-    eprintln!("odometry chi2 {chi2:.1} crit {crit:.1} cells {cells}");
+    eprintln!(
+        "odometry chi2 ({:?}) {chi2:.1} crit {crit:.1} cells {cells}",
+        model.precision()
+    );
     assert!(
         cells > 100 && chi2 < crit,
         "χ² = {chi2} ≥ {crit} ({cells} cells)"
