@@ -229,8 +229,9 @@ const TP_LO: f32 = 0.000_483_826_8; // 0x39FDAA22
 ///
 /// # Accuracy
 /// Within **1 ulp** of the `f64` std `sin`/`cos` of 2π·(t − round t) (the exactly reduced
-/// angle) rounded to `f32`, over the whole domain (measured maximum in `NOTES.md`, tests in
-/// `tests/accuracy_f32.rs`); absolute error ≤ 6e-8. Exact zeros and ones: `(0, 1)` at
+/// angle) rounded to `f32` (measured maximum over 1.3e7 inputs: random bit patterns over the
+/// domain, dense ulp sweeps around every eighth of a turn at several integer offsets, a
+/// 2²²-step sweep of [0, 1]; `tests/accuracy_f32.rs`, `NOTES.md`); absolute error 4.6e-8. Exact zeros and ones: `(0, 1)` at
 /// integer t, `(±1, 0)` at quarter turns.
 ///
 /// # Algorithm
@@ -289,11 +290,12 @@ const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.
 /// [−2π, 2π].
 ///
 /// # Accuracy
-/// Absolute error ≤ **2e-7** against `f64` std `sin`/`cos` of the same `f32` x over the whole
-/// domain, and within 2 ulp (of the `f32` result) for |x| ≤ 2π away from the zeros of the
-/// result (measured maxima in `NOTES.md`; tests in `tests/accuracy_f32.rs`). Near a multiple
-/// of π/2 the result is tiny and its relative error grows (the reduction carries π/2 to ~2⁻⁴⁸,
-/// an absolute error of at most 1.1e-11 in the reduced angle).
+/// Absolute error against `f64` std `sin`/`cos` of the same `f32` x: measured **4.7e-8** over
+/// the whole domain (asserted ≤ 2e-7), and within **1 ulp** (of the `f32` result) for
+/// |x| ≤ 2π wherever |result| ≥ 2⁻¹⁰ (3.8e7 inputs, `tests/accuracy_f32.rs`; `NOTES.md`).
+/// Next to a multiple of π/2 the result is tiny and its error in ulp grows (974 ulp at worst,
+/// at x = 6715.15) while the absolute error stays ~1e-14: π/2 is carried to 1.7e-15 and
+/// n·PIO2_3 is rounded once.
 ///
 /// # Special values
 /// `sin_cos_f32(±0) = (±0, 1)`; subnormal x gives (x, 1); `±inf`, NaN and |x| > 10⁴ give

@@ -20,7 +20,7 @@
 
 use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
-use mcl_math::{atan2_f32, atan2_f32_slice};
+use mcl_math::{atan2_f32, atan2_f32_slice, ln_f32, sin_cos_f32, sin_cos_turns_f32};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -354,5 +354,303 @@ fn atan2_f32_slice_equals_lane_function_bitwise() {
             y[i],
             x[i]
         );
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// ln_f32, sin_cos_turns_f32, sin_cos_f32 (the single-precision motion-sampler blocks).
+//
+// Why these bounds catch a broken kernel: dropping LN2_LO moves ln by k·1.4e-6 (k = 10: 30 ulp
+// at ln ≈ 7); a 1 % change of LG4 moves ln m by ~1e-7 relative at m = √2 (a few ulp); a wrong
+// kernel coefficient KS4 · 1.01 moves sin near π/4 by 2.7e-8 · 0.785⁹ ≈ 3e-9 … the swapped
+// quadrant or a missing tail shows up as millions of ulp / > 1e-6 absolute. Mutations checked
+// by hand (each failed these tests): LN2_LO dropped; the 2^25 subnormal scaling removed;
+// sin_cos_turns_f32's angle tail al dropped; sin_cos_f32's PIO2_3 dropped; KC1 · 1.001.
+
+/// Worst error of a one-argument function (ulp vs the reference rounded to f32, and absolute).
+#[derive(Default, Debug)]
+struct Worst1 {
+    ulp: u32,
+    at: f32,
+    abs: f64,
+    abs_at: f32,
+    count: usize,
+}
+
+impl Worst1 {
+    fn add(&mut self, x: f32, got: f32, want: f64) {
+        let u = ulp_diff(got, want as f32);
+        if u > self.ulp {
+            (self.ulp, self.at) = (u, x);
+        }
+        if want.is_finite() {
+            let e = (f64::from(got) - want).abs();
+            if e > self.abs {
+                (self.abs, self.abs_at) = (e, x);
+            }
+        }
+        self.count += 1;
+    }
+    fn report(&self, name: &str) {
+        println!(
+            "{name}: n = {}, max {} ulp vs reference rounded to f32 (at {:e}), max abs {:.3e} (at {:e})",
+            self.count, self.ulp, self.at, self.abs, self.abs_at
+        );
+    }
+}
+
+// Measured: 1 ulp over every positive f32 (exhaustive run). Bound 1 ulp.
+const LN_F32_ULP: u32 = 1;
+
+#[test]
+fn ln_f32_over_all_positive_f32() {
+    // (a) Every 7th positive f32 bit pattern from the smallest subnormal to MAX (3.1e8 inputs,
+    // every binade and the subnormals), and every f32 in [0.5, 2) (the cancellation range of
+    // f − f²/2 and the √2/2 boundary; 1.7e7), against (x as f64).ln() rounded to f32.
+    // (An exhaustive run over all 2.1e9 positive f32, 100 s here, also gave 1 ulp.)
+    let mut w = Worst1::default();
+    let mut check = |x: f32| {
+        let got = ln_f32(x);
+        let want = f64::from(x).ln() as f32;
+        let u = ulp_diff(got, want);
+        if u > w.ulp {
+            (w.ulp, w.at) = (u, x);
+        }
+        w.count += 1;
+    };
+    for b in (1u32..0x7F80_0000).step_by(7) {
+        check(f32::from_bits(b));
+    }
+    for b in 0.5f32.to_bits()..2.0f32.to_bits() {
+        check(f32::from_bits(b));
+    }
+    w.report("ln_f32 (every 7th positive f32, every f32 in [0.5, 2))");
+    assert!(w.ulp <= LN_F32_ULP, "{w:?}");
+}
+
+#[test]
+fn ln_f32_special_values_and_negative_inputs() {
+    let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    for x in [
+        0.0f32,
+        -0.0,
+        1.0,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+        -f32::NAN,
+        -1.0,
+        -f32::from_bits(1),
+        -f32::MAX,
+        f32::from_bits(1),
+        f32::MIN_POSITIVE,
+        f32::MAX,
+    ] {
+        assert!(
+            same(ln_f32(x), x.ln()) || ulp_diff(ln_f32(x), x.ln()) <= LN_F32_ULP,
+            "{x}"
+        );
+    }
+    assert_eq!(ln_f32(0.0), f32::NEG_INFINITY);
+    assert_eq!(ln_f32(-0.0), f32::NEG_INFINITY);
+    assert_eq!(ln_f32(1.0).to_bits(), 0);
+    assert_eq!(ln_f32(f32::INFINITY), f32::INFINITY);
+    // Every negative bit pattern (sampled) gives NaN.
+    let mut r = rng(51);
+    for _ in 0..1_000_000 {
+        let x = f32::from_bits(r.next_u32() | 0x8000_0000);
+        assert!(ln_f32(x).is_nan() || x == 0.0, "{x}");
+    }
+}
+
+/// sin and cos of 2π·t computed in f64 with the same exact reduction (t − round t, then
+/// quarter turns), std f64 sin/cos of the reduced angle mapped to the quadrant: the exact value
+/// to ~1e-16, with exact zeros at the quarter turns.
+fn turns_reference(t: f32) -> (f64, f64) {
+    let t = f64::from(t);
+    let tr = t - t.round();
+    let q = (4.0 * tr).round();
+    let f = 4.0 * tr - q;
+    let (s, c) = (f * core::f64::consts::FRAC_PI_2).sin_cos();
+    match (q as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+// Measured: 1 ulp (sin and cos) over the 1.3e7 inputs below; absolute 4.55e-8. Bounds 1 ulp,
+// 6e-8 (one ulp of a result in [0.5, 1) is 5.96e-8).
+const TURNS_F32_ULP: u32 = 1;
+const TURNS_F32_ABS: f64 = 6e-8;
+
+fn check_turns(ws: &mut Worst1, wc: &mut Worst1, t: f32) {
+    let (s, c) = sin_cos_turns_f32(t);
+    let (rs, rc) = turns_reference(t);
+    ws.add(t, s, rs);
+    wc.add(t, c, rc);
+}
+
+#[test]
+fn sin_cos_turns_f32_over_the_domain() {
+    let (mut ws, mut wc) = (Worst1::default(), Worst1::default());
+    let mut r = rng(52);
+    // Random bit patterns with |t| < 2^22 (every binade, subnormals, both signs).
+    let mut k = 0;
+    while k < 4_000_000 {
+        let t = f32::from_bits(r.next_u32());
+        if t.abs() < 4_194_304.0 {
+            check_turns(&mut ws, &mut wc, t);
+            k += 1;
+        }
+    }
+    // Uniform on (−1, 1) and on (−2^21, 2^21).
+    for _ in 0..2_000_000 {
+        check_turns(&mut ws, &mut wc, r.random_range(-1.0f32..1.0));
+        check_turns(
+            &mut ws,
+            &mut wc,
+            r.random_range(-2_097_152.0f32..2_097_152.0),
+        );
+    }
+    // Dense: ±3000 ulp around every eighth of a turn k/8 (quadrant and octant boundaries, where
+    // the kernels meet) shifted by the integers 0, 1, 7, 1000, 2^20, both signs.
+    for shift in [0.0f32, 1.0, 7.0, 1000.0, 1_048_576.0] {
+        for k in 0..8 {
+            let t0 = shift + k as f32 / 8.0;
+            for d in -3000..=3000 {
+                let t = f32::from_bits((t0.to_bits() as i32 + d).max(0) as u32);
+                check_turns(&mut ws, &mut wc, t);
+                check_turns(&mut ws, &mut wc, -t);
+            }
+        }
+    }
+    // Dense sweep of [0, 1] with 2^22 steps.
+    let n = 1 << 22;
+    for i in 0..=n {
+        check_turns(&mut ws, &mut wc, i as f32 / n as f32);
+    }
+    ws.report("sin_cos_turns_f32 sin");
+    wc.report("sin_cos_turns_f32 cos");
+    assert!(
+        ws.ulp <= TURNS_F32_ULP && wc.ulp <= TURNS_F32_ULP,
+        "{ws:?} {wc:?}"
+    );
+    assert!(
+        ws.abs <= TURNS_F32_ABS && wc.abs <= TURNS_F32_ABS,
+        "{ws:?} {wc:?}"
+    );
+}
+
+#[test]
+fn sin_cos_turns_f32_special_values() {
+    let same = |a: (f32, f32), b: (f32, f32)| a.0.to_bits() == b.0.to_bits() && a.1 == b.1;
+    assert!(same(sin_cos_turns_f32(0.0), (0.0, 1.0)));
+    assert!(same(sin_cos_turns_f32(-0.0), (-0.0, 1.0)));
+    for k in -8i32..=8 {
+        // Exact at quarter turns, sin ±0 or ±1, cos ±1 or ±0.
+        let t = 0.25 * k as f32 + 4096.0;
+        let (s, c) = sin_cos_turns_f32(t);
+        let (rs, rc) = turns_reference(t);
+        assert!(f64::from(s) == rs && f64::from(c) == rc, "{t}: {s} {c}");
+    }
+    let tiny = f32::from_bits(1);
+    assert_eq!(sin_cos_turns_f32(tiny).1, 1.0);
+    let big = 4_194_304.0f32; // 2^22
+    assert!(sin_cos_turns_f32(big).0.is_nan() && sin_cos_turns_f32(-big).1.is_nan());
+    let below = f32::from_bits(big.to_bits() - 1);
+    assert_eq!(sin_cos_turns_f32(below), (-1.0, 0.0)); // 2^22 − ¼: minus a quarter turn
+    for v in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MAX] {
+        let (s, c) = sin_cos_turns_f32(v);
+        assert!(s.is_nan() && c.is_nan(), "{v}");
+    }
+}
+
+// Measured over the 3.8e7 inputs below: absolute 4.69e-8 over the domain; 1 ulp for |x| ≤ 2π
+// where |result| ≥ 2^-10. On the tiny results next to multiples of π/2 the ulp error is large
+// (974 ulp at x = 6715.15, 14 ulp at 3π/2 ≈ 4.712389) while the absolute error stays ~1e-14:
+// the rounding of n·PIO2_3 and the 1.7e-15 left of π/2. Bounds: 2e-7 absolute, 1 ulp where
+// |result| ≥ 2^-10 and |x| ≤ 2π.
+const SIN_COS_F32_ABS: f64 = 2e-7;
+const SIN_COS_F32_ULP: u32 = 1;
+
+fn check_sin_cos(w: &mut Worst1, wu: &mut Worst1, x: f32) {
+    let (s, c) = sin_cos_f32(x);
+    let (rs, rc) = f64::from(x).sin_cos();
+    w.add(x, s, rs);
+    w.add(x, c, rc);
+    if x.abs() <= 6.3 {
+        for (g, v) in [(s, rs), (c, rc)] {
+            if v.abs() >= 2f64.powi(-10) {
+                wu.add(x, g, v);
+            }
+        }
+    }
+}
+
+#[test]
+fn sin_cos_f32_over_the_domain() {
+    let (mut w, mut wu) = (Worst1::default(), Worst1::default());
+    let mut r = rng(53);
+    // Uniform on [−2π, 2π] (the sampler's headings) and on [−1e4, 1e4].
+    for _ in 0..4_000_000 {
+        check_sin_cos(&mut w, &mut wu, r.random_range(-6.3f32..6.3));
+    }
+    for _ in 0..2_000_000 {
+        check_sin_cos(&mut w, &mut wu, r.random_range(-1e4f32..=1e4));
+    }
+    // Random bit patterns with |x| ≤ 1e4 (every binade, subnormals).
+    let mut k = 0;
+    while k < 3_000_000 {
+        let x = f32::from_bits(r.next_u32());
+        if x.abs() <= 1e4 {
+            check_sin_cos(&mut w, &mut wu, x);
+            k += 1;
+        }
+    }
+    // Dense: ±200 ulp around the f32 nearest k·π/4 for every k ≤ 1e4/(π/4) (quadrant and
+    // octant boundaries, results near 0 and ±1), both signs; and around the domain bound.
+    for k in 0..=12_732 {
+        let x0 = (f64::from(k) * core::f64::consts::FRAC_PI_4) as f32;
+        for d in -200..=200 {
+            let x = f32::from_bits((x0.to_bits() as i32 + d).max(0) as u32);
+            if x <= 1e4 {
+                check_sin_cos(&mut w, &mut wu, x);
+                check_sin_cos(&mut w, &mut wu, -x);
+            }
+        }
+    }
+    w.report("sin_cos_f32 |x| <= 1e4 (abs vs std f64 sin/cos)");
+    wu.report("sin_cos_f32 |x| <= 2pi, |result| >= 2^-10 (ulp)");
+    assert!(w.abs <= SIN_COS_F32_ABS, "{w:?}");
+    assert!(wu.ulp <= SIN_COS_F32_ULP, "{wu:?}");
+}
+
+#[test]
+fn sin_cos_f32_special_values_and_domain() {
+    assert_eq!(sin_cos_f32(0.0), (0.0, 1.0));
+    assert!(sin_cos_f32(-0.0).0.is_sign_negative());
+    let tiny = f32::from_bits(3);
+    assert_eq!(sin_cos_f32(tiny), (tiny, 1.0));
+    assert_eq!(sin_cos_f32(-tiny), (-tiny, 1.0));
+    assert_eq!(sin_cos_f32(1e-20), (1e-20, 1.0));
+    // The bound is inside, the next f32 outside.
+    let (s, c) = sin_cos_f32(1e4);
+    assert!(
+        (f64::from(s) - 1e4f64.sin()).abs() < 2e-7 && (f64::from(c) - 1e4f64.cos()).abs() < 2e-7
+    );
+    let above = f32::from_bits(1e4f32.to_bits() + 1);
+    for v in [
+        above,
+        -above,
+        1e6,
+        f32::MAX,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+    ] {
+        let (s, c) = sin_cos_f32(v);
+        assert!(s.is_nan() && c.is_nan(), "{v}");
     }
 }

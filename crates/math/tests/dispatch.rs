@@ -1,11 +1,14 @@
 //! The same loop compiled for every vector level this CPU supports gives the same bits, and the
 //! slice functions (which dispatch to the widest level) agree with the baseline build's bits.
-//! The f32 `atan2_f32` is checked the same way (twice the lanes per register, same promise).
+//! The f32 functions (`atan2_f32`, `ln_f32`, `sin_cos_turns_f32`, `sin_cos_f32`,
+//! `box_muller_f32`, `LaneRng::normal_block_f32`) are checked the same way (twice the lanes per
+//! register, same promise).
 
 use mcl_math::{
-    NORMAL_BLOCK, NORMAL_BLOCK_WORDS, SimdLevel, atan2, atan2_f32, atan2_f32_slice, atan2_slice,
-    box_muller, dispatch, dispatch_at, exp, exp_slice, fill_standard_normal, ln, ln_slice, sin_cos,
-    sin_cos_slice,
+    LaneRng, NORMAL_BLOCK, NORMAL_BLOCK_F32, NORMAL_BLOCK_WORDS, SimdLevel, atan2, atan2_f32,
+    atan2_f32_slice, atan2_slice, box_muller, box_muller_f32, dispatch, dispatch_at, exp,
+    exp_slice, fill_standard_normal, ln, ln_f32, ln_slice, sin_cos, sin_cos_f32, sin_cos_slice,
+    sin_cos_turns_f32,
 };
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -195,6 +198,93 @@ fn atan2_f32_every_supported_level_gives_the_baseline_bits() {
         first_diff, None,
         "atan2_f32_slice differs from the baseline loop"
     );
+}
+
+/// `ln_f32`, `sin_cos_turns_f32`, `sin_cos_f32` over `x`, `box_muller_f32` over `words` and
+/// 200 blocks of `normal_block_f32` from `lanes`, computed at `level` (None if unsupported),
+/// as bits.
+fn run_f32_motion(level: SimdLevel, x: &[f32], words: &[u64], lanes: &LaneRng) -> Option<Vec<u32>> {
+    let n = x.len();
+    let mut out = vec![0.0f32; 5 * n + 2 * words.len() + 200 * NORMAL_BLOCK_F32];
+    let mut lanes = lanes.clone();
+    dispatch_at(
+        level,
+        #[inline(always)]
+        || {
+            let (a, rest) = out.split_at_mut(n);
+            let (b, rest) = rest.split_at_mut(n);
+            let (c, rest) = rest.split_at_mut(n);
+            let (d, rest) = rest.split_at_mut(n);
+            let (e, rest) = rest.split_at_mut(n);
+            let (f, rest) = rest.split_at_mut(2 * words.len());
+            for i in 0..n {
+                a[i] = ln_f32(x[i]);
+                (b[i], c[i]) = sin_cos_turns_f32(x[i]);
+                (d[i], e[i]) = sin_cos_f32(x[i]);
+            }
+            for (w, o) in words.iter().zip(f.chunks_exact_mut(2)) {
+                (o[0], o[1]) = box_muller_f32(*w);
+            }
+            for blk in rest.chunks_exact_mut(NORMAL_BLOCK_F32) {
+                blk.copy_from_slice(&lanes.normal_block_f32());
+            }
+        },
+    )
+    .ok()?;
+    Some(out.iter().map(|v| v.to_bits()).collect())
+}
+
+#[test]
+fn f32_motion_blocks_every_supported_level_gives_the_baseline_bits() {
+    let mut r = Xoshiro256PlusPlus::seed_from_u64(19);
+    // Headings and phases (±8), domain-scale values (±1e4), random bit patterns (every binade,
+    // subnormals, negatives, NaN, inf) and the special values.
+    let mut x: Vec<f32> = (0..20_000).map(|_| r.random_range(-8.0..8.0)).collect();
+    x.extend((0..10_000).map(|_| r.random_range(-1e4f32..1e4)));
+    x.extend((0..20_000).map(|_| f32::from_bits(r.next_u32())));
+    x.extend([
+        0.0,
+        -0.0,
+        f32::from_bits(1),
+        f32::MIN_POSITIVE,
+        1.0,
+        -1.0,
+        0.25,
+        1e4,
+        4_194_304.0,
+        f32::MAX,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::NAN,
+    ]);
+    let mut words: Vec<u64> = (0..20_000).map(|_| r.next_u64()).collect();
+    words.extend([0, u64::MAX, 0xFFFF_FF80_0000_0000, 0x8000_0000_8000_0000]);
+    let lanes = LaneRng::from_rng(&mut r);
+    let base = run_f32_motion(SimdLevel::Baseline, &x, &words, &lanes).expect("baseline runs");
+    let mut tested = vec![];
+    for level in LEVELS {
+        if let Some(bits) = run_f32_motion(level, &x, &words, &lanes) {
+            let first_diff = bits.iter().zip(&base).position(|(a, b)| a != b);
+            assert_eq!(
+                first_diff, None,
+                "f32 motion blocks: {level:?} differs from baseline"
+            );
+            tested.push(level);
+        } else {
+            assert!(!level.is_supported());
+            println!("f32 motion blocks: {level:?} not supported by this CPU, skipped");
+        }
+    }
+    println!(
+        "ln_f32, sin_cos_turns_f32, sin_cos_f32, box_muller_f32, normal_block_f32 levels \
+         compared bit for bit: {tested:?} (detected {:?})",
+        SimdLevel::detect()
+    );
+    // And the plain (non-dispatched, inlined at the test's own level) calls agree too.
+    let mut lanes2 = lanes.clone();
+    let blk = lanes2.normal_block_f32();
+    let off = 5 * x.len() + 2 * words.len();
+    assert!(blk.iter().zip(&base[off..]).all(|(v, b)| v.to_bits() == *b));
 }
 
 #[test]
