@@ -1,5 +1,8 @@
 //! Criterion bench group `math`: each function against std, per element, at N = 1e3..1e6
-//! (`atan2-f32`: the single-precision `atan2_f32` against `f32::atan2`), and
+//! (`atan2-f32`: the single-precision `atan2_f32` against `f32::atan2`; `ln-f32`,
+//! `sin_cos_turns-f32`, `sin_cos-f32`: the single-precision motion-sampler blocks against the
+//! f32 std functions; `normal-block-f32`: `LaneRng::normal_block_f32` against the f64
+//! `normal/mcl_lanes`), and
 //! two sketches of the downstream kernels (odometry sampling, landmark likelihood) built on the
 //! lane functions, to show the per-particle budget is reachable.
 //!
@@ -9,8 +12,9 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mcl_math::{
-    SimdLevel, atan2, atan2_f32, dispatch, dispatch_at, exp, fill_standard_normal, ln, sin_cos,
-    sin_cos_slice, wrap_angle,
+    NORMAL_BLOCK_F32, SimdLevel, atan2, atan2_f32, dispatch, dispatch_at, exp,
+    fill_standard_normal, ln, ln_f32, sin_cos, sin_cos_f32, sin_cos_slice, sin_cos_turns,
+    sin_cos_turns_f32, wrap_angle,
 };
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -117,6 +121,104 @@ fn bench_unary(c: &mut Criterion) {
                 }
             })
         });
+        // Single-precision motion-sampler blocks: ln_f32 on the ln inputs rounded to f32,
+        // sin_cos_turns_f32 on phases ang/2π ∈ (−1, 1), sin_cos_f32 on the headings. `mcl` =
+        // the lane function in a loop under `dispatch` (there is no slice form), `std` = the
+        // f32 std function per element.
+        let turns32: Vec<f32> = ang
+            .iter()
+            .map(|&v| (v / std::f64::consts::TAU) as f32)
+            .collect();
+        let mut p32 = vec![0.0f32; n];
+        g.bench_function(BenchmarkId::new("ln-f32/mcl", n), |b| {
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        for (x, o) in black_box(&pos32).iter().zip(&mut o32) {
+                            *o = ln_f32(*x);
+                        }
+                    },
+                )
+            })
+        });
+        g.bench_function(BenchmarkId::new("ln-f32/mcl_baseline", n), |b| {
+            b.iter(|| {
+                baseline(|| {
+                    for (x, o) in black_box(&pos32).iter().zip(&mut o32) {
+                        *o = ln_f32(*x);
+                    }
+                })
+            })
+        });
+        g.bench_function(BenchmarkId::new("ln-f32/std", n), |b| {
+            b.iter(|| {
+                for (x, o) in black_box(&pos32).iter().zip(&mut o32) {
+                    *o = x.ln();
+                }
+            })
+        });
+        g.bench_function(BenchmarkId::new("sin_cos_turns-f32/mcl", n), |b| {
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        for ((t, s), c) in black_box(&turns32).iter().zip(&mut o32).zip(&mut p32) {
+                            (*s, *c) = sin_cos_turns_f32(*t);
+                        }
+                    },
+                )
+            })
+        });
+        g.bench_function(BenchmarkId::new("sin_cos_turns-f32/mcl_baseline", n), |b| {
+            b.iter(|| {
+                baseline(|| {
+                    for ((t, s), c) in black_box(&turns32).iter().zip(&mut o32).zip(&mut p32) {
+                        (*s, *c) = sin_cos_turns_f32(*t);
+                    }
+                })
+            })
+        });
+        g.bench_function(BenchmarkId::new("sin_cos_turns-f32/mcl_f64", n), |b| {
+            // The f64 sin_cos_turns on the same phases (as f64), same dispatch.
+            let t64: Vec<f64> = turns32.iter().map(|&v| f64::from(v)).collect();
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        for ((t, s), c) in black_box(&t64).iter().zip(&mut o1).zip(&mut o2) {
+                            (*s, *c) = sin_cos_turns(*t);
+                        }
+                    },
+                )
+            })
+        });
+        g.bench_function(BenchmarkId::new("sin_cos_turns-f32/std", n), |b| {
+            b.iter(|| {
+                for ((t, s), c) in black_box(&turns32).iter().zip(&mut o32).zip(&mut p32) {
+                    (*s, *c) = (std::f32::consts::TAU * *t).sin_cos();
+                }
+            })
+        });
+        g.bench_function(BenchmarkId::new("sin_cos-f32/mcl", n), |b| {
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        for ((x, s), c) in black_box(&ang32).iter().zip(&mut o32).zip(&mut p32) {
+                            (*s, *c) = sin_cos_f32(*x);
+                        }
+                    },
+                )
+            })
+        });
+        g.bench_function(BenchmarkId::new("sin_cos-f32/std", n), |b| {
+            b.iter(|| {
+                for ((x, s), c) in black_box(&ang32).iter().zip(&mut o32).zip(&mut p32) {
+                    (*s, *c) = x.sin_cos();
+                }
+            })
+        });
         g.bench_function(BenchmarkId::new("ln/mcl", n), |b| {
             b.iter(|| mcl_math::ln_slice(black_box(&pos), &mut o1))
         });
@@ -172,6 +274,37 @@ fn bench_unary(c: &mut Criterion) {
                 )
             })
         });
+        // 64 f32 normals per block from 32 words (normal_block_f32) against the f64
+        // normal_block above (32 normals from 24 words); the last partial block is filled too.
+        let mut lanes32 = mcl_math::LaneRng::from_rng(&mut rng);
+        g.bench_function(BenchmarkId::new("normal-block-f32/mcl_lanes", n), |b| {
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        let mut chunks = o32.chunks_exact_mut(NORMAL_BLOCK_F32);
+                        for chunk in &mut chunks {
+                            chunk.copy_from_slice(&lanes32.normal_block_f32());
+                        }
+                        let rest = chunks.into_remainder();
+                        let blk = lanes32.normal_block_f32();
+                        rest.copy_from_slice(&blk[..rest.len()]);
+                    },
+                )
+            })
+        });
+        g.bench_function(
+            BenchmarkId::new("normal-block-f32/mcl_lanes_baseline", n),
+            |b| {
+                b.iter(|| {
+                    baseline(|| {
+                        for chunk in o32.chunks_exact_mut(NORMAL_BLOCK_F32) {
+                            chunk.copy_from_slice(&lanes32.normal_block_f32());
+                        }
+                    })
+                })
+            },
+        );
         g.bench_function(BenchmarkId::new("normal/rand_distr", n), |b| {
             b.iter(|| {
                 for o in o1.iter_mut() {

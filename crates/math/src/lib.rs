@@ -1,5 +1,5 @@
-//! Vectorisable `f64` transcendental functions (and a single-precision `atan2`) and
-//! standard-normal generation for mcl's hot loops.
+//! Vectorisable `f64` transcendental functions (and single-precision `atan2`, `ln`, `sin_cos`
+//! for the opt-in `f32` modes) and standard-normal generation for mcl's hot loops.
 //!
 //! Everything here is plain, branch-free Rust (IEEE `+ - * /`, `sqrt`, comparisons turned into
 //! selects, integer bit tricks) so that LLVM auto-vectorises it for whatever target the crate is
@@ -12,16 +12,21 @@
 //!
 //! # Two layers
 //!
-//! * `#[inline(always)]` lane functions, [`sin_cos`], [`atan2`], [`atan2_f32`], [`ln`], [`exp`],
-//!   [`box_muller`]:
+//! * `#[inline(always)]` lane functions, [`sin_cos`], [`sin_cos_turns`], [`atan2`], [`ln`],
+//!   [`exp`], [`box_muller`], [`LaneRng::normal_block`], and in `f32` [`atan2_f32`],
+//!   [`ln_f32`], [`sin_cos_f32`], [`sin_cos_turns_f32`], [`box_muller_f32`],
+//!   [`LaneRng::normal_block_f32`]:
 //!   call them per element inside your own fused loop over structure-of-arrays slices and the loop
 //!   still vectorises (they contain no branches and no calls).
 //! * Slice functions, [`sin_cos_slice`], [`atan2_slice`], [`atan2_f32_slice`], [`ln_slice`],
 //!   [`exp_slice`], [`fill_standard_normal`]: one call per batch.
 //!
-//! [`atan2_f32`] is the one `f32` function, for the opt-in single-precision mode of the
-//! measurement likelihood: the same octant reduction with `f32` arithmetic, twice the lanes per
-//! vector register, about twice the `f64` version's throughput (`NOTES.md`).
+//! The `f32` functions serve the opt-in single-precision modes: [`atan2_f32`] the measurement
+//! likelihood (the same octant reduction with `f32` arithmetic, about twice the `f64` version's
+//! throughput), and [`ln_f32`], [`sin_cos_f32`], [`sin_cos_turns_f32`], [`box_muller_f32`] and
+//! [`LaneRng::normal_block_f32`] (64 normals from 32 words, one pair per `u64`) the motion
+//! sampler. Twice the lanes per vector register, the same rules (branch-free, no FMA, no libm,
+//! the same bits at every [`SimdLevel`]); speeds in `NOTES.md`.
 //!
 //! # Accuracy (measured against Rust `std`, i.e. the platform libm; see `NOTES.md` and `tests/`)
 //!
@@ -32,10 +37,17 @@
 //! | [`atan2`] | all of `f64 × f64` | 2 ulp | 4.4e-16 |
 //! | [`atan2_f32`] | all of `f32 × f32` | 2 ulp of `f32` (vs std `f64` atan2 rounded to `f32`; 2.48 ulp vs exact) | 1.9e-7 |
 //! | [`ln`] | all of `f64`, subnormals included | 1 ulp | 1.1e-13 (at ln ≈ 709) |
+//! | [`ln_f32`] | all of `f32`, subnormals included | 1 ulp of `f32` (vs std `f64` ln rounded to `f32`) | ≤ 1.5 ulp of `f32` vs exact (from the 1-ulp maximum) |
+//! | [`sin_cos_turns_f32`] (2πt) | \|t\| < 2²² | 1 ulp of `f32` (vs std `f64` at the exactly reduced angle) | 4.6e-8 |
+//! | [`sin_cos_f32`] | \|x\| ≤ [`SIN_COS_F32_MAX`] = 10⁴ (NaN outside) | 1 ulp for \|x\| ≤ 2π where \|result\| ≥ 2⁻¹⁰ (large near the zeros) | 4.7e-8 (asserted ≤ 2e-7) |
 //! | [`exp`] | all of `f64`, subnormal results included | 1 ulp (also for subnormal results) | relative 2.2e-16 for normal results |
 //!
-//! Special values follow `f64`'s methods (documented per function); `sin_cos` returns NaN for
-//! |x| > 2²⁰ rather than a wrong value.
+//! Special values follow `f64`'s (`f32`'s) methods (documented per function); `sin_cos` returns
+//! NaN for |x| > 2²⁰, `sin_cos_f32` for |x| > 10⁴, rather than a wrong value.
+//!
+//! Tails of the normals: [`box_muller`] |z| ≤ 8.58 (52-bit U, truncation P ≈ 1e-17);
+//! [`box_muller_f32`] |z| ≤ 6.7637 (32-bit U; P(R > 6.7637) = 2⁻³³ = 1.2e-10 per pair,
+//! P(|Z| > 6.7637) = 1.3e-11 per normal).
 //!
 //! # Example
 //!

@@ -21,6 +21,10 @@
 //! * Why not the ziggurat (rand_distr's `StandardNormal`): it is scalar, with a data-dependent
 //!   branch and table loads; Box–Muller here is branch-free and vectorises. See `NOTES.md` for
 //!   the benchmark.
+//! * Single precision: [`box_muller_f32`] makes a pair from ONE `u64` (32 bits of U, 24 of the
+//!   angle) with [`crate::ln_f32`] and [`crate::sin_cos_turns_f32`]; |z| ≤ 6.7637, P(|Z| >
+//!   6.7637) = 1.3e-11. [`crate::LaneRng::normal_block_f32`] gives [`NORMAL_BLOCK_F32`] = 64 of
+//!   them from 32 lane words; tests in `tests/normal_f32.rs`.
 //! * Stream layout: [`fill_standard_normal`] consumes exactly `NORMAL_BLOCK_WORDS ·
 //!   ceil(len / NORMAL_BLOCK)` words from the RNG (`Rng::next_u64`), so a partial last block
 //!   still consumes a whole block. The same seed gives the same bits.

@@ -360,12 +360,12 @@ fn atan2_f32_slice_equals_lane_function_bitwise() {
 // ---------------------------------------------------------------------------------------------
 // ln_f32, sin_cos_turns_f32, sin_cos_f32 (the single-precision motion-sampler blocks).
 //
-// Why these bounds catch a broken kernel: dropping LN2_LO moves ln by k·1.4e-6 (k = 10: 30 ulp
-// at ln ≈ 7); a 1 % change of LG4 moves ln m by ~1e-7 relative at m = √2 (a few ulp); a wrong
-// kernel coefficient KS4 · 1.01 moves sin near π/4 by 2.7e-8 · 0.785⁹ ≈ 3e-9 … the swapped
-// quadrant or a missing tail shows up as millions of ulp / > 1e-6 absolute. Mutations checked
-// by hand (each failed these tests): LN2_LO dropped; the 2^25 subnormal scaling removed;
-// sin_cos_turns_f32's angle tail al dropped; sin_cos_f32's PIO2_3 dropped; KC1 · 1.001.
+// Mutations run against these tests (one at a time): caught — LN2_LO dropped (49 ulp at
+// x = 0.6065, k = −1), the 2^25 subnormal scaling removed (2e6 ulp at 2^-149), sin_cos_f32's
+// PIO2_3 dropped (abs 4.8e-4), KC1 · 1.001 (267 ulp, both sine/cosine functions), the angle
+// tail `al` of sin_cos_turns_f32 dropped (caught only by the absolute bound: 6.35e-8 > 6e-8,
+// the ulp maximum stays 1); not caught, because they stay below f32 resolution: LG4 · 1.01 and
+// KS4 · 1.01 (the highest-order terms, ≤ 3e-9 relative on the domain).
 
 /// Worst error of a one-argument function (ulp vs the reference rounded to f32, and absolute).
 #[derive(Default, Debug)]
