@@ -25,8 +25,8 @@
 
 use rand::Rng;
 
-use crate::normal::normals_from_words;
-use crate::{NORMAL_BLOCK, NORMAL_BLOCK_F32, box_muller_f32};
+use crate::normal::{box_muller_f32_halves, normals_from_words};
+use crate::{NORMAL_BLOCK, NORMAL_BLOCK_F32};
 
 /// Number of interleaved generators in a [`LaneRng`] (words per [`LaneRng::next_words`]).
 pub const RNG_LANES: usize = 8;
@@ -106,12 +106,12 @@ impl LaneRng {
         normals_from_words(&words)
     }
 
-    /// [`NORMAL_BLOCK_F32`] = 64 standard normals in single precision ([`box_muller_f32`], one
+    /// [`NORMAL_BLOCK_F32`] = 64 standard normals in single precision ([`crate::box_muller_f32`], one
     /// pair per word) from four steps of the lanes (32 words).
     ///
     /// Layout: word i (step ⌊i/8⌋, lane i mod 8; i < 32) gives the pair (R_i cos 2πT_i,
     /// R_i sin 2πT_i) = `box_muller_f32(word_i)`; element `i` of the block is R_i cos 2πT_i and
-    /// element `32 + i` is R_i sin 2πT_i. The tail is that of [`box_muller_f32`]:
+    /// element `32 + i` is R_i sin 2πT_i. The tail is that of [`crate::box_muller_f32`]:
     /// |z| ≤ 6.7637.
     ///
     /// Inline: call it inside your own loop under [`crate::dispatch`] and the whole block, RNG
@@ -136,10 +136,16 @@ impl LaneRng {
         for step in words.chunks_exact_mut(RNG_LANES) {
             step.copy_from_slice(&self.next_words());
         }
+        // Split the words into 32-bit halves first, so the arithmetic runs on u32/f32 lanes.
+        let (mut k, mut a) = ([0u32; PAIRS], [0u32; PAIRS]);
+        for i in 0..PAIRS {
+            k[i] = (words[i] >> 32) as u32;
+            a[i] = words[i] as u32;
+        }
         let mut out = [0.0f32; NORMAL_BLOCK_F32];
         let (lo, hi) = out.split_at_mut(PAIRS);
         for i in 0..PAIRS {
-            (lo[i], hi[i]) = box_muller_f32(words[i]);
+            (lo[i], hi[i]) = box_muller_f32_halves(k[i], a[i]);
         }
         out
     }

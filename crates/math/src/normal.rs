@@ -106,13 +106,19 @@ const TWO_M32_F32: f32 = 2.328_306_4e-10; // 2^-32
 /// ```
 #[inline(always)]
 pub fn box_muller_f32(word: u64) -> (f32, f32) {
-    let k = (word >> 32) as u32;
+    box_muller_f32_halves((word >> 32) as u32, word as u32)
+}
+
+/// [`box_muller_f32`] on the two halves of the word (k = high, a = low): all-32-bit lanes, so
+/// a block loop over split halves runs 16 pairs per AVX-512 register.
+#[inline(always)]
+pub(crate) fn box_muller_f32_halves(k: u32, a: u32) -> (f32, f32) {
     // i32 → f32 conversions of numbers below 2^24: exact, and vectorised (cvtdq2ps).
     let h = (k >> 16) as i32 as f32;
     let l = (k & 0xffff) as i32 as f32;
     let u = h * TWO_M16_F32 + (l + 0.5) * TWO_M32_F32; // both terms exact: one rounding
     let r = (-2.0 * ln_f32(u)).sqrt();
-    let s = ((word as u32 >> 8) as i32 - (1 << 23)) as f32; // exact, in [-2^23, 2^23)
+    let s = ((a >> 8) as i32 - (1 << 23)) as f32; // exact, in [-2^23, 2^23)
     let t = (s + 0.5) * TWO_M24_F32; // exact
     let (sn, cs) = sin_cos_turns_f32(t);
     (r * cs, r * sn)
