@@ -5,7 +5,9 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mcl_geometry::Pose2;
-use mcl_sampling::{MotionModel, OdometryControl, OdometryModel, VelocityControl, VelocityModel};
+use mcl_sampling::{
+    MotionModel, OdometryControl, OdometryModel, Precision, VelocityControl, VelocityModel,
+};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::hint::black_box;
@@ -76,6 +78,9 @@ fn sampling(c: &mut Criterion) {
     let now = Pose2::new(0.30, 0.12, 0.5).expect("finite");
     let u = OdometryControl::from_poses(&prev, &now);
     bench_model(c, "odometry", &odo, &u);
+    // The same model with the single-precision batch sampler (`Precision::Single`).
+    let odo_single = odo.with_precision(Precision::Single);
+    bench_model(c, "odometry-single", &odo_single, &u);
     bench_scalar_loop(c, "odometry_scalar_loop", &odo, &u);
     let vel = VelocityModel::new([1e-3; 6]).expect("valid alphas");
     let u = VelocityControl::new(1.0, 0.6, 0.1).expect("valid control");
