@@ -513,6 +513,35 @@ mod tests {
     use super::*;
     use mcl_math::{SimdLevel, dispatch_at};
 
+    /// Sensor poses of the SIMD-level tests: x, y in [−5, 5], headings in [−3, 3].
+    fn test_poses(n: usize) -> [Vec<f64>; 3] {
+        [
+            (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect(),
+            (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect(),
+            (0..n).map(|i| (i as f64 * 0.73).sin() * 3.0).collect(),
+        ]
+    }
+
+    /// The pair of the SIMD-level tests: landmark (1, `my`), measured (3, 0.4).
+    fn test_pair(my: f64) -> Pair {
+        Pair {
+            mx: 1.0,
+            my,
+            r: 3.0,
+            phi: 0.4,
+            c0: 1.5,
+            k_range: 12.5,
+            k_bearing: 200.0,
+            bearing_undefined: -1.0,
+        }
+    }
+
+    const TEST_ROBUST: Robust = Robust {
+        signature: -0.3,
+        ln_in: -0.05,
+        ln_out: -4.0,
+    };
+
     fn same_bits(a: &[f64], b: &[f64]) -> bool {
         a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
     }
@@ -542,24 +571,9 @@ mod tests {
     #[test]
     fn vector_levels_agree_bitwise() {
         let n = 1001;
-        let px: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect();
-        let py: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect();
-        let pt: Vec<f64> = (0..n).map(|i| (i as f64 * 0.73).sin() * 3.0).collect();
-        let p = Pair {
-            mx: 1.0,
-            my: -2.0,
-            r: 3.0,
-            phi: 0.4,
-            c0: 1.5,
-            k_range: 12.5,
-            k_bearing: 200.0,
-            bearing_undefined: -1.0,
-        };
-        let r = Robust {
-            signature: -0.3,
-            ln_in: -0.05,
-            ln_out: -4.0,
-        };
+        let [px, py, pt] = test_poses(n);
+        let p = test_pair(-2.0);
+        let r = TEST_ROBUST;
         let m = [-0.117, 0.029, 0.012];
         // The distance loops' block; the depth loops' adds the heading cosines and sines.
         let plain = Block {
@@ -697,25 +711,10 @@ mod tests {
     #[test]
     fn single_levels_agree_bitwise() {
         let n = BLOCK - 7;
-        let mut px: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect();
-        let py: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect();
-        let pt: Vec<f64> = (0..n).map(|i| (i as f64 * 0.73).sin() * 3.0).collect();
+        let [mut px, py, pt] = test_poses(n);
         px[17] = 1.0;
-        let p = Pair {
-            mx: 1.0,
-            my: py[17], // particle 17 sits on the landmark: bearing undefined
-            r: 3.0,
-            phi: 0.4,
-            c0: 1.5,
-            k_range: 12.5,
-            k_bearing: 200.0,
-            bearing_undefined: -1.0,
-        };
-        let r = Robust {
-            signature: -0.3,
-            ln_in: -0.05,
-            ln_out: -4.0,
-        };
+        let p = test_pair(py[17]); // particle 17 sits on the landmark: bearing undefined
+        let r = TEST_ROBUST;
         let [mut hc, mut hs] = [vec![0.0; n], vec![0.0; n]];
         headings(&pt, &mut hc, &mut hs);
         let plain = Block {
@@ -822,19 +821,8 @@ mod tests {
     #[test]
     fn common_kernels_agree_bitwise_and_sum_the_residuals() {
         let n = 1001;
-        let mut px: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 5.0).collect();
-        let py: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 5.0).collect();
-        let pt: Vec<f64> = (0..n).map(|i| (i as f64 * 0.73).sin() * 3.0).collect();
-        let p = Pair {
-            mx: 1.0,
-            my: py[17],
-            r: 3.0,
-            phi: 0.4,
-            c0: 1.5,
-            k_range: 12.5,
-            k_bearing: 200.0,
-            bearing_undefined: -1.0,
-        };
+        let [mut px, py, pt] = test_poses(n);
+        let p = test_pair(py[17]);
         px[17] = 1.0; // particle 17 sits on the landmark: bearing undefined
         let c = Common {
             s2: 0.02 * 0.02,

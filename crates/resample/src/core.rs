@@ -673,11 +673,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn four_chunk_totals_equal_one_at_a_time() {
-        // Weights with zeros (leading, trailing, a whole zero chunk) and a wide dynamic range,
-        // where any change of the addition order would show in the low bits.
-        let b = 37;
+    /// Four chunks of `b` weights with zeros (leading, trailing, the whole third chunk) and a
+    /// wide dynamic range, where any change of the addition order would show in the low bits.
+    fn four_chunks_of(b: usize) -> Vec<f64> {
         let mut w: Vec<f64> = (0..4 * b)
             .map(|i| match i % 11 {
                 0 | 5 => 0.0,
@@ -685,6 +683,13 @@ mod tests {
             })
             .collect();
         w[2 * b..3 * b].fill(0.0);
+        w
+    }
+
+    #[test]
+    fn four_chunk_totals_equal_one_at_a_time() {
+        let b = 37;
+        let w = four_chunks_of(b);
         let four = chunk_totals_n::<4>(&w, b, 1000);
         let two = chunk_totals_n::<2>(&w[2 * b..], b, 1000 + 2 * b);
         assert_eq!(&four[2..], &two[..]);
@@ -703,13 +708,7 @@ mod tests {
     #[test]
     fn chunk_prefix_sums_equal_the_running_sum() {
         let b = 37;
-        let mut w: Vec<f64> = (0..4 * b)
-            .map(|i| match i % 11 {
-                0 | 5 => 0.0,
-                k => (k as f64 * 0.37).exp() * 1e-3 + 1e-17 * i as f64,
-            })
-            .collect();
-        w[2 * b..3 * b].fill(0.0);
+        let w = four_chunks_of(b);
         let mut four = w.clone();
         let t4 = chunk_prefix_n::<4>(&mut four, b, 1000);
         let mut two = w[2 * b..].to_vec();

@@ -221,6 +221,11 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
 /// [`chunked_at`] for the single-precision kernels: chunks of [`CHUNK32`] particles, three
 /// blocks of [`NORMAL_BLOCK_F32`] `f32` normals each (a partial last chunk still draws three
 /// whole blocks).
+///
+/// A copy of [`chunked_at`] with the other block type, on purpose: one generic loop taking
+/// the block draw as an `#[inline(always)]` closure was 2.4× slower for both precisions
+/// (`sampling/odometry/1000` 44.5 against 18.7 µs, alternated; sixth session): the draw was
+/// then not inlined into the dispatched function.
 #[inline(always)]
 fn chunked_single_at<R: rand::Rng + ?Sized>(
     level: SimdLevel,
