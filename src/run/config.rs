@@ -47,9 +47,8 @@ pub struct MotionConfig {
     /// once. Only for velocity commands; `mcl calibrate --command-lag` fits it.
     pub command_lag: f64,
     /// The precision of the filter's prediction loop: `"double"` (the default) or `"single"`
-    /// (the odometry model's noise samples and heading `sin_cos` in `f32`, the poses in `f64`;
-    /// see `mcl_sampling::OdometryModel::with_precision`). The velocity model samples in `f64`
-    /// only.
+    /// (the motion model's noise samples and heading `sin_cos` in `f32`, the poses in `f64`;
+    /// see `mcl_sampling::OdometryModel::with_precision` and `VelocityModel::with_precision`).
     pub precision: PrecisionKind,
 }
 
@@ -418,14 +417,6 @@ impl RunConfig {
                 ));
             }
         }
-        if m.model == MotionKind::Velocity && m.precision == PrecisionKind::Single {
-            return Err(bad(
-                "motion.precision",
-                "\"single\" is available for the odometry model only; the velocity model \
-                 samples in double precision"
-                    .to_string(),
-            ));
-        }
         if m.scale.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
             return Err(bad(
                 "motion.scale",
@@ -587,7 +578,9 @@ mod tests {
         let c = RunConfig::from_toml("[motion]\nprecision = \"single\"\n").unwrap();
         assert_eq!(c.motion.precision, PrecisionKind::Single);
         let text = "[motion]\nmodel = \"velocity\"\nalphas = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]\nprecision = \"single\"\n";
-        let e = RunConfig::from_toml(text).unwrap_err();
+        let c = RunConfig::from_toml(text).unwrap();
+        assert_eq!(c.motion.precision, PrecisionKind::Single);
+        let e = RunConfig::from_toml("[motion]\nprecision = \"quad\"\n").unwrap_err();
         assert_eq!(e.key, "motion.precision", "{e}");
         let e = RunConfig::from_toml("[measurement]\nprecision = \"half\"\n").unwrap_err();
         assert_eq!(e.key, "measurement.precision", "{e}");

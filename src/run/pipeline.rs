@@ -472,12 +472,8 @@ impl BuildModel for OdometryModel {
             Growth::Quadratic => VarianceGrowth::Quadratic,
             Growth::Linear => VarianceGrowth::Linear,
         };
-        let precision = match config.motion.precision {
-            PrecisionKind::Double => Precision::Double,
-            PrecisionKind::Single => Precision::Single,
-        };
         OdometryModel::with_growth([a[0], a[1], a[2], a[3]], growth)
-            .map(|m| m.with_precision(precision))
+            .map(|m| m.with_precision(precision(config.motion.precision)))
             .map_err(|e| config_error("motion.alphas", e))
     }
 }
@@ -486,7 +482,16 @@ impl BuildModel for VelocityModel {
     fn build(config: &RunConfig) -> Result<Self, RunError> {
         let a = &config.motion.alphas;
         VelocityModel::new([a[0], a[1], a[2], a[3], a[4], a[5]])
+            .map(|m| m.with_precision(precision(config.motion.precision)))
             .map_err(|e| config_error("motion.alphas", e))
+    }
+}
+
+/// A config's precision setting as the models take it.
+fn precision(kind: PrecisionKind) -> Precision {
+    match kind {
+        PrecisionKind::Double => Precision::Double,
+        PrecisionKind::Single => Precision::Single,
     }
 }
 
@@ -518,10 +523,7 @@ fn sensor_model(config: &RunConfig) -> Result<LandmarkModel, RunError> {
     if m.range_kind == RangeKind::DepthExact {
         model = model.with_range_measure(RangeMeasure::Depth);
     }
-    model = model.with_precision(match m.precision {
-        PrecisionKind::Double => Precision::Double,
-        PrecisionKind::Single => Precision::Single,
-    });
+    model = model.with_precision(precision(m.precision));
     let [x, y, t] = m.robot_from_sensor;
     let mount =
         Pose2::new(x, y, t).map_err(|e| config_error("measurement.robot_from_sensor", e))?;

@@ -6,8 +6,9 @@
 /// precision trade: the loop's arithmetic runs in `f32`, at twice the lanes per vector
 /// register, while the state it updates (poses, log-weights) stays `f64`. Which parts move to
 /// `f32`, and the resulting error bound, are documented by each model that accepts it:
-/// `mcl_likelihood::LandmarkModel::with_precision` (the likelihood's pair loop) and
-/// `mcl_sampling::OdometryModel::with_precision` (the odometry sampler's noise and heading).
+/// `mcl_likelihood::LandmarkModel::with_precision` (the likelihood's pair loop),
+/// `mcl_sampling::OdometryModel::with_precision` and `mcl_sampling::VelocityModel::with_precision`
+/// (the motion samplers' noise and heading).
 /// Either precision gives the same bits at every thread count and every vector level; only
 /// `Double` reproduces the golden outputs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]

@@ -218,6 +218,82 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
     );
 }
 
+/// [`velocity_batch`] in single precision (`Precision::Single`), in the three loops of
+/// [`odometry_batch_single`]: the noisy `v̂, ω̂, γ̂`, the chord `d = v̂Δt·sinc(h)` with
+/// `h = ω̂Δt/2`, `sin_cos(θ + h)` and the heading increment `(ω̂ + γ̂)Δt` in `f32`; the pose
+/// update in `f64`.
+pub(crate) fn velocity_batch_single<R: rand::Rng + ?Sized>(
+    u: [f64; 3],
+    s: [f64; 3],
+    x: &mut [f64],
+    y: &mut [f64],
+    theta: &mut [f64],
+    rng: &mut R,
+) {
+    velocity_batch_single_at(SimdLevel::detect(), u, s, x, y, theta, rng);
+}
+
+/// [`velocity_batch_single`] compiled for `level` (the tests compare the levels bit for bit).
+fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
+    level: SimdLevel,
+    u: [f64; 3],
+    s: [f64; 3],
+    x: &mut [f64],
+    y: &mut [f64],
+    theta: &mut [f64],
+    rng: &mut R,
+) {
+    let (u32s, s32) = (u.map(|v| v as f32), s.map(|v| v as f32));
+    #[inline(always)]
+    fn lanes(
+        u: [f32; 3],
+        s: [f32; 3],
+        z: &[[f32; CHUNK32]; 3],
+        x: &mut [f64],
+        y: &mut [f64],
+        t: &mut [f64],
+    ) {
+        let n = x.len();
+        let (y, t) = (&mut y[..n], &mut t[..n]);
+        let mut a = [0.0f32; CHUNK32];
+        for j in 0..n {
+            a[j] = reduce(t[j]) as f32;
+        }
+        let dt = u[2];
+        let [mut d, mut dth, mut sn, mut cs] = [[0.0f32; CHUNK32]; 4];
+        for j in 0..CHUNK32 {
+            let v = u[0] + s[0] * z[0][j];
+            let w = u[1] + s[1] * z[1][j];
+            let g = s[2] * z[2][j];
+            let h = 0.5 * w * dt;
+            let (sh, _) = mcl_math::sin_cos_f32(h);
+            let sinc = if h.abs() < 1e-4 {
+                1.0 - h * h / 6.0
+            } else {
+                sh / h
+            };
+            d[j] = v * dt * sinc;
+            (sn[j], cs[j]) = mcl_math::sin_cos_f32(a[j] + h);
+            dth[j] = w * dt + g * dt;
+        }
+        for j in 0..n {
+            let dj = f64::from(d[j]);
+            x[j] += dj * f64::from(cs[j]);
+            y[j] += dj * f64::from(sn[j]);
+            t[j] = wrap_fast(t[j] + f64::from(dth[j]));
+        }
+    }
+    chunked_single_at(
+        level,
+        x,
+        y,
+        theta,
+        rng,
+        #[inline(always)]
+        |z, x, y, t| lanes(u32s, s32, z, x, y, t),
+    );
+}
+
 /// [`chunked_at`] for the single-precision kernels: chunks of [`CHUNK32`] particles, three
 /// blocks of [`NORMAL_BLOCK_F32`] `f32` normals each (a partial last chunk still draws three
 /// whole blocks).
@@ -431,7 +507,8 @@ mod tests {
 
     #[test]
     fn single_precision_every_vector_level_gives_the_same_bits() {
-        // 150 particles = 2 whole chunks of 64 and a partial one; headings across (−π, π].
+        // Both single-precision kernels, one after the other. 150 particles = 2 whole chunks
+        // of 64 and a partial one; headings across (−π, π].
         use rand::SeedableRng;
         let run = |level: SimdLevel| {
             let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(6);
@@ -440,6 +517,8 @@ mod tests {
             let mut t: Vec<f64> = (0..150).map(|i| -3.1 + 0.0414 * i as f64).collect();
             let (c, s) = ([0.3, 0.5, -0.1], [0.05, 0.02, 0.04]);
             odometry_batch_single_at(level, c, s, &mut x, &mut y, &mut t, &mut rng);
+            let (u, s) = ([1.0, 0.6, 0.1], [0.05, 0.02, 0.04]);
+            velocity_batch_single_at(level, u, s, &mut x, &mut y, &mut t, &mut rng);
             let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
             (bits(&x), bits(&y), bits(&t))
         };

@@ -5,6 +5,7 @@ use crate::{
     DensityVariant, MotionModel, ParameterError, check_lengths, log_normal, sinc, sinc_derivative,
 };
 use mcl_geometry::{DMat3, DVec3, Pose2, PoseGaussian, angle_diff, wrap_angle};
+use mcl_math::Precision;
 use rand_distr::{Distribution, StandardNormal};
 
 /// A velocity control `(v, ω)` held for `dt` seconds.
@@ -117,6 +118,7 @@ pub struct VelocityNoise {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VelocityModel {
     alpha: [f64; 6],
+    precision: Precision,
 }
 
 impl VelocityModel {
@@ -129,7 +131,31 @@ impl VelocityModel {
             ["alpha1", "alpha2", "alpha3", "alpha4", "alpha5", "alpha6"],
             alpha,
         )?;
-        Ok(Self { alpha })
+        Ok(Self {
+            alpha,
+            precision: Precision::Double,
+        })
+    }
+
+    /// The same model with its batch sampler ([`MotionModel::sample_batch`], the filter's
+    /// predict) in `precision` ([`Precision::Double`] by default). The scalar methods
+    /// (`sample`, `log_density`, `propagate`) always run in `f64`.
+    ///
+    /// With [`Precision::Single`], as for the odometry model
+    /// ([`OdometryModel::with_precision`](crate::OdometryModel::with_precision)): `f32`
+    /// normals (`mcl_math::LaneRng::normal_block_f32`), the noisy `v̂`, `ω̂`, `γ̂`, the chord
+    /// length `v̂Δt·sinc(ω̂Δt/2)`, the heading's `sin_cos(θ + ω̂Δt/2)` and the heading increment
+    /// `(ω̂ + γ̂)Δt` in `f32` (the heading reduced to [−π, π] in `f64` and rounded), the pose
+    /// update in `f64`. The statistical tests of the batch sampler run in both precisions
+    /// (`tests/velocity_stats.rs`); the same bits at every thread count and vector level.
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.precision = precision;
+        self
+    }
+
+    /// The precision of the batch sampler ([`VelocityModel::with_precision`]).
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     /// The coefficients `[α1, …, α6]`.
@@ -319,14 +345,11 @@ impl MotionModel for VelocityModel {
     ) {
         check_lengths(x, y, theta);
         let sigma = self.variances(control).map(f64::sqrt);
-        crate::kernel::velocity_batch(
-            [control.v, control.omega, control.dt],
-            sigma,
-            x,
-            y,
-            theta,
-            rng,
-        );
+        let u = [control.v, control.omega, control.dt];
+        match self.precision {
+            Precision::Single => crate::kernel::velocity_batch_single(u, sigma, x, y, theta, rng),
+            _ => crate::kernel::velocity_batch(u, sigma, x, y, theta, rng),
+        }
     }
 
     fn log_density(&self, from: &Pose2, control: &VelocityControl, to: &Pose2) -> f64 {

@@ -2,12 +2,16 @@
 //!
 //! Every test has a fixed seed, so it is deterministic; α and the critical value are written
 //! beside each check. The `*_fails_*` tests show the checks have power against the classic bugs.
+//! The distribution tests run the batch sampler in both precisions (`Precision::Double` and
+//! `Precision::Single`): each must pass the same checks.
 
 mod common;
 
 use common::*;
 use mcl_geometry::{DMat3, DVec3, Pose2, PoseGaussian, angle_diff};
-use mcl_sampling::{DensityVariant, MotionModel, VelocityControl, VelocityModel, VelocityNoise};
+use mcl_sampling::{
+    DensityVariant, MotionModel, Precision, VelocityControl, VelocityModel, VelocityNoise,
+};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -15,6 +19,7 @@ use std::f64::consts::PI;
 
 const ALPHA: [f64; 6] = [0.01, 0.02, 0.03, 0.04, 0.05, 0.06];
 const N_KS: usize = 200_000;
+const PRECISIONS: [Precision; 2] = [Precision::Double, Precision::Single];
 
 /// Varied start poses (headings over (−π, π], so wrapping is exercised) and their batch samples.
 fn batch_cloud(
@@ -59,7 +64,13 @@ fn standardised(
 
 #[test]
 fn noise_space_ks_all_quadrants() {
-    let model = VelocityModel::new(ALPHA).unwrap();
+    for p in PRECISIONS {
+        noise_space_ks(VelocityModel::new(ALPHA).unwrap().with_precision(p));
+    }
+}
+
+fn noise_space_ks(model: VelocityModel) {
+    let p = model.precision();
     for (k, (v, w)) in [(1.0, 0.5), (1.0, -0.5), (-1.0, 0.5), (-0.5, -1.0)]
         .into_iter()
         .enumerate()
@@ -78,15 +89,18 @@ fn noise_space_ks_all_quadrants() {
             // Moments: |mean| < 4/√N, |sd − 1| < 4/√(2N) (standardised units).
             assert!(
                 mean.abs() < 4.0 / n.sqrt(),
-                "({v},{w}) channel {c}: mean {mean}"
+                "{p:?} ({v},{w}) channel {c}: mean {mean}"
             );
             assert!(
                 (sd - 1.0).abs() < 4.0 / (2.0 * n).sqrt(),
-                "({v},{w}) channel {c}: sd {sd}"
+                "{p:?} ({v},{w}) channel {c}: sd {sd}"
             );
             // KS against N(0,1): α = 1e-3, critical value 1.9495/√N = 0.004359 at N = 2e5.
             let d = ks_standard_normal(z);
-            assert!(d < ks_critical_1e3(N_KS), "({v},{w}) channel {c}: D = {d}");
+            assert!(
+                d < ks_critical_1e3(N_KS),
+                "{p:?} ({v},{w}) channel {c}: D = {d}"
+            );
         }
     }
 }
@@ -168,13 +182,28 @@ fn batch_is_deterministic_and_noise_free_equals_scalar() {
                 "{i}"
             );
         }
+        // In single precision: within the f32 roundings of the chord (relative 2e-7 of
+        // 0.14 m), of its direction (a few 1e-7 rad) and of the heading increment (6e-8 of
+        // 0.4 rad): 1e-7 m and 1e-7 rad.
+        let (_, xs, ys, ts) = batch_cloud(&quiet.with_precision(Precision::Single), &u, 1000, 1);
+        for i in 0..starts.len() {
+            let p = quiet.sample(&starts[i], &u, &mut rng);
+            let e = (p.x() - xs[i]).hypot(p.y() - ys[i]);
+            assert!(e < 1e-7, "w {w}, {i}: position error {e}");
+            assert!(angle_diff(p.theta(), ts[i]).abs() < 1e-7, "w {w}, {i}");
+        }
     }
+    let single = model.with_precision(Precision::Single);
+    let (_, xs, _, _) = batch_cloud(&single, &u, 1000, 42);
+    assert!(xs == batch_cloud(&single, &u, 1000, 42).1 && xs != x1);
 }
 
 /// Small-noise cloud vs the linearised Gaussian (probrob.md §1.3 test 5, §8.3, §10 item 4):
 /// e_ij < 4.5·sqrt((1 + ρ²)/N) for every i ≤ j, Bonferroni over the six entries.
-fn linearisation_check(prior_var: f64, seed: u64) -> f64 {
-    let model = VelocityModel::new([1e-4; 6]).unwrap();
+fn linearisation_check(prior_var: f64, seed: u64, precision: Precision) -> f64 {
+    let model = VelocityModel::new([1e-4; 6])
+        .unwrap()
+        .with_precision(precision);
     let u = VelocityControl::new(1.0, 0.6, 0.5).unwrap();
     let n = 400_000;
     let mean = Pose2::new(0.3, -0.2, 0.4).unwrap();
@@ -209,21 +238,31 @@ fn linearisation_check(prior_var: f64, seed: u64) -> f64 {
         assert!(d[a].abs() < 4.5 * se, "mean[{a}] off by {} (SE {se})", d[a]);
     }
     let r = linearisation_ratio(&c, &lin.cov, n);
-    eprintln!("velocity linearisation (prior var {prior_var}): ratio {r:.3}");
+    eprintln!("velocity linearisation ({precision:?}, prior var {prior_var}): ratio {r:.3}");
     r
 }
 
 #[test]
 fn cloud_matches_linearisation_fixed_start() {
-    let r = linearisation_check(0.0, 21);
-    assert!(r < 1.0, "normalised covariance error {r} × the §10 bound");
+    for p in PRECISIONS {
+        let r = linearisation_check(0.0, 21, p);
+        assert!(
+            r < 1.0,
+            "{p:?}: normalised covariance error {r} × the §10 bound"
+        );
+    }
 }
 
 #[test]
 fn cloud_matches_linearisation_gaussian_prior() {
     // §8.3: prior Σ = 1e-4·I.
-    let r = linearisation_check(1e-4, 31);
-    assert!(r < 1.0, "normalised covariance error {r} × the §10 bound");
+    for p in PRECISIONS {
+        let r = linearisation_check(1e-4, 31, p);
+        assert!(
+            r < 1.0,
+            "{p:?}: normalised covariance error {r} × the §10 bound"
+        );
+    }
 }
 
 /// Power: the book's 2-column V (no γ̂ column) leaves Δt²σ_γ² out of Σ_θθ, half of it here, and
@@ -262,7 +301,12 @@ fn linearisation_check_fails_on_classic_bugs() {
 /// same bins (probrob.md §2.3 "shape"), α = 1e-3, critical value from χ²(cells − 1).
 #[test]
 fn sampler_matches_pose_space_density_chi2() {
-    let model = VelocityModel::new([0.01; 6]).unwrap();
+    for p in PRECISIONS {
+        sampler_chi2(VelocityModel::new([0.01; 6]).unwrap().with_precision(p));
+    }
+}
+
+fn sampler_chi2(model: VelocityModel) {
     // All four sign quadrants and a nearly straight arc (§2.3).
     for (k, (v, w)) in [
         (1.0, 0.5),
