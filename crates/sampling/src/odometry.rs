@@ -253,7 +253,7 @@ impl OdometryModel {
     /// of 6e-8, irrelevant beside the noise itself; the tails of the normals are those of
     /// `mcl_math::box_muller_f32`), and each displacement's direction carries an absolute error
     /// of a few 1e-7 rad (a 10 cm step moves by a few 1e-8 m). The statistical tests of the
-    /// batch sampler run in both precisions (`tests/odometry_stats.rs`). About 1.7× faster on
+    /// batch sampler run in both precisions (`tests/odometry_stats.rs`). About 2× faster on
     /// the sampler (docs/performance.md); the same bits at every thread count and every vector
     /// level.
     pub fn with_precision(mut self, precision: Precision) -> Self {
