@@ -85,6 +85,8 @@ fn sampling(c: &mut Criterion) {
     let vel = VelocityModel::new([1e-3; 6]).expect("valid alphas");
     let u = VelocityControl::new(1.0, 0.6, 0.1).expect("valid control");
     bench_model(c, "velocity", &vel, &u);
+    let vel_single = vel.with_precision(Precision::Single);
+    bench_model(c, "velocity-single", &vel_single, &u);
 }
 
 criterion_group!(benches, sampling);

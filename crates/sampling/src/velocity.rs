@@ -148,6 +148,7 @@ impl VelocityModel {
     /// `(ω̂ + γ̂)Δt` in `f32` (the heading reduced to [−π, π] in `f64` and rounded), the pose
     /// update in `f64`. The statistical tests of the batch sampler run in both precisions
     /// (`tests/velocity_stats.rs`); the same bits at every thread count and vector level.
+    /// About 2× faster on the sampler (`sampling/velocity-single`, docs/performance.md).
     pub fn with_precision(mut self, precision: Precision) -> Self {
         self.precision = precision;
         self
