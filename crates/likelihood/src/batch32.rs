@@ -4,7 +4,8 @@
 //! A loop that mixes `f64` and `f32` is vectorised at the width of its `f64` values (8 lanes
 //! with AVX-512), so the `f32` half would run at half the register width and gain nothing
 //! (measured: a pair with only the square root and `atan2` in `f32` was no faster than the
-//! `f64` one). So each (block, detection) runs three loops, the middle one pure `f32`:
+//! `f64` one, 36.0 against 35.2 µs for `likelihood/gaussian/K=6/1000`; the command is in
+//! DESIGN.md, "The precision lever"). So each (block, detection) runs three loops, the middle one pure `f32`:
 //!
 //! 1. `Δx`, `Δy` from the landmark to the block's sensor poses, in `f64`, rounded to `f32`;
 //! 2. the pair's log-term (without `c0`) and wrapped bearing residual in `f32`: range or depth,

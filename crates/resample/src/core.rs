@@ -78,30 +78,13 @@ pub(crate) fn chunk_totals(w: &impl Fn(usize) -> f64, range: Range<usize>) -> To
 /// [`chunk_totals`] of `G` consecutive chunks of length `b` (`data.len() = G·b`, the first
 /// at index `start`), in one loop: the same additions in the same order per chunk, so the same
 /// bits, but `G` independent add chains, where one chain is bound by the add's latency.
-pub(crate) fn chunk_totals_n<const G: usize>(data: &[f64], b: usize, start: usize) -> [Totals; G] {
-    let chunks: [&[f64]; G] = std::array::from_fn(|l| &data[l * b..(l + 1) * b]);
-    let mut t = [0.0; G];
-    let mut last = [usize::MAX; G];
-    for j in 0..b {
-        for l in 0..G {
-            let x = chunks[l][j];
-            t[l] += x;
-            if x > 0.0 {
-                last[l] = j;
-            }
-        }
-    }
-    std::array::from_fn(|l| Totals {
-        total: t[l],
-        last_positive: (last[l] != usize::MAX).then(|| start + l * b + last[l]),
-    })
-}
-
-/// [`chunk_totals_n`] that also overwrites each weight with its chunk's running sum up to and
+///
+/// With `PREFIX` each weight is also overwritten with its chunk's running sum up to and
 /// including it (`data[i] = w_start + … + w_i`, from 0 in index order: the very additions of
 /// the total and of [`Cdf::merge_counts`]'s running sum, so the same bits), for a merge that
-/// reads the sums instead of adding them up again ([`Cdf::prefix`]).
-pub(crate) fn chunk_prefix_n<const G: usize>(
+/// reads the sums instead of adding them up again ([`Cdf::prefix`]); without, `data` is
+/// only read.
+pub(crate) fn chunk_sums_n<const G: usize, const PREFIX: bool>(
     data: &mut [f64],
     b: usize,
     start: usize,
@@ -120,7 +103,9 @@ pub(crate) fn chunk_prefix_n<const G: usize>(
         for l in 0..G {
             let x = chunks[l][j];
             t[l] += x;
-            chunks[l][j] = t[l];
+            if PREFIX {
+                chunks[l][j] = t[l];
+            }
             if x > 0.0 {
                 last[l] = j;
             }
@@ -132,21 +117,30 @@ pub(crate) fn chunk_prefix_n<const G: usize>(
     })
 }
 
-/// [`chunk_prefix_n`] of one chunk of any length.
-pub(crate) fn chunk_prefix(data: &mut [f64], start: usize) -> Totals {
-    let mut t = Totals::default();
-    for (j, v) in data.iter_mut().enumerate() {
-        let x = *v;
-        t.total += x;
-        *v = t.total;
-        if x > 0.0 {
-            t.last_positive = Some(start + j);
+/// Per-chunk totals of a task's chunks of length `b` (the last one may be shorter), `out[k]`
+/// for the chunk at `start + k·b`: four or two chunks per loop when the task is a full group
+/// of them ([`chunk_sums_n`]), one at a time otherwise; with `PREFIX` the running sums stored
+/// as well.
+pub(crate) fn group_sums<const PREFIX: bool>(
+    data: &mut [f64],
+    out: &mut [Totals],
+    b: usize,
+    start: usize,
+) {
+    let full = data.len() == out.len() * b;
+    if let (Ok(out), true) = (<&mut [Totals; 4]>::try_from(&mut *out), full) {
+        *out = chunk_sums_n::<4, PREFIX>(data, b, start);
+    } else if let (Ok(out), true) = (<&mut [Totals; 2]>::try_from(&mut *out), full) {
+        *out = chunk_sums_n::<2, PREFIX>(data, b, start);
+    } else {
+        for (k, (o, chunk)) in out.iter_mut().zip(data.chunks_mut(b)).enumerate() {
+            let len = chunk.len();
+            [*o] = chunk_sums_n::<1, PREFIX>(chunk, len, start + k * b);
         }
     }
-    t
 }
 
-/// Chunks per task for [`chunk_totals_n`] with `nc` chunks: four when there are many, fewer
+/// Chunks per task for [`chunk_sums_n`] with `nc` chunks: four when there are many, fewer
 /// when four would leave too few tasks to share between two threads evenly (13 chunks at
 /// N = 1e5 in groups of four give 8 + 5 chunks; in groups of two, 6 + 7).
 pub(crate) fn totals_group(nc: usize) -> usize {
@@ -197,7 +191,7 @@ pub(crate) struct Cdf<'a, W> {
     pub(crate) chunk_len: usize,
     pub(crate) offsets: &'a [f64],
     pub(crate) last_positive: usize,
-    /// `w(i)` is the running sum of its chunk up to and including `i` ([`chunk_prefix_n`]),
+    /// `w(i)` is the running sum of its chunk up to and including `i` ([`chunk_sums_n`] with `PREFIX`),
     /// not the weight: [`Cdf::merge_counts`] reads it instead of adding up (only the count
     /// merge reads it so; the cursor needs the weights).
     pub(crate) prefix: Option<&'a [f64]>,
@@ -286,8 +280,10 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
     /// The loop keeps a dozen slices live (the sums or weights, `K` source columns, the
     /// ancestors and `K` output columns); with checked indexing LLVM spilled their lengths and
     /// re-checked every access, about 60 instructions per input. The accesses are in bounds by
-    /// construction (below), and unchecked they made the fused systematic call 16 % faster at
-    /// N = 4096 and 8 % at 1e6 on one thread (NOTES.md, sixth session).
+    /// construction (below), and unchecked they made the fused systematic call another 10–15 %
+    /// faster on one thread (`MCL_SERIAL=1 /usr/bin/time stage_timing fused N ITERS`, user
+    /// time, alternated; 15–25 % with the stored sums in criterion's entries; both with their
+    /// commands in NOTES.md, sixth session).
     #[inline]
     fn merge_chunk<C, const K: usize, const PREFIX: bool>(
         &self,
@@ -690,8 +686,10 @@ mod tests {
     fn four_chunk_totals_equal_one_at_a_time() {
         let b = 37;
         let w = four_chunks_of(b);
-        let four = chunk_totals_n::<4>(&w, b, 1000);
-        let two = chunk_totals_n::<2>(&w[2 * b..], b, 1000 + 2 * b);
+        let mut read = w.clone();
+        let four = chunk_sums_n::<4, false>(&mut read, b, 1000);
+        let two = chunk_sums_n::<2, false>(&mut read[2 * b..], b, 1000 + 2 * b);
+        assert_eq!(read, w, "without PREFIX the weights are only read");
         assert_eq!(&four[2..], &two[..]);
         for (l, t) in four.iter().enumerate() {
             let one = chunk_totals(&|i| w[i - 1000], 1000 + l * b..1000 + (l + 1) * b);
@@ -710,15 +708,15 @@ mod tests {
         let b = 37;
         let w = four_chunks_of(b);
         let mut four = w.clone();
-        let t4 = chunk_prefix_n::<4>(&mut four, b, 1000);
+        let t4 = chunk_sums_n::<4, true>(&mut four, b, 1000);
         let mut two = w[2 * b..].to_vec();
-        let t2 = chunk_prefix_n::<2>(&mut two, b, 1000 + 2 * b);
+        let t2 = chunk_sums_n::<2, true>(&mut two, b, 1000 + 2 * b);
         assert_eq!(&t4[2..], &t2[..]);
         assert_eq!(&four[2 * b..], &two[..]);
         for l in 0..4 {
             let chunk = &w[l * b..(l + 1) * b];
             let mut one = chunk.to_vec();
-            let t1 = chunk_prefix(&mut one, 1000 + l * b);
+            let [t1] = chunk_sums_n::<1, true>(&mut one, b, 1000 + l * b);
             let want = chunk_totals(&|i| w[i - 1000], 1000 + l * b..1000 + (l + 1) * b);
             assert_eq!(t4[l].total.to_bits(), want.total.to_bits(), "chunk {l}");
             assert_eq!(t4[l].last_positive, want.last_positive, "chunk {l}");

@@ -5,8 +5,8 @@ use std::fmt;
 use rand::Rng;
 
 use crate::core::{
-    Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_prefix, chunk_prefix_n, chunk_totals,
-    chunk_totals_n, prefix, totals_group, totals_of,
+    Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_totals, group_sums, prefix, totals_group,
+    totals_of,
 };
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::{SoaGather, gather_into};
@@ -397,30 +397,10 @@ impl Resampler {
                 // systematic merge, each weight is replaced by its chunk's running sum on the
                 // way (the same additions), so the merge reads the sums instead of adding up
                 // again: no add chain through its loop.
-                let full = data.len() == out.len() * b;
                 if prefix {
-                    if let (Ok(out), true) = (<&mut [Totals; 4]>::try_from(&mut *out), full) {
-                        *out = chunk_prefix_n::<4>(data, b, start);
-                    } else if let (Ok(out), true) = (<&mut [Totals; 2]>::try_from(&mut *out), full)
-                    {
-                        *out = chunk_prefix_n::<2>(data, b, start);
-                    } else {
-                        for (k, (o, chunk)) in out.iter_mut().zip(data.chunks_mut(b)).enumerate() {
-                            *o = chunk_prefix(chunk, start + k * b);
-                        }
-                    }
-                    return;
-                }
-                let data: &[f64] = data;
-                if let (Ok(out), true) = (<&mut [Totals; 4]>::try_from(&mut *out), full) {
-                    *out = chunk_totals_n::<4>(data, b, start);
-                } else if let (Ok(out), true) = (<&mut [Totals; 2]>::try_from(&mut *out), full) {
-                    *out = chunk_totals_n::<2>(data, b, start);
+                    group_sums::<true>(data, out, b, start);
                 } else {
-                    for (k, (o, chunk)) in out.iter_mut().zip(data.chunks(b)).enumerate() {
-                        let s = start + k * b;
-                        *o = chunk_totals(&|i| chunk[i - s], s..s + chunk.len());
-                    }
+                    group_sums::<false>(data, out, b, start);
                 }
             });
             scratch.totals = totals;

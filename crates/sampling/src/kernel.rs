@@ -188,11 +188,7 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
         t: &mut [f64],
     ) {
         let n = x.len();
-        let (y, t) = (&mut y[..n], &mut t[..n]);
-        let mut h = [0.0f32; CHUNK32];
-        for j in 0..n {
-            h[j] = reduce(t[j]) as f32;
-        }
+        let h = headings_f32(&t[..n]);
         let [mut r1, mut tr, mut r2, mut sn, mut cs] = [[0.0f32; CHUNK32]; 5];
         for j in 0..CHUNK32 {
             r1[j] = c[0] - s[0] * z[0][j];
@@ -200,10 +196,9 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
             r2[j] = c[2] - s[2] * z[2][j];
             (sn[j], cs[j]) = mcl_math::sin_cos_f32(h[j] + r1[j]);
         }
+        displace(x, y, &tr, &sn, &cs);
+        let t = &mut t[..n];
         for j in 0..n {
-            let d = f64::from(tr[j]);
-            x[j] += d * f64::from(cs[j]);
-            y[j] += d * f64::from(sn[j]);
             t[j] = wrap_fast(t[j] + f64::from(r1[j]) + f64::from(r2[j]));
         }
     }
@@ -254,11 +249,7 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
         t: &mut [f64],
     ) {
         let n = x.len();
-        let (y, t) = (&mut y[..n], &mut t[..n]);
-        let mut a = [0.0f32; CHUNK32];
-        for j in 0..n {
-            a[j] = reduce(t[j]) as f32;
-        }
+        let a = headings_f32(&t[..n]);
         let dt = u[2];
         let [mut d, mut dth, mut sn, mut cs] = [[0.0f32; CHUNK32]; 4];
         for j in 0..CHUNK32 {
@@ -276,10 +267,9 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
             (sn[j], cs[j]) = mcl_math::sin_cos_f32(a[j] + h);
             dth[j] = w * dt + g * dt;
         }
+        displace(x, y, &d, &sn, &cs);
+        let t = &mut t[..n];
         for j in 0..n {
-            let dj = f64::from(d[j]);
-            x[j] += dj * f64::from(cs[j]);
-            y[j] += dj * f64::from(sn[j]);
             t[j] = wrap_fast(t[j] + f64::from(dth[j]));
         }
     }
@@ -292,6 +282,36 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
         #[inline(always)]
         |z, x, y, t| lanes(u32s, s32, z, x, y, t),
     );
+}
+
+/// Loop 1 of the single-precision kernels: a chunk's headings reduced to [−π, π] in `f64`
+/// and rounded to `f32` (the entries past `t.len()` stay 0).
+#[inline(always)]
+fn headings_f32(t: &[f64]) -> [f32; CHUNK32] {
+    let mut h = [0.0f32; CHUNK32];
+    for (hj, &tj) in h.iter_mut().zip(t) {
+        *hj = reduce(tj) as f32;
+    }
+    h
+}
+
+/// The position half of loop 3 of the single-precision kernels: `x += d cos`, `y += d sin`
+/// in `f64`, from the chunk's `f32` step lengths and heading cosines and sines.
+#[inline(always)]
+fn displace(
+    x: &mut [f64],
+    y: &mut [f64],
+    d: &[f32; CHUNK32],
+    sn: &[f32; CHUNK32],
+    cs: &[f32; CHUNK32],
+) {
+    let n = x.len();
+    let y = &mut y[..n];
+    for j in 0..n {
+        let dj = f64::from(d[j]);
+        x[j] += dj * f64::from(cs[j]);
+        y[j] += dj * f64::from(sn[j]);
+    }
 }
 
 /// [`chunked_at`] for the single-precision kernels: chunks of [`CHUNK32`] particles, three
