@@ -9,44 +9,40 @@
 
 use crate::{MathError, check_len, dispatch};
 
-// Cephes atanf on |t| ≤ tan(π/8): atan(t) = t + t·z·(((P3·z + P2)·z + P1)·z + P0), z = t².
-const P3: f32 = 0.080_537_446; // 0x3DA4F0D1
-const P2: f32 = -0.138_776_85; // 0xBE0E1B85
-const P1: f32 = 0.199_777_11; // 0x3E4C925F
-const P0: f32 = -0.333_329_5; // 0xBEAAAA2A
+// atan t = t + t·z·u(z), z = t², on 0 ≤ t ≤ 1: u of degree 7, a minimax fit of
+// (atan √z / √z − 1) / z weighted by the result's ulp (Lawson's iteration on 4000 Chebyshev
+// nodes: `tools/fit_atan_f32.py`), |error| < 0.28·2⁻²⁴ relative before rounding; coefficients
+// rounded to f32, lowest degree first.
+const U: [f32; 8] = [
+    -0.333_331_53,  // 0xBEAAAA6E
+    0.199_937_73,   // 0x3E4CBC7A
+    -0.142_110_53,  // 0xBE11856C
+    0.106_659_934,  // 0x3DDA7086
+    -0.075_521_894, // 0xBD9AAB39
+    0.043_211_564,  // 0x3D30FE9C
+    -0.016_367_743, // 0xBC8615A5
+    0.002_920_646,  // 0x3B3F684F
+];
 
 // Base angles as hi + lo pairs: hi = the angle rounded to f32, lo = the rest rounded to f32.
 const PI_HI: f32 = core::f32::consts::PI; // 0x40490FDB
 const PI_LO: f32 = -8.742_278e-8; // 0xB3BBBD2E
-const PI3_4_HI: f32 = 2.356_194_5; // 0x4016CBE4
-const PI3_4_LO: f32 = -5.962_440_3e-9; // 0xB1CCDE2E
 const PI_2_HI: f32 = core::f32::consts::FRAC_PI_2; // 0x3FC90FDB
 const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
-const PI_4_HI: f32 = core::f32::consts::FRAC_PI_4; // 0x3F490FDB
-const PI_4_LO: f32 = -2.185_569_4e-8; // 0xB2BBBD2E
-const TAN_PI_8: f32 = 0.414_213_57; // √2 − 1, 0x3ED413CD
-const TAN_3PI_8: f32 = 2.414_213_7; // √2 + 1, 0x401A827A
-
-// Scaling: inputs above 2¹²⁰ by 2⁻⁸ (so b + a cannot overflow), pairs below 2⁻¹⁰⁰ by 2⁶⁴ (so
-// the octant tests a·tan(π/8), a·tan(3π/8) are not rounded to subnormal precision). Both exact.
-const BIG: f32 = f32::from_bits(0x7B80_0000); // 2^120
-const TINY: f32 = f32::from_bits(0x0D80_0000); // 2^-100
-const SCALE_DOWN: f32 = 0.003_906_25; // 2^-8
-const SCALE_UP: f32 = f32::from_bits(0x5F80_0000); // 2^64
 
 /// `atan2(y, x)` in single precision, in [−π, π] (−π only for y = −0, x < 0, as `f32::atan2`),
-/// branch-free; vectorises when called per element in a loop (8 lanes with AVX2, 16 with
-/// AVX-512): 1.8–2.2 ns per element in [`atan2_f32_slice`] against 3.7–3.9 ns for the `f64`
-/// [`crate::atan2_slice`] and 19–24 ns for `f32::atan2` (`NOTES.md`).
+/// branch-free, with one division; vectorises when called per element in a loop (8 lanes with
+/// AVX2, 16 with AVX-512). Speed against the `f64` [`crate::atan2_slice`] and `f32::atan2`:
+/// `NOTES.md`.
 ///
 /// # Accuracy
 /// Over all of `f32 × f32`, subnormals included: within **2 ulp** (of the `f32` result) of
-/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 2.48 ulp of the exact value
+/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.8 ulp of the exact value
 /// (measured maxima over 2.7e7 inputs: random bit patterns, subnormal and huge pairs, circles
-/// of every radius, ulp-by-ulp sweeps around the octant boundaries and the axes; `NOTES.md`,
-/// `tests/accuracy_f32.rs`). Absolute error: measured 1.9e-7 rad at most, 1.73e-7 rad for
-/// |x|, |y| ≤ 1e6 (asserted ≤ 3e-7 there). The worst case is the π/4 sector near
-/// t = −tan(π/8), as for the `f64` version.
+/// of every radius, ulp-by-ulp sweeps around the diagonal and the axes; `NOTES.md`,
+/// `tests/accuracy_f32.rs`). Absolute error: at most 2.1e-7 rad (measured; asserted ≤ 3e-7 for
+/// |x|, |y| ≤ 1e6). The worst case is near the diagonal (t → 1, result ≈ π/4), where the
+/// polynomial's correction is largest.
 ///
 /// # Special values (as C99 / `f32::atan2`, the same list as [`crate::atan2`])
 /// `atan2_f32(±0, +0) = ±0`, `atan2_f32(±0, −0) = ±π`, `atan2_f32(±0, x<0) = ±π`,
@@ -56,15 +52,17 @@ const SCALE_UP: f32 = f32::from_bits(0x5F80_0000); // 2^64
 /// are the `f32` nearest to them (`core::f32::consts::PI` etc.).
 ///
 /// # Algorithm
-/// As [`crate::atan2`]: with a = |x|, b = |y|, one division gives t ∈ [−(√2−1), √2−1] and a
-/// base angle: b ≤ a·tan(π/8): t = b/a, base 0; b > a·tan(3π/8): t = −a/b, base π/2; else
-/// t = (b−a)/(b+a), base π/4. atan t by Cephes' `atanf` odd polynomial of degree 9; the base
-/// (or π − base when x < 0, with the polynomial negated) is a hi + lo pair of `f32` added as
-/// hi + (p + lo), so only the last addition rounds at the result's scale; the sign of y is
-/// copied onto the result. Inputs above 2¹²⁰ are scaled by 2⁻⁸ first so b + a cannot
-/// overflow, and pairs with both below 2⁻¹⁰⁰ by 2⁶⁴ so the octant tests keep full precision
-/// (both scalings exact). Plain IEEE `+ − × ÷`, comparisons as selects: no FMA, no libm, the
-/// same bits at every [`crate::SimdLevel`].
+/// With a = |x|, b = |y|: t = min(a, b) / max(a, b) ∈ [0, 1] (the one division), atan t by
+/// the odd polynomial t + t·z·u(z) of degree 15, and the result
+/// base + (±atan t + lo) with base 0 (b ≤ a, x ≥ 0), π/2 (b > a; minus atan t for x ≥ 0, plus
+/// for x < 0) or π (b ≤ a, x < 0; minus atan t), the base a hi + lo pair of `f32`, so only the
+/// last addition rounds at the result's scale; the sign of y is copied onto the result. The
+/// minimum and maximum are selects on b > a, so a NaN in either argument reaches t. 0/0 is
+/// taken as t = 0 and inf/inf as t = 1 (the quotient is NaN there). No range
+/// reduction beyond the swap: a reduction to |t| ≤ tan(π/8), as the `f64` [`crate::atan2`]
+/// does, needs a select of numerators and of denominators by the same condition, which LLVM
+/// turns into one division per branch. Plain IEEE `+ − × ÷`, comparisons as selects: no FMA,
+/// no libm, the same bits at every [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```
@@ -78,56 +76,37 @@ const SCALE_UP: f32 = f32::from_bits(0x5F80_0000); // 2^64
 /// ```
 #[inline(always)]
 pub fn atan2_f32(y: f32, x: f32) -> f32 {
-    let mut a = x.abs();
-    let mut b = y.abs();
-    let both_zero = (a == 0.0) & (b == 0.0);
-    let both_inf = (a == f32::INFINITY) & (b == f32::INFINITY);
-    // atan2(0, 0) behaves as atan2(0, 1); atan2(inf, inf) as atan2(1, 1).
-    a = if both_zero | both_inf { 1.0 } else { a };
-    b = if both_inf { 1.0 } else { b };
-    let m = a.max(b);
-    let scale = if m > BIG {
-        SCALE_DOWN
-    } else if m < TINY {
-        SCALE_UP
+    let a = x.abs();
+    let b = y.abs();
+    let swap = b > a;
+    let (mn, mx) = if swap { (a, b) } else { (b, a) };
+    let q = mn / mx;
+    // 0/0 (both zero) and inf/inf (both infinite) are NaN: t = 0 and 1 there. Any other
+    // mn = mx gives q = 1, and a NaN argument (mn ≠ mx) stays NaN.
+    let t = if mn != mx {
+        q
+    } else if mx == 0.0 {
+        0.0
     } else {
         1.0
     };
-    a *= scale;
-    b *= scale;
-
-    let low = b <= a * TAN_PI_8;
-    let high = b > a * TAN_3PI_8;
-    let num = if low {
-        b
-    } else if high {
-        -a
-    } else {
-        b - a
-    };
-    let den = if low {
-        a
-    } else if high {
-        b
-    } else {
-        b + a
-    };
-    let t = num / den;
     let z = t * t;
-    let p = (((P3 * z + P2) * z + P1) * z + P0) * z * t + t; // atan(t)
+    let mut u = U[7];
+    for &c in U[..7].iter().rev() {
+        u = u * z + c;
+    }
+    let p = t + t * (z * u); // atan(t)
 
     let neg_x = x.is_sign_negative();
-    // x ≥ 0: base + p; x < 0: (π − base) − p.
-    let (bh, bl) = if low {
-        if neg_x { (PI_HI, PI_LO) } else { (0.0, 0.0) }
-    } else if high {
+    // b ≤ a: p (x ≥ 0) or π − p (x < 0); b > a: π/2 − p (x ≥ 0) or π/2 + p (x < 0).
+    let (bh, bl) = if swap {
         (PI_2_HI, PI_2_LO)
     } else if neg_x {
-        (PI3_4_HI, PI3_4_LO)
+        (PI_HI, PI_LO)
     } else {
-        (PI_4_HI, PI_4_LO)
+        (0.0, 0.0)
     };
-    let ps = if neg_x { -p } else { p };
+    let ps = if swap != neg_x { -p } else { p };
     let mag = bh + (ps + bl);
     mag.copysign(y)
 }
@@ -340,21 +319,27 @@ mod tests {
 
     #[test]
     fn constants_are_what_they_say() {
-        assert_eq!(BIG, 2f32.powi(120));
-        assert_eq!(TINY, 2f32.powi(-100));
-        assert_eq!(SCALE_DOWN, 2f32.powi(-8));
-        assert_eq!(SCALE_UP, 2f32.powi(64));
+        assert_eq!(
+            U.map(f32::to_bits),
+            [
+                0xBEAA_AA6E,
+                0x3E4C_BC7A,
+                0xBE11_856C,
+                0x3DDA_7086,
+                0xBD9A_AB39,
+                0x3D30_FE9C,
+                0xBC86_15A5,
+                0x3B3F_684F
+            ]
+        );
         // hi + lo equals the f64 angle to ~2^-48 relative (lo is itself rounded).
         for (hi, lo, v) in [
             (PI_HI, PI_LO, core::f64::consts::PI),
-            (PI3_4_HI, PI3_4_LO, 0.75 * core::f64::consts::PI),
             (PI_2_HI, PI_2_LO, core::f64::consts::FRAC_PI_2),
-            (PI_4_HI, PI_4_LO, core::f64::consts::FRAC_PI_4),
         ] {
             assert!((f64::from(hi) + f64::from(lo) - v).abs() < 1e-14 * v, "{v}");
             assert_eq!(hi, v as f32);
         }
-        assert_eq!(TAN_PI_8, (2f64.sqrt() - 1.0) as f32);
         assert_eq!(ROUND32, 1.5 * 2f32.powi(23));
         assert_eq!(SIN_COS_TURNS_F32_MAX, 2f32.powi(22));
         let pio2 = core::f64::consts::FRAC_PI_2;
@@ -386,7 +371,6 @@ mod tests {
                 0x33A2_2169
             ]
         );
-        assert_eq!(TAN_3PI_8, (2f64.sqrt() + 1.0) as f32);
     }
 
     #[test]
