@@ -114,7 +114,7 @@ const GOLDEN: Option<[u64; 3]> = None;
 
 /// The digest of [`run_single`] on x86-64 Linux.
 #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-const GOLDEN_SINGLE: Option<u64> = Some(0x6bbf_6efe_74e8_b68a);
+const GOLDEN_SINGLE: Option<u64> = Some(0x329a_520c_8601_721e);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN_SINGLE: Option<u64> = None;
 

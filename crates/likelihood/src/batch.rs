@@ -208,6 +208,9 @@ pub(crate) fn accumulate(
                 }
             }
         }
+        if let Some(sc) = sc.as_mut() {
+            sc.flush(lw);
+        }
         if let Some(c) = common {
             common_correction(c, s1, k, lw);
         }
@@ -674,21 +677,25 @@ mod tests {
             let mut body = || match (level, d == 1) {
                 (Some(_), false) => {
                     single::gaussian_body::<false, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    sc.flush(&mut g);
                     single::robust_body::<false>(p, r, b, sc, &mut rb);
                     single::gaussian_body::<false, true>(p, b, sc, &mut cg, &mut s1, &mut k);
                 }
                 (Some(_), true) => {
                     single::gaussian_body::<true, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    sc.flush(&mut g);
                     single::robust_body::<true>(p, r, b, sc, &mut rb);
                     single::gaussian_body::<true, true>(p, b, sc, &mut cg, &mut s1, &mut k);
                 }
                 (None, false) => {
                     single::gaussian::<false, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    sc.flush(&mut g);
                     single::robust::<false>(p, r, b, sc, &mut rb);
                     single::gaussian::<false, true>(p, b, sc, &mut cg, &mut s1, &mut k);
                 }
                 (None, true) => {
                     single::gaussian::<true, false>(p, b, sc, &mut g, &mut [], &mut []);
+                    sc.flush(&mut g);
                     single::robust::<true>(p, r, b, sc, &mut rb);
                     single::gaussian::<true, true>(p, b, sc, &mut cg, &mut s1, &mut k);
                 }

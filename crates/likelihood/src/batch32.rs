@@ -13,6 +13,12 @@
 //! 3. the terms converted to `f64` and added to the log-weights with `c0` (or through the robust
 //!    mixture), and for the common bearing error the residuals and counts to the block sums.
 //!
+//! Without the robust mixture or the common bearing error (the plain Gaussian model), loop 3
+//! runs once per block instead of once per detection: loop 2 adds each detection's term to
+//! an `f32` sum per particle, and [`Scratch32::flush`] adds `Σ c0` and that sum to the
+//! log-weights after the frame's last detection (measured: loop 3 was 12 % of the pair loops'
+//! time with K = 6; `docs/performance.md`, seventh session).
+//!
 //! The sensor headings (and for depth their cosines and sines) are rounded to `f32` once per
 //! block. Everything stays in L1 (7 KiB of `f32` scratch per block of 256).
 //!
@@ -24,8 +30,9 @@
 //! exact ones (the `f32` rounding of `Δ`, of the heading and of every operation, `atan2_f32`'s
 //! error, and the wrap by a rounded 2π), and the pair's log-term within
 //! `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r e_r² + k_φ e_φ²)` (the last part
-//! the rounding of the weighted squares). The tests check this bound against the scalar `f64`
-//! path (`tests/batch.rs`). Headings must be below 2²² rad for the wrap's rounding trick (any
+//! the rounding of the weighted squares). Summing a frame's K plain Gaussian terms in `f32`
+//! adds at most `(K − 1)·u·Σ|q_k|` (the terms as computed), where `q_k` is the pair's term
+//! without `c0`. The tests check this bound against the scalar `f64` path (`tests/batch.rs`). Headings must be below 2²² rad for the wrap's rounding trick (any
 //! heading a motion model produces is wrapped to (−π, π]).
 
 use super::{BLOCK, Block, Pair, Robust, mix};
@@ -47,6 +54,14 @@ pub(crate) struct Scratch32 {
     dy: [f32; BLOCK],
     q: [f32; BLOCK],
     e: [f32; BLOCK],
+    /// The block's plain Gaussian terms summed over the frame's detections so far, and their
+    /// `c0`s (in `f64`); added to the log-weights by [`Scratch32::flush`].
+    acc: [f32; BLOCK],
+    c0: f64,
+    /// True when `acc` and `c0` hold terms not yet flushed.
+    pending: bool,
+    /// The block's length (set by [`Scratch32::load_block`]).
+    n: usize,
 }
 
 impl Scratch32 {
@@ -59,12 +74,44 @@ impl Scratch32 {
             dy: [0.0; BLOCK],
             q: [0.0; BLOCK],
             e: [0.0; BLOCK],
+            acc: [0.0; BLOCK],
+            c0: 0.0,
+            pending: false,
+            n: 0,
         }
+    }
+
+    /// Adds the block's plain Gaussian sum to its log-weights, `lw[i] += Σc0 + f64(acc_i)`,
+    /// and clears it (nothing to add if no plain Gaussian term was summed).
+    pub(crate) fn flush(&mut self, lw: &mut [f64]) {
+        if !self.pending {
+            return;
+        }
+        let n = self.n;
+        let c0 = self.c0;
+        let acc = &mut self.acc[..n];
+        let lw = &mut lw[..n];
+        mcl_math::dispatch(
+            #[inline(always)]
+            || {
+                for i in 0..n {
+                    lw[i] += c0 + f64::from(acc[i]);
+                    acc[i] = 0.0;
+                }
+            },
+        );
+        self.c0 = 0.0;
+        self.pending = false;
     }
 
     /// Rounds a block's headings (and with `depth` their cosines and sines) to `f32`, through
     /// the widest vector build.
     pub(crate) fn load_block(&mut self, b: &Block<'_>, depth: bool) {
+        debug_assert!(
+            !self.pending,
+            "a block's plain Gaussian sum was not flushed"
+        );
+        self.n = b.t.len();
         mcl_math::dispatch(
             #[inline(always)]
             || {
@@ -132,16 +179,23 @@ impl Pair32 {
     }
 }
 
-/// Loops 1 and 2 of the module docs over a block of `n` particles: the differences, then the
-/// `f32` terms into `sc.q` (and the residuals into `sc.e`).
+/// Loop 1 of the module docs: the differences from the block's sensor poses to the landmark,
+/// in `f64`, rounded to `f32`, into `sc.dx`, `sc.dy`.
 #[inline(always)]
-fn terms<const DEPTH: bool>(p: &Pair, b: &Block<'_>, sc: &mut Scratch32, n: usize) {
+fn deltas(p: &Pair, b: &Block<'_>, sc: &mut Scratch32, n: usize) {
     let (x, y) = (&b.x[..n], &b.y[..n]);
     let (dx, dy) = (&mut sc.dx[..n], &mut sc.dy[..n]);
     for i in 0..n {
         dx[i] = (p.mx - x[i]) as f32;
         dy[i] = (p.my - y[i]) as f32;
     }
+}
+
+/// Loops 1 and 2 of the module docs over a block of `n` particles: the differences, then the
+/// `f32` terms into `sc.q` (and the residuals into `sc.e`).
+#[inline(always)]
+fn terms<const DEPTH: bool>(p: &Pair, b: &Block<'_>, sc: &mut Scratch32, n: usize) {
+    deltas(p, b, sc, n);
     let p32 = Pair32::new(p);
     let (dx, dy, t) = (&sc.dx[..n], &sc.dy[..n], &sc.t[..n]);
     let (c, s) = (&sc.c[..n], &sc.s[..n]);
@@ -151,9 +205,11 @@ fn terms<const DEPTH: bool>(p: &Pair, b: &Block<'_>, sc: &mut Scratch32, n: usiz
     }
 }
 
-/// The Gaussian pair loops of a block in single precision, through the widest vector build:
-/// `lw[i] += c0 + f64(q_i)`, and with `COMMON` the residuals and counts of the defined
-/// bearings added to `s1` and `k` (as the double-precision `gaussian_body`).
+/// The Gaussian pair loops of a block in single precision, through the widest vector build.
+/// With `COMMON`: `lw[i] += c0 + f64(q_i)`, and the residuals and counts of the defined
+/// bearings added to `s1` and `k` (as the double-precision `gaussian_body`). Without: `q_i`
+/// added to the block's `f32` sum and `c0` to its `Σc0`, for [`Scratch32::flush`] (`lw` only
+/// gives the length).
 pub(crate) fn gaussian<const DEPTH: bool, const COMMON: bool>(
     p: &Pair,
     b: Block<'_>,
@@ -179,12 +235,27 @@ pub(crate) fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     k: &mut [f64],
 ) {
     let n = lw.len();
+    if !COMMON {
+        // Loops 1 and 2 only: the term goes to the block's f32 sum (module docs).
+        debug_assert_eq!(n, sc.n, "the block's length");
+        deltas(p, &b, sc, n);
+        let p32 = Pair32::new(p);
+        let (dx, dy, t) = (&sc.dx[..n], &sc.dy[..n], &sc.t[..n]);
+        let (c, s) = (&sc.c[..n], &sc.s[..n]);
+        let acc = &mut sc.acc[..n];
+        for i in 0..n {
+            acc[i] += p32.term::<DEPTH>(dx[i], dy[i], t[i], c[i], s[i]).0;
+        }
+        sc.c0 += p.c0;
+        sc.pending = true;
+        return;
+    }
     terms::<DEPTH>(p, &b, sc, n);
     let q = &sc.q[..n];
     for i in 0..n {
         lw[i] += p.c0 + f64::from(q[i]);
     }
-    if COMMON {
+    {
         let (s1, k, e) = (&mut s1[..n], &mut k[..n], &sc.e[..n]);
         let (dx, dy) = (&sc.dx[..n], &sc.dy[..n]);
         for i in 0..n {

@@ -327,15 +327,17 @@ impl LandmarkModel {
     /// then the predicted range or depth, `mcl_math::atan2_f32`, both residuals, the wrap of the
     /// bearing residual and the weighted squares are computed in `f32`. The pair's log-term is
     /// converted to `f64` and added to the log-weight in `f64`, as are the normaliser, the
-    /// signature factor, the robust mixture and the common-bearing correction; the sums over a
-    /// frame's detections and over steps are `f64` sums.
+    /// signature factor, the robust mixture and the common-bearing correction; the sums over
+    /// steps are `f64` sums. Without the robust mixture and the common bearing error, the terms
+    /// of a frame's known detections are summed per particle in `f32` and added once.
     ///
     /// # Error bound (per pair; tested against the scalar `f64` path in `tests/batch.rs`)
     /// With `u = 2⁻²⁴`, the exact predicted range `r̂`, residuals `e_r`, `e_φ`, measured bearing
     /// `φ` and sensor heading `θ`, the computed residuals are within `ε_r = 16u·(r̂ + |e_r|)` and
     /// `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)` (with |φ|, |θ| ≤ π about 3.6e-6 rad),
     /// and the log-term within `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r·e_r² +
-    /// k_φ·e_φ²)`, `k = 1/(2σ²)`. For a particle 10 m from the landmark with σ_r = 0.1 m,
+    /// k_φ·e_φ²)`, `k = 1/(2σ²)`; the `f32` sum of a frame's K plain Gaussian terms `q_k` adds
+    /// at most `(K − 1)·u·Σ|q_k|`. For a particle 10 m from the landmark with σ_r = 0.1 m,
     /// σ_φ = 0.05 rad and one-σ residuals that is about 1e-4 in the log-weight (a weight ratio of
     /// 1 ± 1e-4), far below the Monte Carlo error of any particle set. Limits: the sensor heading
     /// must be below 2²² rad in magnitude (the wrap's rounding trick; motion models keep headings

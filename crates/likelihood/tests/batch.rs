@@ -254,6 +254,9 @@ fn single_bound(
     let heading = model.world_from_sensor(pose).theta();
     let undefined = -(2.0 * PI).ln() + (model.sigma_bearing() * (2.0 * PI).sqrt()).ln();
     let (mut bound, mut s1, mut ds1, mut k) = (0.0, 0.0, 0.0, 0.0);
+    // The plain Gaussian terms of the frame are summed in f32: (K − 1)·u·Σ|q_k| more, with
+    // |q_k| as computed (at most the exact term plus its own bound).
+    let (mut known, mut sum_q) = (0.0, 0.0);
     for d in frame {
         let Some(l) = d.id.and_then(|id| map.get(id)) else {
             continue; // unknown ids are scored by the scalar path in f64 either way
@@ -279,7 +282,18 @@ fn single_bound(
         } else {
             b += u * undefined.abs();
         }
+        let q = if distance > 0.0 {
+            let eb = mcl_geometry::angle_diff(d.measurement.bearing, pred.bearing);
+            k_r * er * er + k_b * eb * eb
+        } else {
+            k_r * er * er + undefined.abs()
+        };
+        known += 1.0;
+        sum_q += q + b;
         bound += b;
+    }
+    if model.z_rand().is_none() && model.common_bearing() == 0.0 && known > 1.0 {
+        bound += (known - 1.0) * u * sum_q;
     }
     let t2 = model.common_bearing().powi(2);
     if t2 > 0.0 {
