@@ -10,7 +10,9 @@ use crate::recovery::{RecoveryError, RecoveryEstimator};
 use crate::streams::{Stage, stream_rng};
 use mcl_geometry::{Pose2, PoseGaussian};
 use mcl_likelihood::MeasurementModel;
-use mcl_resample::{LogWeights, ResamplePolicy, Resampler, Scheme, SoaGather, WeightError};
+use mcl_resample::{
+    LogWeights, ResampleError, ResamplePolicy, Resampler, Scheme, SoaGather, WeightError,
+};
 use mcl_sampling::MotionModel;
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
@@ -556,6 +558,18 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         frame: &S::Frame,
         map: &S::Map,
     ) -> Result<UpdateStatus, FilterError> {
+        let first_error = self.weigh_pass(control, frame, map);
+        self.finish_update(first_error)
+    }
+
+    /// The pass of [`weigh`](Self::weigh) over the chunks; returns the first error a chunk
+    /// reported.
+    fn weigh_pass(
+        &mut self,
+        control: Option<&M::Control>,
+        frame: &S::Frame,
+        map: &S::Map,
+    ) -> Mutex<Option<S::Error>> {
         let (seed, step) = (self.config.seed, self.step);
         let (motion, sensor) = (&self.motion, &self.sensor);
         let first_error = Mutex::new(None);
@@ -577,7 +591,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 }
             },
         );
-        self.finish_update(first_error)
+        first_error
     }
 
     /// The rest of an update once the log-likelihoods are in: the error, if any chunk had one;
@@ -655,6 +669,11 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         if !resampled {
             self.weights.reset_uniform(n);
         }
+        self.after_resample(frame)
+    }
+
+    /// What follows the resampler's call: the counters, and Augmented MCL's injection.
+    fn after_resample(&mut self, frame: Option<(&S::Frame, &S::Map)>) -> (f64, usize) {
         self.updates_since_resample = 0;
         self.force_resample = false;
         let p = self.injection_probability();
@@ -663,6 +682,77 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             rec.after_resample(p);
         }
         (p, injected)
+    }
+
+    /// True when the policy resamples after the coming update whatever its ESS ("always", or
+    /// the k-th update of an every-k policy).
+    fn resample_is_due(&self) -> bool {
+        self.config
+            .policy
+            .interval()
+            .is_some_and(|k| self.updates_since_resample + 1 >= k)
+    }
+
+    /// [`finish_update`](Self::finish_update) then the resample, for a step whose resample is
+    /// due ([`resample_is_due`](Self::resample_is_due)): the normalisation and the resample in
+    /// one call ([`Resampler::normalize_resample_gather`]: each weight exponentiated once, no
+    /// subtraction pass), then Augmented MCL's bookkeeping and injection as
+    /// [`resample_by_policy`](Self::resample_by_policy) does them. The ancestors are those of
+    /// the linear weights `exp(ℓ_i − max ℓ)` (value-breaking against the separate calls in the
+    /// last bits; CHANGELOG.md).
+    fn finish_update_and_resample(
+        &mut self,
+        first_error: Mutex<Option<S::Error>>,
+        frame: &S::Frame,
+        map: &S::Map,
+    ) -> Result<StepReport, FilterError> {
+        if let Some(e) = first_error.into_inner().ok().flatten() {
+            return Err(FilterError::Measurement(Box::new(e)));
+        }
+        self.updates_since_resample += 1;
+        let n = self.len();
+        self.ancestors.resize(n, 0);
+        let mut rng = stream_rng(self.config.seed, self.step, Stage::Resample, 0);
+        let p = &mut self.particles;
+        let result = self.resampler.normalize_resample_gather(
+            &mut self.weights,
+            &mut self.ancestors,
+            &mut self.gather,
+            [&mut p.x, &mut p.y, &mut p.theta],
+            &mut rng,
+        );
+        match result {
+            Ok(norm) => {
+                self.last_ess = norm.ess;
+                // The buffer was normalised before this update, so the average is defined.
+                let log_likelihood = norm.log_mean_likelihood.unwrap_or(norm.log_total);
+                if let Some(rec) = self.recovery.as_mut() {
+                    rec.observe(log_likelihood);
+                }
+                let (injection_probability, injected) = self.after_resample(Some((frame, map)));
+                Ok(StepReport {
+                    update: UpdateStatus::Normal { log_likelihood },
+                    ess: norm.ess,
+                    resampled: true,
+                    injection_probability,
+                    injected,
+                    particles: self.len(),
+                })
+            }
+            Err(ResampleError::Weights(e)) => {
+                // As finish_update's degenerate case: the call reset the weights to uniform
+                // and drew nothing.
+                self.last_ess = n as f64;
+                if let Some(rec) = self.recovery.as_mut() {
+                    rec.observe(f64::NEG_INFINITY);
+                    self.force_resample = true;
+                }
+                self.resample_by_policy(UpdateStatus::Degenerate(e), frame, map)
+            }
+            // The ancestors and the three columns hold one entry per weight, n ≥ 1 and
+            // n ≤ u32::MAX (checked by `new`): no other error is possible.
+            Err(e) => unreachable!("normalize_resample_gather on consistent buffers: {e}"),
+        }
     }
 
     /// Replaces each particle with probability `p` by an injected pose. Returns the count.
@@ -870,7 +960,12 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             self.predict(c);
         }
         // The last prediction fused with the update (bit-identical to predict then update).
-        let update = self.predict_update(last, frame, map)?;
+        self.step += 1;
+        let first_error = self.weigh_pass(Some(last), frame, map);
+        if self.resample_is_due() {
+            return self.finish_update_and_resample(first_error, frame, map);
+        }
+        let update = self.finish_update(first_error)?;
         self.resample_by_policy(update, frame, map)
     }
 
@@ -880,7 +975,11 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// # Errors
     /// As [`ParticleFilter::update`].
     pub fn correct(&mut self, frame: &S::Frame, map: &S::Map) -> Result<StepReport, FilterError> {
-        let update = self.update(frame, map)?;
+        let first_error = self.weigh_pass(None, frame, map);
+        if self.resample_is_due() {
+            return self.finish_update_and_resample(first_error, frame, map);
+        }
+        let update = self.finish_update(first_error)?;
         self.resample_by_policy(update, frame, map)
     }
 

@@ -13,6 +13,7 @@ use mcl_filter::{
 };
 use mcl_geometry::PoseGaussian;
 use mcl_likelihood::{LandmarkModel, Precision};
+use mcl_resample::ResamplePolicy;
 use mcl_sampling::OdometryModel;
 
 /// FNV-1a over the bits of every particle, log-weight and estimate coordinate.
@@ -94,6 +95,33 @@ fn run_single() -> u64 {
     digest(&f)
 }
 
+/// The plain configuration of [`run_all`] with the policy "always", and its Augmented
+/// configuration with "every 3 updates": steps whose resample is due take the fused
+/// normalise-and-resample path (`Resampler::normalize_resample_gather`). One digest each.
+fn run_due() -> [u64; 2] {
+    let steps = 25;
+    let w = world(21, 10, steps, Some(12));
+    let prior = Initialization::Gaussian(
+        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
+    );
+    let mut cfg = FilterConfig::new(10 * mcl_filter::PARTICLE_CHUNK + 17, 5);
+    cfg.policy = ResamplePolicy::always();
+    let mut always = filter(cfg, prior.clone());
+    let mut aug_cfg = FilterConfig::new(3 * mcl_filter::PARTICLE_CHUNK, 6);
+    aug_cfg.policy = ResamplePolicy::every(3).expect("valid");
+    aug_cfg.augmented = Some(AugmentedConfig::new(Injection::SensorResetting {
+        fallback: arena(),
+    }));
+    let mut every = filter(aug_cfg, prior);
+    for t in 0..steps {
+        for f in [&mut always, &mut every] {
+            f.step(&w.controls[t], &w.frames[t], &w.map)
+                .expect("valid frame");
+        }
+    }
+    [digest(&always), digest(&every)]
+}
+
 fn in_pool<T: Send>(threads: usize, run: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -117,6 +145,72 @@ const GOLDEN: Option<[u64; 3]> = None;
 const GOLDEN_SINGLE: Option<u64> = Some(0x329a_520c_8601_721e);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN_SINGLE: Option<u64> = None;
+
+/// The digests of [`run_due`] on x86-64 Linux. The first equals [`run_all`]'s plain digest
+/// (`GOLDEN[0]`): after those 25 steps the fused path left the same bits as the separate
+/// calls with the ESS policy, which is not guaranteed (an ancestor can differ where a uniform
+/// falls within round-off of a cumulative weight) and not asserted.
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+const GOLDEN_DUE: Option<[u64; 2]> = Some([0xde56_2ddc_d087_8f93, 0xf54d_2f71_2f89_ce1d]);
+#[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
+const GOLDEN_DUE: Option<[u64; 2]> = None;
+
+/// The same promise for steps whose resample is due (the fused normalise-and-resample call).
+#[test]
+fn due_resample_bit_identical_at_any_thread_count() {
+    let one = in_pool(1, run_due);
+    eprintln!("due-resample digests: {one:#x?}");
+    assert_eq!(one, in_pool(2, run_due), "1 vs 2 threads");
+    assert_eq!(one, in_pool(8, run_due), "1 vs 8 threads");
+    if let Some(golden) = GOLDEN_DUE {
+        assert_eq!(
+            one, golden,
+            "digest differs from the golden value of this platform"
+        );
+    } else {
+        eprintln!("SKIPPED: no golden digest for this platform; thread counts still compared");
+    }
+}
+
+/// A step whose resample is due reports the normalisation of the separate calls, bit for bit:
+/// `step` (fused) against `predict_update` then `resample` on a twin filter, over 10 steps with
+/// the policy "always" (each step starts from uniform weights on both, but from particle sets
+/// that may differ by an ancestor where a uniform falls within round-off, so the steps are
+/// compared on the first step's exact equality and afterwards on the ESS within 1e-9).
+#[test]
+fn due_resample_reports_the_separate_normalisation() {
+    let steps = 10;
+    let w = world(22, 10, steps, Some(12));
+    let prior = Initialization::Gaussian(
+        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
+    );
+    let mut cfg = FilterConfig::new(3 * mcl_filter::PARTICLE_CHUNK + 5, 9);
+    cfg.policy = ResamplePolicy::always();
+    let mut fused = filter(cfg, prior.clone());
+    let mut separate = filter(cfg, prior);
+    for t in 0..steps {
+        let r = fused
+            .step(&w.controls[t], &w.frames[t], &w.map)
+            .expect("valid frame");
+        let u = separate
+            .predict_update(&w.controls[t], &w.frames[t], &w.map)
+            .expect("valid frame");
+        let ess = separate.ess();
+        separate.resample();
+        assert!(r.resampled);
+        if t == 0 {
+            assert_eq!(format!("{:?}", r.update), format!("{u:?}"));
+            assert_eq!(r.ess.to_bits(), ess.to_bits());
+        } else {
+            assert!(
+                (r.ess - ess).abs() <= 1e-9 * ess,
+                "step {t}: {} vs {ess}",
+                r.ess
+            );
+        }
+        assert_eq!(fused.len(), separate.len());
+    }
+}
 
 #[test]
 fn bit_identical_at_any_thread_count() {

@@ -11,7 +11,7 @@ use crate::core::{
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::{SoaGather, gather_into};
 use crate::stream::{stream_rng, unit_f64};
-use crate::weights::{Bad, LogWeights, WeightError};
+use crate::weights::{Bad, LogWeights, Normalized, WeightError};
 
 /// A resampling scheme. All four draw offspring counts `c_i` with `Σ c_i = M` (the number of
 /// outputs) and `E[c_i] = M·w̃_i`; they differ in the variance of the counts.
@@ -282,7 +282,7 @@ impl Resampler {
             anc: ancestors,
             cols: [],
         };
-        self.resample_outs(weights, outs, [], key)
+        self.resample_outs(weights, outs, [], key, false)
     }
 
     /// Resamples and gathers in one pass: writes `ancestors.len()` ancestors, as
@@ -315,6 +315,57 @@ impl Resampler {
         columns: [&mut Vec<f64>; K],
         rng: &mut R,
     ) -> Result<(), ResampleError> {
+        self.gather_with(weights, ancestors, gather, columns, rng, false)
+            .map(|_| ())
+    }
+
+    /// Normalises the log-weights and resamples and gathers in one call: returns the
+    /// [`Normalized`] that [`LogWeights::normalize`] returns (the same bits), writes the
+    /// ancestors and gathers the columns as [`resample_gather`](Self::resample_gather) does.
+    ///
+    /// # Why
+    /// A resample right after a normalisation needs the exponentials of the weights twice:
+    /// once for the normaliser's sum, once for the merge. Here the normaliser's pass leaves
+    /// `e_i = exp(ℓ_i − max ℓ)` in the buffer and the merge runs on those linear weights (as
+    /// [`ancestors_from_weights`](Self::ancestors_from_weights) would), so each weight is
+    /// exponentiated once and the normaliser's subtraction pass is skipped. For a filter that
+    /// knows it will resample (policy "always", an every-k step), not for an ESS test, which
+    /// needs the normalisation's ESS before deciding.
+    ///
+    /// # Values
+    /// The ancestors are those of the linear weights `e_i`, not of `exp(ℓ_i − ln Σ)` as
+    /// [`resample_gather`](Self::resample_gather) computes them: the same distribution, but
+    /// the rounding of the cumulative sums differs, so an ancestor can differ where a
+    /// uniform falls within round-off of a cumulative weight.
+    ///
+    /// # Errors
+    /// As [`resample_gather`](Self::resample_gather); on a weight error the buffer is reset to
+    /// uniform (as by [`LogWeights::normalize`]) and `rng` is not used.
+    pub fn normalize_resample_gather<R: Rng + ?Sized, const K: usize>(
+        &self,
+        weights: &mut LogWeights,
+        ancestors: &mut [u32],
+        gather: &mut SoaGather,
+        columns: [&mut Vec<f64>; K],
+        rng: &mut R,
+    ) -> Result<Normalized, ResampleError> {
+        self.gather_with(weights, ancestors, gather, columns, rng, true)
+            .map(|n| n.expect("normalised on the linear path"))
+    }
+
+    /// The body of [`resample_gather`](Self::resample_gather) (normalising first unless the
+    /// weights are) and, with `linear`, of
+    /// [`normalize_resample_gather`](Self::normalize_resample_gather) (always normalising, to
+    /// linear weights; returns the normalisation).
+    fn gather_with<R: Rng + ?Sized, const K: usize>(
+        &self,
+        weights: &mut LogWeights,
+        ancestors: &mut [u32],
+        gather: &mut SoaGather,
+        columns: [&mut Vec<f64>; K],
+        rng: &mut R,
+        linear: bool,
+    ) -> Result<Option<Normalized>, ResampleError> {
         check_sizes(weights.len(), ancestors.len())?;
         if let Some((column, c)) = columns
             .iter()
@@ -327,9 +378,14 @@ impl Resampler {
                 expected: weights.len(),
             });
         }
-        if !weights.is_normalized() {
-            weights.normalize()?;
-        }
+        let normalized = if linear {
+            Some(weights.normalize_linear()?)
+        } else {
+            if !weights.is_normalized() {
+                weights.normalize()?;
+            }
+            None
+        };
         let key = rng.next_u64();
         let n_out = ancestors.len();
         let mut spares = gather.take_spares::<K>(n_out);
@@ -342,7 +398,7 @@ impl Resampler {
                 anc: ancestors,
                 cols,
             };
-            if let Err(e) = self.resample_outs(weights, outs, src, key) {
+            if let Err(e) = self.resample_outs(weights, outs, src, key, linear) {
                 gather.return_spares(spares);
                 return Err(e);
             }
@@ -351,22 +407,24 @@ impl Resampler {
             std::mem::swap(column, spare);
         }
         gather.return_spares(spares);
-        Ok(())
+        Ok(normalized)
     }
 
     /// [`resample_keyed`](Self::resample_keyed) writing `outs` (ancestors and the columns `src`
-    /// gathered by them).
+    /// gathered by them). With `linear` the buffer holds [`LogWeights::normalize_linear`]'s
+    /// linear weights, which are used as they are.
     fn resample_outs<const K: usize>(
         &self,
         weights: &mut LogWeights,
         outs: Outs<'_, K>,
         src: [&[f64]; K],
         key: u64,
+        linear: bool,
     ) -> Result<(), ResampleError> {
         let n = weights.len();
         let n_out = outs.anc.len();
         check_sizes(n, n_out)?;
-        if !weights.is_normalized() {
+        if !linear && !weights.is_normalized() {
             weights.normalize()?;
         }
         let exec = self.exec;
@@ -383,15 +441,18 @@ impl Resampler {
             let b = exec.chunk_len();
             let group = totals_group(totals.len());
             let prefix = self.scheme == Scheme::Systematic;
+            // Linear weights (largest 1, total ≥ 1) are summed as they are.
             map_chunk_groups_mut(&exec, par, group, buf, &mut totals, |start, data, out| {
-                mcl_math::dispatch(
-                    #[inline(always)]
-                    || {
-                        for l in data.iter_mut() {
-                            *l = mcl_math::exp(*l);
-                        }
-                    },
-                );
+                if !linear {
+                    mcl_math::dispatch(
+                        #[inline(always)]
+                        || {
+                            for l in data.iter_mut() {
+                                *l = mcl_math::exp(*l);
+                            }
+                        },
+                    );
+                }
                 // Each chunk's total in index order from 0, as the merge's running sum adds it
                 // up; a full group's chunks at once (several add chains in flight). For the
                 // systematic merge, each weight is replaced by its chunk's running sum on the

@@ -4,7 +4,7 @@
 use std::fmt;
 
 use crate::core::Scratch;
-use crate::exec::{Execution, for_each_chunk_mut, map_chunks};
+use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 
 /// The importance weights of a particle set, kept as natural logarithms.
 ///
@@ -324,6 +324,35 @@ fn sums(log_w: &[f64], m: f64) -> (f64, f64) {
     )
 }
 
+/// [`sums`] that also leaves `e = exp(ℓ − m)` in place of each `ℓ`: the same exponentials
+/// and the same additions in the same order, so the same `(S, Q)` bit for bit. Two loops over
+/// the chunk (exponentiate in place, then sum), because LLVM does not vectorise the one loop
+/// that stores `e` and adds it to lane-indexed partials (measured: scalar `exp` in the
+/// AVX-512 build, the fused step 3–5 ns per particle slower than the separate calls).
+fn sums_store(log_w: &mut [f64], m: f64) -> (f64, f64) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || {
+            for l in log_w.iter_mut() {
+                *l = mcl_math::exp(*l - m);
+            }
+            let (mut s, mut q) = ([0.0; SUM_LANES], [0.0; SUM_LANES]);
+            for_lanes(
+                log_w,
+                #[inline(always)]
+                |k, e| {
+                    s[k] += e;
+                    q[k] += e * e;
+                },
+            );
+            let tree = |p: [f64; SUM_LANES]| {
+                ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]))
+            };
+            (tree(s), tree(q))
+        },
+    )
+}
+
 impl LogWeights {
     /// `n` equal weights `1/n` (log-weight `−ln n`), normalised.
     pub fn uniform(n: usize) -> Self {
@@ -443,6 +472,19 @@ impl LogWeights {
     /// [`WeightError::AllZero`], in that order of precedence. On any error the buffer is reset to
     /// uniform weights.
     pub fn normalize(&mut self) -> Result<Normalized, WeightError> {
+        self.normalize_as(false)
+    }
+
+    /// Passes 1 and 2 of [`normalize`](Self::normalize) (the same [`Normalized`], bit for bit),
+    /// with pass 2 leaving the linear weights `e_i = exp(ℓ_i − max ℓ)` in the buffer (largest
+    /// 1, total `S ≥ 1`) instead of a third pass writing `ℓ_i − ln Σ`: for a resample that
+    /// follows at once ([`crate::Resampler::normalize_resample_gather`]), which then needs no
+    /// exponential of its own. The buffer holds no log-weights afterwards (not normalised).
+    pub(crate) fn normalize_linear(&mut self) -> Result<Normalized, WeightError> {
+        self.normalize_as(true)
+    }
+
+    fn normalize_as(&mut self, linear: bool) -> Result<Normalized, WeightError> {
         let n = self.log_w.len();
         if n == 0 {
             return Err(WeightError::Empty);
@@ -490,21 +532,29 @@ impl LogWeights {
         let parts = &mut self.scratch.pairs;
         parts.clear();
         parts.resize(nc, (0.0, 0.0));
-        map_chunks(&exec, par, n, parts, |_, r| sums(&log_w[r], m));
+        if linear {
+            map_chunk_groups_mut(&exec, par, 1, log_w, parts, |_, chunk, out| {
+                out[0] = sums_store(chunk, m);
+            });
+        } else {
+            map_chunks(&exec, par, n, parts, |_, r| sums(&log_w[r], m));
+        }
         let (s, q) = parts
             .iter()
             .fold((0.0, 0.0), |(s, q), &(ds, dq)| (s + ds, q + dq));
         let log_total = m + s.ln();
 
         // Pass 3: subtract in place.
-        for_each_chunk_mut(&exec, par, log_w, |_, _, chunk| {
-            for l in chunk {
-                *l -= log_total;
-            }
-        });
+        if !linear {
+            for_each_chunk_mut(&exec, par, log_w, |_, _, chunk| {
+                for l in chunk {
+                    *l -= log_total;
+                }
+            });
+        }
 
         let log_mean_likelihood = self.base_normalized.then_some(log_total);
-        self.normalized = true;
+        self.normalized = !linear;
         self.base_normalized = true;
         Ok(Normalized {
             log_total,

@@ -174,3 +174,107 @@ fn systematic_from_log_weights_equals_from_linear_weights() {
         }
     }
 }
+
+/// `Resampler::normalize_resample_gather` against its definition: the normalisation is
+/// `LogWeights::normalize`'s, bit for bit (log total, ESS, the log mean likelihood), and the
+/// ancestors are those of `ancestors_from_weights_keyed` on the linear weights
+/// `exp(ℓ_i − max ℓ)` with the key drawn from the same RNG; the columns are gathered by them
+/// and the weights are uniform after. Every scheme, serial and parallel, with a chunk length
+/// that does not divide N. Power: the linear weights are not the normalised ones (their
+/// total is Σ ≥ 1), so a merge that exponentiated them again, or a normalisation that
+/// skipped the maximum, would give other ancestors and fail.
+#[test]
+fn normalize_resample_gather_equals_its_definition() {
+    for scheme in Scheme::ALL {
+        for (n, m) in [(1, 1), (1000, 1000), (20_000, 20_000), (20_000, 7_001)] {
+            for threshold in [0, usize::MAX] {
+                let exec = Execution::new()
+                    .with_chunk_len(777)
+                    .unwrap()
+                    .with_parallel_threshold(threshold);
+                let r = Resampler::new(scheme).with_execution(exec);
+                // Unnormalised weights (a log-likelihood added after a normalisation).
+                let mut raw = weights(n, 31, exec);
+                let add: Vec<f64> = (0..n).map(|i| -((i % 17) as f64) * 0.75 + 3.0).collect();
+                raw.accumulate(&add).expect("same length");
+                let mut reference = raw.clone();
+                let want_norm = reference.normalize().expect("valid");
+                let max = raw
+                    .log_weights()
+                    .iter()
+                    .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+                let linear: Vec<f64> = raw
+                    .log_weights()
+                    .iter()
+                    .map(|&l| mcl_math::exp(l - max))
+                    .collect();
+                let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+                let key = rand::Rng::next_u64(&mut rng.clone());
+                let mut want_anc = vec![0u32; m];
+                r.ancestors_from_weights_keyed(&linear, &mut want_anc, key)
+                    .expect("valid");
+
+                let mut w = raw.clone();
+                let [mut x, mut y, mut t] = columns(n);
+                let src = columns(n);
+                let mut anc = vec![0u32; m];
+                let mut g = SoaGather::new();
+                let norm = r
+                    .normalize_resample_gather(
+                        &mut w,
+                        &mut anc,
+                        &mut g,
+                        [&mut x, &mut y, &mut t],
+                        &mut rng,
+                    )
+                    .expect("valid");
+                let what = format!("{scheme:?}, n {n}, m {m}, threshold {threshold}");
+                assert_eq!(
+                    norm.log_total.to_bits(),
+                    want_norm.log_total.to_bits(),
+                    "{what}"
+                );
+                assert_eq!(norm.ess.to_bits(), want_norm.ess.to_bits(), "{what}");
+                assert_eq!(
+                    norm.log_mean_likelihood.map(f64::to_bits),
+                    want_norm.log_mean_likelihood.map(f64::to_bits),
+                    "{what}"
+                );
+                assert!(norm.log_mean_likelihood.is_some(), "{what}");
+                assert_eq!(anc, want_anc, "{what}");
+                for (col, s) in [&x, &y, &t].into_iter().zip(&src) {
+                    let want: Vec<f64> = anc.iter().map(|&a| s[a as usize]).collect();
+                    assert_eq!(bits(col), bits(&want), "{what}");
+                }
+                assert!(w.is_normalized() && w.len() == m, "{what}");
+                let u = -(m as f64).ln();
+                assert!(w.log_weights().iter().all(|&l| l == u), "{what}");
+            }
+        }
+    }
+}
+
+/// A degenerate buffer: the error of `normalize`, the weights reset to uniform, the RNG not
+/// used, the columns untouched.
+#[test]
+fn normalize_resample_gather_reports_degenerate_weights() {
+    let r = Resampler::new(Scheme::Systematic);
+    let mut w = LogWeights::from_log_weights(vec![0.0, f64::NAN, -1.0]);
+    let [mut x, mut y, mut t] = columns(3);
+    let mut anc = vec![0u32; 3];
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+    let before = rng.clone();
+    let err = r
+        .normalize_resample_gather(
+            &mut w,
+            &mut anc,
+            &mut SoaGather::new(),
+            [&mut x, &mut y, &mut t],
+            &mut rng,
+        )
+        .unwrap_err();
+    assert!(matches!(err, ResampleError::Weights(_)), "{err:?}");
+    assert_eq!(rng, before);
+    assert_eq!(bits(&x), bits(&columns(3)[0]));
+    assert!(w.log_weights().iter().all(|&l| l == -(3f64).ln()));
+}
