@@ -235,6 +235,25 @@ fn batch_is_deterministic() {
     assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
 }
 
+/// `c` translated by `(ox, oy)`: the map and the particles moved, the frame (relative
+/// readings) as it is, so every likelihood is the same up to the f64 rounding of the shift.
+fn shifted(mut c: Case, ox: f64, oy: f64) -> Case {
+    let landmarks = c
+        .map
+        .landmarks()
+        .iter()
+        .map(|l| {
+            let mut l = *l;
+            l.landmark_in_world += mcl_geometry::DVec2::new(ox, oy);
+            l
+        })
+        .collect();
+    c.map = LandmarkMap::new(landmarks).unwrap();
+    c.x.iter_mut().for_each(|x| *x += ox);
+    c.y.iter_mut().for_each(|y| *y += oy);
+    c
+}
+
 /// The bound of [`Precision::Single`]'s docs on `|batch(Single) − scalar|` for one particle:
 /// per known detection `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r e_r² +
 /// k_φ e_φ²)` with `ε_r = 16u·(r̂ + |e_r|)`, `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)`
@@ -312,8 +331,15 @@ fn single_bound(
 fn single_precision_within_its_bound() {
     let mut worst: f64 = 0.0;
     let mut differ = 0;
-    for (seed, n, unknown) in [(11, 1000, false), (12, 777, true), (13, 1, true)] {
-        let c = case(seed, n, unknown);
+    // The last case at UTM-like coordinates (Δ is taken in f64 before its rounding to f32,
+    // so the distance from the origin does not enter the bound).
+    for (seed, n, unknown, origin) in [
+        (11, 1000, false, (0.0, 0.0)),
+        (12, 777, true, (0.0, 0.0)),
+        (13, 1, true, (0.0, 0.0)),
+        (14, 500, false, (4.5e5, 5.2e6)),
+    ] {
+        let c = shifted(case(seed, n, unknown), origin.0, origin.1);
         for double in models().into_iter().chain(common_models()) {
             let single = double.clone().with_precision(Precision::Single);
             assert_eq!(single.precision(), Precision::Single);
