@@ -2,6 +2,9 @@
 //! threads, resampling normalised log-weights into `u32` ancestors plus the gather of
 //! (x, y, θ), as two calls (`+gather`) and fused in one (`+gather-fused`,
 //! `Resampler::resample_gather`, what the filter runs); and a breakdown of the systematic step (normalise, ancestors, gather).
+//! For systematic also from unnormalised log-weights: `normalize` then `resample_gather`
+//! (`+normalize+gather-fused`) against the one call `normalize_resample_gather`
+//! (`+normalize-fused`, what the filter runs when the resample is due whatever the ESS).
 //!
 //! `resample/copy-floor/<T>t/<N>` (next to each systematic entry, same N, threads, pool and
 //! untimed weight restore) is the memory-traffic floor of the fused systematic call: a plain
@@ -266,6 +269,48 @@ fn resample(c: &mut Criterion) {
                         })
                     },
                 );
+                if scheme == Scheme::Systematic {
+                    // Unnormalised: a log-likelihood added to the normalised template.
+                    let mut raw = template.clone();
+                    let add: Vec<f64> = (0..n).map(|i| -((i % 13) as f64) * 0.5).collect();
+                    raw.accumulate(&add).expect("same length");
+                    let id =
+                        BenchmarkId::new(format!("{scheme}+normalize+gather-fused/{threads}t"), n);
+                    g.bench_function(id, |b| {
+                        b.iter_custom(|iters| {
+                            timed_from(&pool, iters, &mut w, &raw, |w| {
+                                w.normalize().expect("valid weights");
+                                resampler
+                                    .resample_gather(
+                                        w,
+                                        &mut ancestors,
+                                        &mut gather,
+                                        [&mut x, &mut y, &mut t],
+                                        &mut rng,
+                                    )
+                                    .expect("valid weights");
+                                black_box(&x);
+                            })
+                        })
+                    });
+                    let id = BenchmarkId::new(format!("{scheme}+normalize-fused/{threads}t"), n);
+                    g.bench_function(id, |b| {
+                        b.iter_custom(|iters| {
+                            timed_from(&pool, iters, &mut w, &raw, |w| {
+                                let norm = resampler
+                                    .normalize_resample_gather(
+                                        w,
+                                        &mut ancestors,
+                                        &mut gather,
+                                        [&mut x, &mut y, &mut t],
+                                        &mut rng,
+                                    )
+                                    .expect("valid weights");
+                                black_box((&x, norm.ess));
+                            })
+                        })
+                    });
+                }
                 let id = BenchmarkId::new(format!("{scheme}+gather/{threads}t"), n);
                 g.bench_function(id, |b| {
                     b.iter_custom(|iters| {
