@@ -44,14 +44,19 @@ fn digest(f: &ParticleFilter<OdometryModel, LandmarkModel>) -> u64 {
     h
 }
 
+/// The Gaussian prior of every run here.
+fn prior() -> Initialization {
+    Initialization::Gaussian(
+        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
+    )
+}
+
 /// 25 steps of three configurations (plain MCL with 10 chunks of particles, Augmented MCL with
 /// sensor resetting after a kidnapping, KLD-sampling from a uniform start); one digest each.
 fn run_all() -> [u64; 3] {
     let steps = 25;
     let w = world(21, 10, steps, Some(12));
-    let prior = Initialization::Gaussian(
-        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
-    );
+    let prior = prior();
     let mut plain = filter(
         FilterConfig::new(10 * mcl_filter::PARTICLE_CHUNK + 17, 5),
         prior.clone(),
@@ -78,9 +83,7 @@ fn run_all() -> [u64; 3] {
 fn run_single() -> u64 {
     let steps = 25;
     let w = world(21, 10, steps, Some(12));
-    let prior = Initialization::Gaussian(
-        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
-    );
+    let prior = prior();
     let mut f = ParticleFilter::new(
         motion_model().with_precision(Precision::Single),
         sensor_model().with_precision(Precision::Single),
@@ -101,9 +104,7 @@ fn run_single() -> u64 {
 fn run_due() -> [u64; 2] {
     let steps = 25;
     let w = world(21, 10, steps, Some(12));
-    let prior = Initialization::Gaussian(
-        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
-    );
+    let prior = prior();
     let mut cfg = FilterConfig::new(10 * mcl_filter::PARTICLE_CHUNK + 17, 5);
     cfg.policy = ResamplePolicy::always();
     let mut always = filter(cfg, prior.clone());
@@ -155,35 +156,46 @@ const GOLDEN_DUE: Option<[u64; 2]> = Some([0xde56_2ddc_d087_8f93, 0xf54d_2f71_2f
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN_DUE: Option<[u64; 2]> = None;
 
+/// `run` at 1, 2 and 8 threads gives the same digests, and this platform's golden ones if it
+/// has them (else says it skipped that part); returns the digests.
+fn same_at_any_thread_count<T>(what: &str, run: fn() -> T, golden: Option<T>) -> T
+where
+    T: PartialEq + std::fmt::Debug + Send,
+{
+    let one = in_pool(1, run);
+    eprintln!("{what} digests: {one:#x?}");
+    assert_eq!(one, in_pool(2, run), "{what}: 1 vs 2 threads");
+    assert_eq!(one, in_pool(8, run), "{what}: 1 vs 8 threads");
+    if let Some(golden) = golden {
+        assert_eq!(
+            one, golden,
+            "{what}: digest differs from the golden value of this platform"
+        );
+    } else {
+        eprintln!(
+            "SKIPPED: {what}: no golden digest for this platform; thread counts still compared"
+        );
+    }
+    one
+}
+
 /// The same promise for steps whose resample is due (the fused normalise-and-resample call).
 #[test]
 fn due_resample_bit_identical_at_any_thread_count() {
-    let one = in_pool(1, run_due);
-    eprintln!("due-resample digests: {one:#x?}");
-    assert_eq!(one, in_pool(2, run_due), "1 vs 2 threads");
-    assert_eq!(one, in_pool(8, run_due), "1 vs 8 threads");
-    if let Some(golden) = GOLDEN_DUE {
-        assert_eq!(
-            one, golden,
-            "digest differs from the golden value of this platform"
-        );
-    } else {
-        eprintln!("SKIPPED: no golden digest for this platform; thread counts still compared");
-    }
+    same_at_any_thread_count("due-resample", run_due, GOLDEN_DUE);
 }
 
-/// A step whose resample is due reports the normalisation of the separate calls, bit for bit:
-/// `step` (fused) against `predict_update` then `resample` on a twin filter, over 10 steps with
-/// the policy "always" (each step starts from uniform weights on both, but from particle sets
-/// that may differ by an ancestor where a uniform falls within round-off, so the steps are
-/// compared on the first step's exact equality and afterwards on the ESS within 1e-9).
+/// A step whose resample is due reports the update of the separate calls: `step` (fused)
+/// against `predict_update` then `resample` on a twin filter, over 10 steps with the policy
+/// "always". On the first step the log-likelihood is the same bit for bit, and so is the ESS
+/// (against `ess()`, which recomputes it from the normalised weights); afterwards the particle
+/// sets may differ by an ancestor where a uniform fell within round-off, so the ESS is compared
+/// within 1e-9.
 #[test]
 fn due_resample_reports_the_separate_normalisation() {
     let steps = 10;
     let w = world(22, 10, steps, Some(12));
-    let prior = Initialization::Gaussian(
-        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
-    );
+    let prior = prior();
     let mut cfg = FilterConfig::new(3 * mcl_filter::PARTICLE_CHUNK + 5, 9);
     cfg.policy = ResamplePolicy::always();
     let mut fused = filter(cfg, prior.clone());
@@ -214,35 +226,13 @@ fn due_resample_reports_the_separate_normalisation() {
 
 #[test]
 fn bit_identical_at_any_thread_count() {
-    let one = in_pool(1, run_all);
-    eprintln!("digests: {one:#x?}");
-    assert_eq!(one, in_pool(2, run_all), "1 vs 2 threads");
-    assert_eq!(one, in_pool(8, run_all), "1 vs 8 threads");
-    if let Some(golden) = GOLDEN {
-        assert_eq!(
-            one, golden,
-            "digest differs from the golden value of this platform"
-        );
-    } else {
-        eprintln!("SKIPPED: no golden digest for this platform; thread counts still compared");
-    }
+    same_at_any_thread_count("double-precision", run_all, GOLDEN);
 }
 
 /// The same promise in single precision. Power: its digest differs from the
 /// double-precision run of the same configuration (the single-precision loop ran).
 #[test]
 fn single_precision_bit_identical_at_any_thread_count() {
-    let one = in_pool(1, run_single);
-    eprintln!("single-precision digest: {one:#x}");
-    assert_eq!(one, in_pool(2, run_single), "1 vs 2 threads");
-    assert_eq!(one, in_pool(8, run_single), "1 vs 8 threads");
+    let one = same_at_any_thread_count("single-precision", run_single, GOLDEN_SINGLE);
     assert_ne!(one, in_pool(1, run_all)[0], "single vs double precision");
-    if let Some(golden) = GOLDEN_SINGLE {
-        assert_eq!(
-            one, golden,
-            "digest differs from the golden value of this platform"
-        );
-    } else {
-        eprintln!("SKIPPED: no golden digest for this platform; thread counts still compared");
-    }
 }
