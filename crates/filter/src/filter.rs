@@ -906,7 +906,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     }
 
     /// One full step: predict, update, resample by policy; with KLD-sampling, an adaptive
-    /// draw-and-predict followed by the update.
+    /// draw-and-predict followed by the update. When the policy resamples whatever the ESS
+    /// ("always", an every-k step), the update's normalisation and the resample are one call
+    /// ([`Resampler::normalize_resample_gather`]: the same ESS and log-likelihood, each weight
+    /// exponentiated once).
     ///
     /// # Errors
     /// As [`ParticleFilter::update`]; the prediction has happened by then.
