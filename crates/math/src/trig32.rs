@@ -1,8 +1,8 @@
 //! Single-precision `atan2`, `sin_cos` and `sin_cos_turns`, branch-free.
 //!
 //! For the opt-in single-precision modes of the likelihood's and the motion model's hot loops:
-//! twice the lanes per vector register of the `f64` versions. The `atan2` polynomial is Cephes'
-//! `atanf` (public domain, S. L. Moshier); the sine and cosine kernels are FreeBSD msun's
+//! twice the lanes per vector register of the `f64` versions. The `atan2` polynomial is a
+//! minimax fit of our own on [0, 1] (`tools/fit_atan_f32.py`); the sine and cosine kernels are FreeBSD msun's
 //! `__kernel_sindf` / `__kernel_cosdf` minimax polynomials (derived from Sun's fdlibm), with
 //! the coefficients rounded to `f32` and evaluated in `f32`. Coefficients are quoted with their
 //! `f32` bit patterns.
@@ -37,7 +37,7 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 ///
 /// # Accuracy
 /// Over all of `f32 × f32`, subnormals included: within **2 ulp** (of the `f32` result) of
-/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.8 ulp of the exact value
+/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.9 ulp of the exact value
 /// (measured maxima over 2.7e7 inputs: random bit patterns, subnormal and huge pairs, circles
 /// of every radius, ulp-by-ulp sweeps around the diagonal and the axes; `NOTES.md`,
 /// `tests/accuracy_f32.rs`). Absolute error: at most 2.1e-7 rad (measured; asserted ≤ 3e-7 for

@@ -1,22 +1,22 @@
 //! Accuracy of [`atan2_f32`] against `(y as f64).atan2(x as f64)` (std f64, the reference; it is
 //! within ~1 ulp of f64, i.e. exact at f32 scale) over the whole `f32 × f32` range: random bit
 //! patterns (every binade, subnormals, both signs), points on circles of every radius, dense
-//! ulp-by-ulp sampling of the ratio y/x around the octant boundaries tan(π/8), 1, tan(3π/8) and
-//! near 0 and the axes, and all the special values.
+//! ulp-by-ulp sampling of the ratio y/x around tan(π/8), 1 (the swap, where the polynomial's
+//! correction is largest) and tan(3π/8) and near 0 and the axes, and all the special values.
 //!
 //! Two error measures: `ulp` = distance in f32 units in the last place between our result and
 //! the reference rounded to f32 (the asserted bound), and `exact_ulp` = |ours − reference| in
 //! units of ulp_f32(reference) (a fraction: the error against the exact value, rounding of the
 //! reference included). Run with `--nocapture` to print the maxima that `NOTES.md` quotes.
 //!
-//! Why these bounds catch a broken kernel: a swapped or wrong base angle is off by a multiple of
-//! π/4 (π/4 ↔ 3π/4: π/2), millions of ulp; a 1 % change of the smallest coefficient P3 moves
-//! atan t by 0.01 · 0.0805 · t⁹ ≈ 3e-7 rad at t = 0.414, ~10 ulp of the π/8 result there, and the
-//! dense boundary samples hit t = ±0.414 in every quadrant. Checked by mutation, each of which
-//! made these tests fail: P3 · 1.01; base 3π/4 replaced by π/4; the lo halves of the base angles
-//! dropped (3 ulp); the upper octant test at b > 3a instead of tan(3π/8); no 2⁻⁸ scaling of huge
-//! inputs; no 2⁶⁴ scaling of tiny pairs (79 ulp at (−2⁻¹⁴⁹, 2·2⁻¹⁴⁹), where a·tan(π/8) rounds to
-//! 2⁻¹⁴⁹ and t = 0.5 meets the polynomial outside its range).
+//! Why these bounds catch a broken kernel: a wrong base angle or sign rule is off by a multiple
+//! of π/2 or by 2·atan t, millions of ulp; a 1 % change of the smallest coefficient U[7] moves
+//! atan t by 0.01 · 0.0029 · t¹⁵ ≈ 3e-5 rad at t = 1, hundreds of ulp, and the dense samples hit
+//! t = 1 in every quadrant. Checked by mutation (seventh session, the current kernel), each of
+//! which made these tests fail: U[7] · 1.01; the sign of atan t flipped by the swap alone
+//! (`swap` instead of `swap != neg_x`); inf/inf and equal arguments taken as t = 0; the lo
+//! halves of the base angles π/2 and π dropped (still 2 ulp, but 2.8e-7 rad: the absolute bound
+//! below).
 
 use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -24,13 +24,13 @@ use mcl_math::{atan2_f32, atan2_f32_slice, ln_f32, sin_cos_f32, sin_cos_turns_f3
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-// Measured: 2 ulp vs the reference rounded to f32 (2.48 ulp vs the exact value), in the π/4
-// sector near t = −tan(π/8) (t = (b−a)/(b+a) carries up to 1.5 ulp of rounding that the
-// cancellation π/4 + atan t roughly doubles), as for the f64 atan2. Bound 2 ulp.
+// Measured: 2 ulp vs the reference rounded to f32 (1.90 ulp vs the exact value), near the
+// diagonal (t → 1, where the polynomial's correction t·z·u(z) is largest). Bound 2 ulp.
 const ATAN2_F32_ULP: u32 = 2;
-// Measured: 1.73e-7 rad for |x|, |y| ≤ 1e6 (1.90e-7 over every input tested). Bound 3e-7 rad,
-// 2.5 ulp of a result in [1, 2): a result near ±π off by 2 ulp (4.8e-7) would fail it too.
-const ATAN2_F32_ABS: f64 = 3e-7;
+// Measured: 2.07e-7 rad for |x|, |y| ≤ 1e6 and over every input tested. Bound 2.4e-7 rad, the
+// figure `mcl_likelihood::SINGLE_BEARING_ERROR` takes for atan2_f32: a result near ±π off by
+// 2 ulp (4.8e-7) fails it, and so does the kernel without the lo halves of its base angles.
+const ATAN2_F32_ABS: f64 = 2.4e-7;
 
 /// Distance in units in the last place between two f32 (0 if both are NaN, `u32::MAX` if only
 /// one is). ±0 are 0 apart.
