@@ -180,21 +180,24 @@ fn systematic_from_log_weights_equals_from_linear_weights() {
 /// ancestors are those of `ancestors_from_weights_keyed` on the linear weights
 /// `exp(ℓ_i − max ℓ)` with the key drawn from the same RNG; the columns are gathered by them
 /// and the weights are uniform after. Every scheme, serial and parallel, with a chunk length
-/// that does not divide N. Power: the linear weights are not the normalised ones (their
+/// that does not divide N, and with the weights cut into the resampler's chunks or into others
+/// (the normalisation's sums are the weights' own chunks', the merge's totals the
+/// resampler's). Power: the linear weights are not the normalised ones (their
 /// total is Σ ≥ 1), so a merge that exponentiated them again, or a normalisation that
 /// skipped the maximum, would give other ancestors and fail.
 #[test]
 fn normalize_resample_gather_equals_its_definition() {
     for scheme in Scheme::ALL {
         for (n, m) in [(1, 1), (1000, 1000), (20_000, 20_000), (20_000, 7_001)] {
-            for threshold in [0, usize::MAX] {
+            for (threshold, weight_chunk) in [(0, 777), (usize::MAX, 777), (0, 500)] {
                 let exec = Execution::new()
                     .with_chunk_len(777)
                     .unwrap()
                     .with_parallel_threshold(threshold);
                 let r = Resampler::new(scheme).with_execution(exec);
+                let wexec = exec.with_chunk_len(weight_chunk).unwrap();
                 // Unnormalised weights (a log-likelihood added after a normalisation).
-                let mut raw = weights(n, 31, exec);
+                let mut raw = weights(n, 31, wexec);
                 let add: Vec<f64> = (0..n).map(|i| -((i % 17) as f64) * 0.75 + 3.0).collect();
                 raw.accumulate(&add).expect("same length");
                 let mut reference = raw.clone();
@@ -228,7 +231,9 @@ fn normalize_resample_gather_equals_its_definition() {
                         &mut rng,
                     )
                     .expect("valid");
-                let what = format!("{scheme:?}, n {n}, m {m}, threshold {threshold}");
+                let what = format!(
+                    "{scheme:?}, n {n}, m {m}, threshold {threshold}, weight chunks {weight_chunk}"
+                );
                 assert_eq!(
                     norm.log_total.to_bits(),
                     want_norm.log_total.to_bits(),
