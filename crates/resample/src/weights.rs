@@ -328,7 +328,8 @@ fn sums(log_w: &[f64], m: f64) -> (f64, f64) {
 /// and the same additions in the same order, so the same `(S, Q)` bit for bit. Two loops over
 /// the chunk (exponentiate in place, then sum), because LLVM does not vectorise the one loop
 /// that stores `e` and adds it to lane-indexed partials (measured: scalar `exp` in the
-/// AVX-512 build, the fused step 3–5 ns per particle slower than the separate calls).
+/// AVX-512 build, and the fused step 5–6 ns per particle-step slower than the separate calls at
+/// N = 1e6 on two threads, `mcl bench --rounds 3`, alternated).
 fn sums_store(log_w: &mut [f64], m: f64) -> (f64, f64) {
     mcl_math::dispatch(
         #[inline(always)]
