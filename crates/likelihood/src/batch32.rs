@@ -20,7 +20,7 @@
 //! time with K = 6; `docs/performance.md`, seventh session).
 //!
 //! The sensor headings (and for depth their cosines and sines) are rounded to `f32` once per
-//! block. Everything stays in L1 (7 KiB of `f32` scratch per block of 256).
+//! block. Everything stays in L1 (8 KiB of `f32` scratch per block of 256).
 //!
 //! # Error
 //! With `u = 2⁻²⁴` (one `f32` rounding) and `r̂`, `e_r`, `e_φ`, `φ`, `θ` the exact predicted
@@ -32,8 +32,9 @@
 //! `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r e_r² + k_φ e_φ²)` (the last part
 //! the rounding of the weighted squares). Summing a frame's K plain Gaussian terms in `f32`
 //! adds at most `(K − 1)·u·Σ|q_k|` (the terms as computed), where `q_k` is the pair's term
-//! without `c0`. The tests check this bound against the scalar `f64` path (`tests/batch.rs`). Headings must be below 2²² rad for the wrap's rounding trick (any
-//! heading a motion model produces is wrapped to (−π, π]).
+//! without `c0`. The tests check this bound against the scalar `f64` path (`tests/batch.rs`).
+//! Headings must be below 2²² rad for the wrap's rounding trick (any heading a motion model
+//! produces is wrapped to (−π, π]).
 
 use super::{BLOCK, Block, Pair, Robust, mix};
 
@@ -43,7 +44,7 @@ const TAU32: f32 = std::f32::consts::TAU;
 const INV_TAU32: f32 = 1.0 / std::f32::consts::TAU;
 
 /// The single-precision loops' per-block data and per-detection scratch (on the stack of
-/// the batch call, reused by every block and detection).
+/// the batch call, reused by every block and detection; 8 KiB).
 pub(crate) struct Scratch32 {
     /// The block's sensor headings, and for depth their cosines and sines, rounded to `f32`.
     t: [f32; BLOCK],
