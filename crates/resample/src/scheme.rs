@@ -341,6 +341,31 @@ impl Resampler {
     /// # Errors
     /// As [`resample_gather`](Self::resample_gather); on a weight error the buffer is reset to
     /// uniform (as by [`LogWeights::normalize`]) and `rng` is not used.
+    ///
+    /// # Example
+    /// ```
+    /// use mcl_resample::{LogWeights, Resampler, Scheme, SoaGather};
+    /// use rand::SeedableRng;
+    /// use rand_xoshiro::Xoshiro256PlusPlus;
+    /// let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    /// // Unnormalised log-weights with N·w̃ = (1, 0, 3) for N = 4 outputs.
+    /// let mut weights =
+    ///     LogWeights::from_log_weights(vec![2.0, f64::NEG_INFINITY, 2.0 + 3f64.ln()]);
+    /// let mut x = vec![10.0, 20.0, 30.0];
+    /// let mut ancestors = vec![0u32; 4];
+    /// let norm = Resampler::new(Scheme::Systematic).normalize_resample_gather(
+    ///     &mut weights,
+    ///     &mut ancestors,
+    ///     &mut SoaGather::new(),
+    ///     [&mut x],
+    ///     &mut rng,
+    /// )?;
+    /// assert_eq!(ancestors, [0, 2, 2, 2]);
+    /// assert_eq!(x, [10.0, 30.0, 30.0, 30.0]);
+    /// assert!((norm.ess - 1.6).abs() < 1e-12); // (1 + 3)² / (1 + 9)
+    /// assert!(weights.is_normalized() && weights.len() == 4);
+    /// # Ok::<(), mcl_resample::ResampleError>(())
+    /// ```
     pub fn normalize_resample_gather<R: Rng + ?Sized, const K: usize>(
         &self,
         weights: &mut LogWeights,
