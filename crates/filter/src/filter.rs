@@ -965,11 +965,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         // The last prediction fused with the update (bit-identical to predict then update).
         self.step += 1;
         let first_error = self.weigh_pass(Some(last), frame, map);
-        if self.resample_is_due() {
-            return self.finish_update_and_resample(first_error, frame, map);
-        }
-        let update = self.finish_update(first_error)?;
-        self.resample_by_policy(update, frame, map)
+        self.finish_step(first_error, frame, map)
     }
 
     /// The second half of a step: the update, then a resample if the policy asks for one (or
@@ -979,6 +975,17 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// As [`ParticleFilter::update`].
     pub fn correct(&mut self, frame: &S::Frame, map: &S::Map) -> Result<StepReport, FilterError> {
         let first_error = self.weigh_pass(None, frame, map);
+        self.finish_step(first_error, frame, map)
+    }
+
+    /// A step after its weighing pass: the update's normalisation and a resample by policy, in
+    /// one call when the resample is due whatever the ESS.
+    fn finish_step(
+        &mut self,
+        first_error: Mutex<Option<S::Error>>,
+        frame: &S::Frame,
+        map: &S::Map,
+    ) -> Result<StepReport, FilterError> {
         if self.resample_is_due() {
             return self.finish_update_and_resample(first_error, frame, map);
         }

@@ -7,11 +7,10 @@
 
 mod common;
 
-use common::{arena, filter, motion_model, sensor_model, start_pose, world};
+use common::{arena, filter, motion_model, prior, sensor_model, world};
 use mcl_filter::{
     AugmentedConfig, FilterConfig, Initialization, Injection, KldConfig, ParticleFilter,
 };
-use mcl_geometry::PoseGaussian;
 use mcl_likelihood::{LandmarkModel, Precision};
 use mcl_resample::ResamplePolicy;
 use mcl_sampling::OdometryModel;
@@ -42,13 +41,6 @@ fn digest(f: &ParticleFilter<OdometryModel, LandmarkModel>) -> u64 {
         }
     }
     h
-}
-
-/// The Gaussian prior of every run here.
-fn prior() -> Initialization {
-    Initialization::Gaussian(
-        PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("valid prior"),
-    )
 }
 
 /// 25 steps of three configurations (plain MCL with 10 chunks of particles, Augmented MCL with
@@ -190,7 +182,9 @@ fn due_resample_bit_identical_at_any_thread_count() {
 /// "always". On the first step the log-likelihood is the same bit for bit, and so is the ESS
 /// (against `ess()`, which recomputes it from the normalised weights); afterwards the particle
 /// sets may differ by an ancestor where a uniform fell within round-off, so the ESS is compared
-/// within 1e-9.
+/// within 1e-9 relative: such a swap moves it in the last bits only (a swapped particle lies
+/// within round-off of the cumulative weight it replaces), while a wrong normalisation (a
+/// missing maximum, the wrong sum) moves it by orders of magnitude more or makes it NaN.
 #[test]
 fn due_resample_reports_the_separate_normalisation() {
     let steps = 10;

@@ -2,9 +2,8 @@
 
 mod common;
 
-use common::{filter, start_pose, world};
+use common::{filter, world};
 use mcl_filter::{FilterConfig, Initialization, ResamplePolicy};
-use mcl_geometry::PoseGaussian;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -50,10 +49,9 @@ static GLOBAL: Counting = Counting;
 fn steps_do_not_allocate() {
     let steps = 40;
     let w = world(31, 10, steps, None);
-    let prior = PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025]).expect("prior");
     let mut config = FilterConfig::new(5 * mcl_filter::PARTICLE_CHUNK, 3);
     config.policy = ResamplePolicy::always();
-    let mut f = filter(config, Initialization::Gaussian(prior));
+    let mut f = filter(config, common::prior());
     // Run inside the pool: jobs spawned from a worker go to its local deque, which stops growing
     // once warm; jobs injected from outside the pool go through a block-allocating queue.
     let pool = rayon::ThreadPoolBuilder::new()

@@ -61,8 +61,6 @@ pub(crate) struct Scratch32 {
     c0: f64,
     /// True when `acc` and `c0` hold terms not yet flushed.
     pending: bool,
-    /// The block's length (set by [`Scratch32::load_block`]).
-    n: usize,
 }
 
 impl Scratch32 {
@@ -78,17 +76,17 @@ impl Scratch32 {
             acc: [0.0; BLOCK],
             c0: 0.0,
             pending: false,
-            n: 0,
         }
     }
 
-    /// Adds the block's plain Gaussian sum to its log-weights, `lw[i] += Σc0 + f64(acc_i)`,
-    /// and clears it (nothing to add if no plain Gaussian term was summed).
+    /// Adds the block's plain Gaussian sum to its log-weights `lw` (the block's, as passed to
+    /// the pair loops), `lw[i] += Σc0 + f64(acc_i)`, and clears it (nothing to add if no plain
+    /// Gaussian term was summed).
     pub(crate) fn flush(&mut self, lw: &mut [f64]) {
         if !self.pending {
             return;
         }
-        let n = self.n;
+        let n = lw.len();
         let c0 = self.c0;
         let acc = &mut self.acc[..n];
         let lw = &mut lw[..n];
@@ -112,7 +110,6 @@ impl Scratch32 {
             !self.pending,
             "a block's plain Gaussian sum was not flushed"
         );
-        self.n = b.t.len();
         mcl_math::dispatch(
             #[inline(always)]
             || {
@@ -180,29 +177,33 @@ impl Pair32 {
     }
 }
 
-/// Loop 1 of the module docs: the differences from the block's sensor poses to the landmark,
-/// in `f64`, rounded to `f32`, into `sc.dx`, `sc.dy`.
+/// Loops 1 and 2 of the module docs over a block of `n` particles: the differences, then the
+/// `f32` terms, into `sc.q` (and the residuals into `sc.e`), or with `SUM` added to the
+/// block's frame sum `sc.acc` (the residuals unused then).
 #[inline(always)]
-fn deltas(p: &Pair, b: &Block<'_>, sc: &mut Scratch32, n: usize) {
+fn terms<const DEPTH: bool, const SUM: bool>(
+    p: &Pair,
+    b: &Block<'_>,
+    sc: &mut Scratch32,
+    n: usize,
+) {
     let (x, y) = (&b.x[..n], &b.y[..n]);
     let (dx, dy) = (&mut sc.dx[..n], &mut sc.dy[..n]);
     for i in 0..n {
         dx[i] = (p.mx - x[i]) as f32;
         dy[i] = (p.my - y[i]) as f32;
     }
-}
-
-/// Loops 1 and 2 of the module docs over a block of `n` particles: the differences, then the
-/// `f32` terms into `sc.q` (and the residuals into `sc.e`).
-#[inline(always)]
-fn terms<const DEPTH: bool>(p: &Pair, b: &Block<'_>, sc: &mut Scratch32, n: usize) {
-    deltas(p, b, sc, n);
     let p32 = Pair32::new(p);
     let (dx, dy, t) = (&sc.dx[..n], &sc.dy[..n], &sc.t[..n]);
     let (c, s) = (&sc.c[..n], &sc.s[..n]);
-    let (q, e) = (&mut sc.q[..n], &mut sc.e[..n]);
+    let (q, e, acc) = (&mut sc.q[..n], &mut sc.e[..n], &mut sc.acc[..n]);
     for i in 0..n {
-        (q[i], e[i]) = p32.term::<DEPTH>(dx[i], dy[i], t[i], c[i], s[i]);
+        let (qi, ei) = p32.term::<DEPTH>(dx[i], dy[i], t[i], c[i], s[i]);
+        if SUM {
+            acc[i] += qi;
+        } else {
+            (q[i], e[i]) = (qi, ei);
+        }
     }
 }
 
@@ -238,20 +239,12 @@ pub(crate) fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     let n = lw.len();
     if !COMMON {
         // Loops 1 and 2 only: the term goes to the block's f32 sum (module docs).
-        debug_assert_eq!(n, sc.n, "the block's length");
-        deltas(p, &b, sc, n);
-        let p32 = Pair32::new(p);
-        let (dx, dy, t) = (&sc.dx[..n], &sc.dy[..n], &sc.t[..n]);
-        let (c, s) = (&sc.c[..n], &sc.s[..n]);
-        let acc = &mut sc.acc[..n];
-        for i in 0..n {
-            acc[i] += p32.term::<DEPTH>(dx[i], dy[i], t[i], c[i], s[i]).0;
-        }
+        terms::<DEPTH, true>(p, &b, sc, n);
         sc.c0 += p.c0;
         sc.pending = true;
         return;
     }
-    terms::<DEPTH>(p, &b, sc, n);
+    terms::<DEPTH, false>(p, &b, sc, n);
     let q = &sc.q[..n];
     for i in 0..n {
         lw[i] += p.c0 + f64::from(q[i]);
@@ -295,7 +288,7 @@ pub(crate) fn robust_body<const DEPTH: bool>(
     lw: &mut [f64],
 ) {
     let n = lw.len();
-    terms::<DEPTH>(p, &b, sc, n);
+    terms::<DEPTH, false>(p, &b, sc, n);
     let q = &sc.q[..n];
     let g0 = p.c0 - r.signature + r.ln_in;
     for i in 0..n {

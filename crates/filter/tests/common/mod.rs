@@ -73,6 +73,14 @@ pub(crate) fn start_pose() -> Pose2 {
     Pose2::new(7.0, 7.0, 0.0).expect("finite")
 }
 
+/// A tight Gaussian prior around [`start_pose`] (σ 0.1 m, 0.1 m, 0.05 rad).
+pub(crate) fn prior() -> Initialization {
+    Initialization::Gaussian(
+        mcl_geometry::PoseGaussian::from_variances(start_pose(), [0.01, 0.01, 0.0025])
+            .expect("valid prior"),
+    )
+}
+
 pub(crate) fn filter(
     config: FilterConfig,
     init: Initialization,
