@@ -7,7 +7,10 @@
 //! normals) before any arithmetic. Eight independent states laid out as `[[u64; 8]; 4]` (state
 //! word k of lane i at `s[k][i]`) make one step eight-wide: AVX-512 does it in a handful of
 //! instructions (`vprolq` for the rotations), AVX2 in two halves, SSE2 in four quarters. The
-//! result bits do not depend on which: integer adds, shifts, rotations and xors are exact.
+//! step is written with those intrinsics, chosen at run time (see [`LaneRng::next_words`]):
+//! from plain Rust, LLVM's SLP vectoriser vectorised the lane loop in some binaries and left
+//! it scalar in others. The result bits do not depend on the path: integer adds, shifts,
+//! rotations and xors are exact (tested against the portable loop and `rand_xoshiro`).
 //!
 //! # Algorithm
 //! Lane i runs xoshiro256++ (Blackman & Vigna 2019; the same update as
@@ -25,7 +28,7 @@
 
 use rand::Rng;
 
-use crate::normal::{box_muller_f32_halves, normals_from_words};
+use crate::normal::{box_muller_f32_halves, box_muller_wide};
 use crate::{NORMAL_BLOCK, NORMAL_BLOCK_F32};
 
 /// Number of interleaved generators in a [`LaneRng`] (words per [`LaneRng::next_words`]).
@@ -70,22 +73,38 @@ impl LaneRng {
     /// One xoshiro256++ step of every lane: word i comes from lane i.
     #[inline(always)]
     pub fn next_words(&mut self) -> [u64; RNG_LANES] {
-        let [s0, s1, s2, s3] = &mut self.s;
-        let mut out = [0u64; RNG_LANES];
-        for i in 0..RNG_LANES {
-            out[i] = s0[i]
-                .wrapping_add(s3[i])
-                .rotate_left(23)
-                .wrapping_add(s0[i]);
-            let t = s1[i] << 17;
-            s2[i] ^= s0[i];
-            s3[i] ^= s1[i];
-            s1[i] ^= s2[i];
-            s0[i] ^= s3[i];
-            s2[i] ^= t;
-            s3[i] = s3[i].rotate_left(45);
+        let [w] = self.steps::<1>();
+        w
+    }
+
+    /// `K` steps of every lane: row k holds the words of step k (as `K` calls of
+    /// [`LaneRng::next_words`]).
+    ///
+    /// On x86-64 the steps are written with vector intrinsics (AVX-512F, else AVX2, else SSE2;
+    /// the level from std's cached feature detection, read once per call), the state held in
+    /// registers across the `K` steps, because LLVM's SLP vectoriser did not reliably vectorise
+    /// the lane loop: the same source came out as vector code in one binary and as scalar
+    /// `rol`/`xor` per lane in another, which made the odometry kernels up to 2× slower there
+    /// (`NOTES.md`, eighth session). Every path does the same integer operations, so the words
+    /// do not depend on the path (tested against the portable loop and `rand_xoshiro`).
+    /// Elsewhere the portable loop runs.
+    #[inline(always)]
+    fn steps<const K: usize>(&mut self) -> [[u64; RNG_LANES]; K] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: this CPU has AVX-512F (checked on the line above).
+                return unsafe { x86::steps_avx512(&mut self.s) };
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: this CPU has AVX2 (checked on the line above).
+                return unsafe { x86::steps_avx2(&mut self.s) };
+            }
+            // SAFETY: SSE2 is part of the x86-64 baseline.
+            unsafe { x86::steps_sse2(&mut self.s) }
         }
-        out
+        #[cfg(not(target_arch = "x86_64"))]
+        steps_portable(&mut self.s)
     }
 
     /// [`NORMAL_BLOCK`] = 32 standard normals (Box–Muller, the layout of
@@ -96,14 +115,15 @@ impl LaneRng {
     /// included, is compiled for the widest vector set.
     #[inline(always)]
     pub fn normal_block(&mut self) -> [f64; NORMAL_BLOCK] {
-        let a = self.next_words();
-        let b = self.next_words();
-        let c = self.next_words();
-        let mut words = [0u64; crate::NORMAL_BLOCK_WORDS];
-        words[..RNG_LANES].copy_from_slice(&a);
-        words[RNG_LANES..2 * RNG_LANES].copy_from_slice(&b);
-        words[2 * RNG_LANES..].copy_from_slice(&c);
-        normals_from_words(&words)
+        let [a, b, c] = self.steps::<3>();
+        let mut out = [0.0; NORMAL_BLOCK];
+        for i in 0..RNG_LANES {
+            (out[i], out[2 * RNG_LANES + i]) = box_muller_wide(a[i], c[i] & 0xffff_ffff);
+        }
+        for i in 0..RNG_LANES {
+            (out[RNG_LANES + i], out[3 * RNG_LANES + i]) = box_muller_wide(b[i], c[i] >> 32);
+        }
+        out
     }
 
     /// [`NORMAL_BLOCK_F32`] = 64 standard normals in single precision ([`crate::box_muller_f32`], one
@@ -132,10 +152,8 @@ impl LaneRng {
     #[inline(always)]
     pub fn normal_block_f32(&mut self) -> [f32; NORMAL_BLOCK_F32] {
         const PAIRS: usize = NORMAL_BLOCK_F32 / 2;
-        let mut words = [0u64; PAIRS];
-        for step in words.chunks_exact_mut(RNG_LANES) {
-            step.copy_from_slice(&self.next_words());
-        }
+        let words: [[u64; RNG_LANES]; PAIRS / RNG_LANES] = self.steps();
+        let words = words.as_flattened();
         // Split the words into 32-bit halves first, so the arithmetic runs on u32/f32 lanes.
         let (mut k, mut a) = ([0u32; PAIRS], [0u32; PAIRS]);
         for i in 0..PAIRS {
@@ -151,11 +169,207 @@ impl LaneRng {
     }
 }
 
+/// `K` xoshiro256++ steps of every lane, lane by lane (the reference for the vector paths).
+#[cfg(any(not(target_arch = "x86_64"), test))]
+#[inline(always)]
+fn steps_portable<const K: usize>(s: &mut [[u64; RNG_LANES]; 4]) -> [[u64; RNG_LANES]; K] {
+    let [mut s0, mut s1, mut s2, mut s3] = *s;
+    let mut out = [[0u64; RNG_LANES]; K];
+    for row in &mut out {
+        for i in 0..RNG_LANES {
+            row[i] = s0[i]
+                .wrapping_add(s3[i])
+                .rotate_left(23)
+                .wrapping_add(s0[i]);
+            let t = s1[i] << 17;
+            s2[i] ^= s0[i];
+            s3[i] ^= s1[i];
+            s1[i] ^= s2[i];
+            s0[i] ^= s3[i];
+            s2[i] ^= t;
+            s3[i] = s3[i].rotate_left(45);
+        }
+    }
+    *s = [s0, s1, s2, s3];
+    out
+}
+
+/// [`steps_portable`] with x86-64 vector intrinsics: one register per state word (AVX-512F),
+/// two halves (AVX2) or four quarters (SSE2, the x86-64 baseline), loaded once, stepped `K`
+/// times in registers, stored once (unaligned loads and stores of the `[u64; 8]` rows).
+/// Inlined into the caller's loop when the caller is compiled with the feature (as under
+/// [`crate::dispatch`]).
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::RNG_LANES;
+    use core::arch::x86_64::*;
+
+    type State = [[u64; RNG_LANES]; 4];
+
+    /// One xoshiro256++ step on registers `[s0, s1, s2, s3]` of one width: the output word,
+    /// the new state. `$add`, `$xor`, `$shl` and `$rol` are that width's intrinsics (`$rol`
+    /// a macro: AVX2 and SSE2 have no rotation).
+    macro_rules! step {
+        ($st:ident, $add:ident, $xor:ident, $shl:ident, $rol:ident) => {{
+            let [s0, s1, s2, s3] = $st;
+            let out = $add($rol!($add(s0, s3), 23), s0);
+            let t = $shl::<17>(s1);
+            let s2 = $xor(s2, s0);
+            let s3 = $xor(s3, s1);
+            let s1 = $xor(s1, s2);
+            let s0 = $xor(s0, s3);
+            let s2 = $xor(s2, t);
+            let s3 = $rol!(s3, 45);
+            $st = [s0, s1, s2, s3];
+            out
+        }};
+    }
+
+    /// # Safety
+    /// The CPU must support AVX-512F.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn steps_avx512<const K: usize>(s: &mut State) -> [[u64; RNG_LANES]; K] {
+        macro_rules! rol {
+            ($x:expr, $n:literal) => {
+                _mm512_rol_epi64::<$n>($x)
+            };
+        }
+        // SAFETY: each row is 8 × u64 = 64 bytes, read and written unaligned.
+        let mut st = s
+            .each_ref()
+            .map(|r| unsafe { _mm512_loadu_si512(r.as_ptr().cast()) });
+        let mut out = [[0u64; RNG_LANES]; K];
+        for row in &mut out {
+            let w = step!(
+                st,
+                _mm512_add_epi64,
+                _mm512_xor_si512,
+                _mm512_slli_epi64,
+                rol
+            );
+            // SAFETY: as above.
+            unsafe { _mm512_storeu_si512(row.as_mut_ptr().cast(), w) };
+        }
+        for (row, v) in s.iter_mut().zip(st) {
+            // SAFETY: as above.
+            unsafe { _mm512_storeu_si512(row.as_mut_ptr().cast(), v) };
+        }
+        out
+    }
+
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn steps_avx2<const K: usize>(s: &mut State) -> [[u64; RNG_LANES]; K] {
+        macro_rules! rol {
+            ($x:expr, 23) => {
+                _mm256_or_si256(_mm256_slli_epi64::<23>($x), _mm256_srli_epi64::<41>($x))
+            };
+            ($x:expr, 45) => {
+                _mm256_or_si256(_mm256_slli_epi64::<45>($x), _mm256_srli_epi64::<19>($x))
+            };
+        }
+        let mut out = [[0u64; RNG_LANES]; K];
+        for at in [0, 4] {
+            // SAFETY: 4 × u64 = 32 bytes at `at` of each 8-word row, unaligned.
+            let mut st = s
+                .each_ref()
+                .map(|r| unsafe { _mm256_loadu_si256(r[at..].as_ptr().cast()) });
+            for row in &mut out {
+                let w = step!(
+                    st,
+                    _mm256_add_epi64,
+                    _mm256_xor_si256,
+                    _mm256_slli_epi64,
+                    rol
+                );
+                // SAFETY: as above.
+                unsafe { _mm256_storeu_si256(row[at..].as_mut_ptr().cast(), w) };
+            }
+            for (row, v) in s.iter_mut().zip(st) {
+                // SAFETY: as above.
+                unsafe { _mm256_storeu_si256(row[at..].as_mut_ptr().cast(), v) };
+            }
+        }
+        out
+    }
+
+    /// # Safety
+    /// The CPU must support SSE2, which every x86-64 CPU does.
+    #[inline]
+    #[target_feature(enable = "sse2")]
+    pub(super) unsafe fn steps_sse2<const K: usize>(s: &mut State) -> [[u64; RNG_LANES]; K] {
+        macro_rules! rol {
+            ($x:expr, 23) => {
+                _mm_or_si128(_mm_slli_epi64::<23>($x), _mm_srli_epi64::<41>($x))
+            };
+            ($x:expr, 45) => {
+                _mm_or_si128(_mm_slli_epi64::<45>($x), _mm_srli_epi64::<19>($x))
+            };
+        }
+        let mut out = [[0u64; RNG_LANES]; K];
+        for at in [0, 2, 4, 6] {
+            // SAFETY: 2 × u64 = 16 bytes at `at` of each 8-word row, unaligned.
+            let mut st = s
+                .each_ref()
+                .map(|r| unsafe { _mm_loadu_si128(r[at..].as_ptr().cast()) });
+            for row in &mut out {
+                let w = step!(st, _mm_add_epi64, _mm_xor_si128, _mm_slli_epi64, rol);
+                // SAFETY: as above.
+                unsafe { _mm_storeu_si128(row[at..].as_mut_ptr().cast(), w) };
+            }
+            for (row, v) in s.iter_mut().zip(st) {
+                // SAFETY: as above.
+                unsafe { _mm_storeu_si128(row[at..].as_mut_ptr().cast(), v) };
+            }
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn every_vector_path_steps_as_the_portable_loop() {
+        let mut parent = Xoshiro256PlusPlus::seed_from_u64(5);
+        let start = LaneRng::from_rng(&mut parent).s;
+        let mut want_state = start;
+        let want: [[u64; RNG_LANES]; 5] = steps_portable(&mut want_state);
+        // A wrong rotation, shift or xor order changes every word after the first step.
+        assert_ne!(want[1], want[2]);
+        let mut via_next = LaneRng { s: start };
+        let rows: Vec<_> = (0..5).map(|_| via_next.next_words()).collect();
+        assert_eq!((rows.as_slice(), via_next.s), (want.as_slice(), want_state));
+        #[cfg(target_arch = "x86_64")]
+        {
+            let mut s = start;
+            // SAFETY: SSE2 is part of x86-64.
+            let got = unsafe { x86::steps_sse2::<5>(&mut s) };
+            assert_eq!((got, s), (want, want_state), "SSE2");
+            if std::is_x86_feature_detected!("avx2") {
+                let mut s = start;
+                // SAFETY: checked on the line above.
+                let got = unsafe { x86::steps_avx2::<5>(&mut s) };
+                assert_eq!((got, s), (want, want_state), "AVX2");
+            } else {
+                eprintln!("AVX2 path skipped: this CPU has no AVX2");
+            }
+            if std::is_x86_feature_detected!("avx512f") {
+                let mut s = start;
+                // SAFETY: checked on the line above.
+                let got = unsafe { x86::steps_avx512::<5>(&mut s) };
+                assert_eq!((got, s), (want, want_state), "AVX-512F");
+            } else {
+                eprintln!("AVX-512F path skipped: this CPU has no AVX-512F");
+            }
+        }
+    }
 
     #[test]
     fn each_lane_is_the_scalar_xoshiro256plusplus() {

@@ -7,8 +7,11 @@
 //! No fused multiply-add (Rust never contracts `a * b + c`) and no libm calls, so a given input
 //! gives the same bits on every machine of a build target, and in fact for every instruction set
 //! width: the slice functions use [`dispatch`] to run their loops with AVX2/AVX-512 when the CPU
-//! has them (the one `unsafe` block of the crate, justified by the benchmark in `NOTES.md`),
-//! and the results are bit-identical to the baseline SSE2 build (tested).
+//! has them (`unsafe` calls of the `#[target_feature]` wrappers, justified by the benchmark in
+//! `NOTES.md`), and the results are bit-identical to the baseline SSE2 build (tested). The one
+//! piece written with vector intrinsics is the step of [`LaneRng`]'s eight xoshiro lanes
+//! (AVX-512F, AVX2 or SSE2, chosen at run time; integer operations, so the same words on every
+//! path, tested), which LLVM did not vectorise reliably from plain Rust.
 //!
 //! # Two layers
 //!

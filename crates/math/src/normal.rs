@@ -58,11 +58,18 @@ const TWO_M32: f64 = 2.328_306_436_538_696_3e-10;
 /// ```
 #[inline(always)]
 pub fn box_muller(radius_bits: u64, angle_bits: u32) -> (f64, f64) {
+    box_muller_wide(radius_bits, u64::from(angle_bits))
+}
+
+/// [`box_muller`] with the angle's 32 bits in the low half of a `u64` (`angle_bits < 2³²`).
+#[inline(always)]
+pub(crate) fn box_muller_wide(radius_bits: u64, angle_bits: u64) -> (f64, f64) {
+    debug_assert!(angle_bits >> 32 == 0);
     // 1 + m·2⁻⁵² built from bits, minus 1: exact; + 2⁻⁵³ centres the grid: exact.
     let u = (f64::from_bits(0x3ff0_0000_0000_0000 | (radius_bits >> 12)) - 1.0) + TWO_M53;
     let r = (-2.0 * ln(u)).sqrt();
     // a as f64 by the 2⁵² trick (exact), then (a + ½)·2⁻³².
-    let a = f64::from_bits(0x4330_0000_0000_0000 | u64::from(angle_bits)) - TWO52;
+    let a = f64::from_bits(0x4330_0000_0000_0000 | angle_bits) - TWO52;
     let t = (a + 0.5) * TWO_M32;
     let (s, c) = sin_cos_turns(t);
     (r * c, r * s)
