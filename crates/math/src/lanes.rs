@@ -194,11 +194,11 @@ fn steps_portable<const K: usize>(s: &mut [[u64; RNG_LANES]; 4]) -> [[u64; RNG_L
     out
 }
 
-/// [`steps_portable`] with x86-64 vector intrinsics: one register per state word (AVX-512F),
-/// two halves (AVX2) or four quarters (SSE2, the x86-64 baseline), loaded once, stepped `K`
-/// times in registers, stored once (unaligned loads and stores of the `[u64; 8]` rows).
-/// Inlined into the caller's loop when the caller is compiled with the feature (as under
-/// [`crate::dispatch`]).
+/// `steps_portable` (the reference loop, built for tests and other architectures) with x86-64
+/// vector intrinsics: one register per state word (AVX-512F), two halves (AVX2) or four
+/// quarters (SSE2, the x86-64 baseline), loaded once, stepped `K` times in registers, stored
+/// once (unaligned loads and stores of the `[u64; 8]` rows). Inlined into the caller's loop
+/// when the caller is compiled with the feature (as under [`crate::dispatch`]).
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::RNG_LANES;
