@@ -225,108 +225,78 @@ mod x86 {
         }};
     }
 
-    /// # Safety
-    /// The CPU must support AVX-512F.
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn steps_avx512<const K: usize>(s: &mut State) -> [[u64; RNG_LANES]; K] {
-        macro_rules! rol {
-            ($x:expr, $n:literal) => {
-                _mm512_rol_epi64::<$n>($x)
-            };
-        }
-        // SAFETY: each row is 8 × u64 = 64 bytes, read and written unaligned.
-        let mut st = s
-            .each_ref()
-            .map(|r| unsafe { _mm512_loadu_si512(r.as_ptr().cast()) });
-        let mut out = [[0u64; RNG_LANES]; K];
-        for row in &mut out {
-            let w = step!(
-                st,
-                _mm512_add_epi64,
-                _mm512_xor_si512,
-                _mm512_slli_epi64,
-                rol
-            );
-            // SAFETY: as above.
-            unsafe { _mm512_storeu_si512(row.as_mut_ptr().cast(), w) };
-        }
-        for (row, v) in s.iter_mut().zip(st) {
-            // SAFETY: as above.
-            unsafe { _mm512_storeu_si512(row.as_mut_ptr().cast(), v) };
-        }
-        out
+    /// Rotations of each width: AVX-512F has one (`vprolq`); AVX2 and SSE2 shift and or.
+    macro_rules! rol512 {
+        ($x:expr, $n:literal) => {
+            _mm512_rol_epi64::<$n>($x)
+        };
+    }
+    macro_rules! rol256 {
+        ($x:expr, 23) => {
+            _mm256_or_si256(_mm256_slli_epi64::<23>($x), _mm256_srli_epi64::<41>($x))
+        };
+        ($x:expr, 45) => {
+            _mm256_or_si256(_mm256_slli_epi64::<45>($x), _mm256_srli_epi64::<19>($x))
+        };
+    }
+    macro_rules! rol128 {
+        ($x:expr, 23) => {
+            _mm_or_si128(_mm_slli_epi64::<23>($x), _mm_srli_epi64::<41>($x))
+        };
+        ($x:expr, 45) => {
+            _mm_or_si128(_mm_slli_epi64::<45>($x), _mm_srli_epi64::<19>($x))
+        };
     }
 
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn steps_avx2<const K: usize>(s: &mut State) -> [[u64; RNG_LANES]; K] {
-        macro_rules! rol {
-            ($x:expr, 23) => {
-                _mm256_or_si256(_mm256_slli_epi64::<23>($x), _mm256_srli_epi64::<41>($x))
-            };
-            ($x:expr, 45) => {
-                _mm256_or_si256(_mm256_slli_epi64::<45>($x), _mm256_srli_epi64::<19>($x))
-            };
-        }
-        let mut out = [[0u64; RNG_LANES]; K];
-        for at in [0, 4] {
-            // SAFETY: 4 × u64 = 32 bytes at `at` of each 8-word row, unaligned.
-            let mut st = s
-                .each_ref()
-                .map(|r| unsafe { _mm256_loadu_si256(r[at..].as_ptr().cast()) });
-            for row in &mut out {
-                let w = step!(
-                    st,
-                    _mm256_add_epi64,
-                    _mm256_xor_si256,
-                    _mm256_slli_epi64,
-                    rol
-                );
-                // SAFETY: as above.
-                unsafe { _mm256_storeu_si256(row[at..].as_mut_ptr().cast(), w) };
+    /// One `steps_*` function: the rows cut into registers of `$width` lanes, each part loaded
+    /// once, stepped `K` times with [`step!`], stored once.
+    macro_rules! steps_fn {
+        ($(#[$doc:meta])* $name:ident, $feature:literal, $width:literal,
+         $load:ident, $store:ident, $add:ident, $xor:ident, $shl:ident, $rol:ident) => {
+            $(#[$doc])*
+            #[inline]
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn $name<const K: usize>(
+                s: &mut State,
+            ) -> [[u64; RNG_LANES]; K] {
+                let mut out = [[0u64; RNG_LANES]; K];
+                for at in (0..RNG_LANES).step_by($width) {
+                    // SAFETY (every load and store): `$width` u64 from `at` of an 8-word row,
+                    // at + $width ≤ 8, unaligned accesses.
+                    let mut st = s
+                        .each_ref()
+                        .map(|r| unsafe { $load(r[at..].as_ptr().cast()) });
+                    for row in &mut out {
+                        let w = step!(st, $add, $xor, $shl, $rol);
+                        unsafe { $store(row[at..].as_mut_ptr().cast(), w) };
+                    }
+                    for (row, v) in s.iter_mut().zip(st) {
+                        unsafe { $store(row[at..].as_mut_ptr().cast(), v) };
+                    }
+                }
+                out
             }
-            for (row, v) in s.iter_mut().zip(st) {
-                // SAFETY: as above.
-                unsafe { _mm256_storeu_si256(row[at..].as_mut_ptr().cast(), v) };
-            }
-        }
-        out
+        };
     }
 
-    /// # Safety
-    /// The CPU must support SSE2, which every x86-64 CPU does.
-    #[inline]
-    #[target_feature(enable = "sse2")]
-    pub(super) unsafe fn steps_sse2<const K: usize>(s: &mut State) -> [[u64; RNG_LANES]; K] {
-        macro_rules! rol {
-            ($x:expr, 23) => {
-                _mm_or_si128(_mm_slli_epi64::<23>($x), _mm_srli_epi64::<41>($x))
-            };
-            ($x:expr, 45) => {
-                _mm_or_si128(_mm_slli_epi64::<45>($x), _mm_srli_epi64::<19>($x))
-            };
-        }
-        let mut out = [[0u64; RNG_LANES]; K];
-        for at in [0, 2, 4, 6] {
-            // SAFETY: 2 × u64 = 16 bytes at `at` of each 8-word row, unaligned.
-            let mut st = s
-                .each_ref()
-                .map(|r| unsafe { _mm_loadu_si128(r[at..].as_ptr().cast()) });
-            for row in &mut out {
-                let w = step!(st, _mm_add_epi64, _mm_xor_si128, _mm_slli_epi64, rol);
-                // SAFETY: as above.
-                unsafe { _mm_storeu_si128(row[at..].as_mut_ptr().cast(), w) };
-            }
-            for (row, v) in s.iter_mut().zip(st) {
-                // SAFETY: as above.
-                unsafe { _mm_storeu_si128(row[at..].as_mut_ptr().cast(), v) };
-            }
-        }
-        out
-    }
+    steps_fn!(
+        /// # Safety
+        /// The CPU must support AVX-512F.
+        steps_avx512, "avx512f", 8, _mm512_loadu_si512, _mm512_storeu_si512,
+        _mm512_add_epi64, _mm512_xor_si512, _mm512_slli_epi64, rol512
+    );
+    steps_fn!(
+        /// # Safety
+        /// The CPU must support AVX2.
+        steps_avx2, "avx2", 4, _mm256_loadu_si256, _mm256_storeu_si256,
+        _mm256_add_epi64, _mm256_xor_si256, _mm256_slli_epi64, rol256
+    );
+    steps_fn!(
+        /// # Safety
+        /// The CPU must support SSE2, which every x86-64 CPU does.
+        steps_sse2, "sse2", 2, _mm_loadu_si128, _mm_storeu_si128,
+        _mm_add_epi64, _mm_xor_si128, _mm_slli_epi64, rol128
+    );
 }
 
 #[cfg(test)]
