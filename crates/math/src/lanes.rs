@@ -115,6 +115,9 @@ impl LaneRng {
     /// included, is compiled for the widest vector set.
     #[inline(always)]
     pub fn normal_block(&mut self) -> [f64; NORMAL_BLOCK] {
+        // The layout of `normals_from_words` on the 24 words, written out on the three rows:
+        // calling it on the flattened rows was 1.1–1.3× slower in `sampling/odometry`
+        // (alternated three times, eighth session); the same values (tested below).
         let [a, b, c] = self.steps::<3>();
         let mut out = [0.0; NORMAL_BLOCK];
         for i in 0..RNG_LANES {
@@ -338,6 +341,21 @@ mod tests {
             } else {
                 eprintln!("AVX-512F path skipped: this CPU has no AVX-512F");
             }
+        }
+    }
+
+    #[test]
+    fn normal_block_is_standard_normal_block_on_the_lane_words() {
+        let mut lanes = LaneRng::from_rng(&mut Xoshiro256PlusPlus::seed_from_u64(8));
+        let mut copy = lanes.clone();
+        for _ in 0..4 {
+            let z = lanes.normal_block();
+            let mut words = [0u64; crate::NORMAL_BLOCK_WORDS];
+            for step in words.chunks_exact_mut(RNG_LANES) {
+                step.copy_from_slice(&copy.next_words());
+            }
+            let want = crate::normal::normals_from_words(&words);
+            assert_eq!(z.map(f64::to_bits), want.map(f64::to_bits));
         }
     }
 
