@@ -321,25 +321,30 @@ mod tests {
         assert_eq!((rows.as_slice(), via_next.s), (want.as_slice(), want_state));
         #[cfg(target_arch = "x86_64")]
         {
-            let mut s = start;
-            // SAFETY: SSE2 is part of x86-64.
-            let got = unsafe { x86::steps_sse2::<5>(&mut s) };
-            assert_eq!((got, s), (want, want_state), "SSE2");
-            if std::is_x86_feature_detected!("avx2") {
+            type Steps5 = unsafe fn(&mut [[u64; RNG_LANES]; 4]) -> [[u64; RNG_LANES]; 5];
+            let paths: [(&str, bool, Steps5); 3] = [
+                ("SSE2", true, x86::steps_sse2::<5>),
+                (
+                    "AVX2",
+                    std::is_x86_feature_detected!("avx2"),
+                    x86::steps_avx2::<5>,
+                ),
+                (
+                    "AVX-512F",
+                    std::is_x86_feature_detected!("avx512f"),
+                    x86::steps_avx512::<5>,
+                ),
+            ];
+            for (name, supported, steps) in paths {
+                if !supported {
+                    eprintln!("{name} path skipped: this CPU does not have it");
+                    continue;
+                }
                 let mut s = start;
-                // SAFETY: checked on the line above.
-                let got = unsafe { x86::steps_avx2::<5>(&mut s) };
-                assert_eq!((got, s), (want, want_state), "AVX2");
-            } else {
-                eprintln!("AVX2 path skipped: this CPU has no AVX2");
-            }
-            if std::is_x86_feature_detected!("avx512f") {
-                let mut s = start;
-                // SAFETY: checked on the line above.
-                let got = unsafe { x86::steps_avx512::<5>(&mut s) };
-                assert_eq!((got, s), (want, want_state), "AVX-512F");
-            } else {
-                eprintln!("AVX-512F path skipped: this CPU has no AVX-512F");
+                // SAFETY: this CPU supports the path (SSE2 is part of x86-64; the others
+                // were detected above).
+                let got = unsafe { steps(&mut s) };
+                assert_eq!((got, s), (want, want_state), "{name}");
             }
         }
     }
