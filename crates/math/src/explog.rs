@@ -42,6 +42,28 @@ pub fn ln(x: f64) -> f64 {
     let sub = x < f64::MIN_POSITIVE;
     let xs = if sub { x * TWO54 } else { x };
     let kbias = if sub { -54.0 } else { 0.0 };
+    let v = ln_core(xs, kbias);
+    let v = if x == f64::INFINITY { x } else { v };
+    let v = if x == 0.0 { f64::NEG_INFINITY } else { v };
+    // False for negatives and NaN.
+    if x >= 0.0 { v } else { f64::NAN }
+}
+
+/// [`ln`] of a positive normal finite `x` (`f64::MIN_POSITIVE ≤ x < ∞`): the same bits there,
+/// without the selects for subnormals, zero, infinity and negatives (Box–Muller's uniforms
+/// lie in (0, 1)).
+#[inline(always)]
+pub(crate) fn ln_normal(x: f64) -> f64 {
+    debug_assert!(
+        (f64::MIN_POSITIVE..f64::INFINITY).contains(&x),
+        "ln_normal({x})"
+    );
+    ln_core(x, 0.0)
+}
+
+/// The reduction and polynomial of [`ln`] for a normal `xs`, `kbias` added to its exponent.
+#[inline(always)]
+fn ln_core(xs: f64, kbias: f64) -> f64 {
     let bits = xs.to_bits();
     // Move the exponent boundary from 1 to √2/2 (fdlibm): hx = high word + (0x3ff00000 − 0x3fe6a09e).
     let hx = (bits >> 32).wrapping_add(0x3ff0_0000 - 0x3fe6_a09e);
@@ -57,11 +79,7 @@ pub fn ln(x: f64) -> f64 {
     let t1 = w * (LG2 + w * (LG4 + w * LG6));
     let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
     let r = t2 + t1;
-    let v = s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI;
-    let v = if x == f64::INFINITY { x } else { v };
-    let v = if x == 0.0 { f64::NEG_INFINITY } else { v };
-    // False for negatives and NaN.
-    if x >= 0.0 { v } else { f64::NAN }
+    s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
 }
 
 /// `out[i] = ln(x[i])` ([`ln`] per element, vectorised through [`dispatch`]).
@@ -167,6 +185,32 @@ pub fn exp_slice(x: &[f64], out: &mut [f64]) -> Result<(), MathError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ln_normal_is_ln_on_normal_inputs() {
+        // Bit patterns spread over every exponent of the positive normal f64 (a stride of
+        // about 2^42 through the 2^63 patterns, offset so the mantissas vary), the ends of
+        // Box–Muller's range (2^-53·(k + 1/2), k < 2^52) and seeded uniforms in (0, 1).
+        let (lo, hi) = (f64::MIN_POSITIVE.to_bits(), f64::INFINITY.to_bits());
+        let stride = (hi - lo) / 2_000_003;
+        let mut bits = lo;
+        while bits < hi {
+            let x = f64::from_bits(bits);
+            assert_eq!(ln_normal(x).to_bits(), ln(x).to_bits(), "{x:e}");
+            bits += stride;
+        }
+        let mut w = 0x9E37_79B9_7F4A_7C15_u64;
+        for _ in 0..1_000_000 {
+            w = w
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (f64::from_bits(0x3ff0_0000_0000_0000 | (w >> 12)) - 1.0) + 2f64.powi(-53);
+            assert_eq!(ln_normal(u).to_bits(), ln(u).to_bits(), "{u:e}");
+        }
+        for x in [2f64.powi(-53), 0.5, 1.0 - f64::EPSILON / 2.0, 1.0, f64::MAX] {
+            assert_eq!(ln_normal(x).to_bits(), ln(x).to_bits(), "{x:e}");
+        }
+    }
 
     #[test]
     fn ln_hand_values() {

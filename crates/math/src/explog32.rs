@@ -51,6 +51,29 @@ pub fn ln_f32(x: f32) -> f32 {
     let sub = x < f32::MIN_POSITIVE;
     let xs = if sub { x * TWO25 } else { x };
     let kbias = if sub { -25.0 } else { 0.0 };
+    let v = ln_f32_core(xs, kbias);
+    let v = if x == f32::INFINITY { x } else { v };
+    let v = if x == 0.0 { f32::NEG_INFINITY } else { v };
+    // False for negatives and NaN.
+    if x >= 0.0 { v } else { f32::NAN }
+}
+
+/// [`ln_f32`] of a positive normal finite `x` (`f32::MIN_POSITIVE ≤ x < ∞`): the same bits
+/// there, without the selects for subnormals, zero, infinity and negatives. Box–Muller's
+/// uniforms lie in [2⁻³³, 1], so its radius takes this (about 16 of the 129 vector
+/// instructions per 16 pairs were those selects).
+#[inline(always)]
+pub(crate) fn ln_f32_normal(x: f32) -> f32 {
+    debug_assert!(
+        (f32::MIN_POSITIVE..f32::INFINITY).contains(&x),
+        "ln_f32_normal({x})"
+    );
+    ln_f32_core(x, 0.0)
+}
+
+/// The reduction and polynomial of [`ln_f32`] for a normal `xs`, `kbias` added to its exponent.
+#[inline(always)]
+fn ln_f32_core(xs: f32, kbias: f32) -> f32 {
     let bits = xs.to_bits();
     // Move the exponent boundary from 1 to √2/2: add 0x3f800000 − 0x3f3504f3 (fdlibm).
     let hx = bits.wrapping_add(0x3f80_0000 - 0x3f35_04f3);
@@ -66,16 +89,27 @@ pub fn ln_f32(x: f32) -> f32 {
     let t1 = w * (LG2 + w * LG4);
     let t2 = z * (LG1 + w * LG3);
     let r = t2 + t1;
-    let v = k * LN2_HI - ((hfsq - (s * (hfsq + r) + k * LN2_LO)) - f);
-    let v = if x == f32::INFINITY { x } else { v };
-    let v = if x == 0.0 { f32::NEG_INFINITY } else { v };
-    // False for negatives and NaN.
-    if x >= 0.0 { v } else { f32::NAN }
+    k * LN2_HI - ((hfsq - (s * (hfsq + r) + k * LN2_LO)) - f)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ln_f32_normal_is_ln_f32_on_normal_inputs() {
+        // Every 61st positive normal f32 (35 million values, every exponent and a spread of
+        // mantissas), and the ends of Box–Muller's range.
+        let mut bits = f32::MIN_POSITIVE.to_bits();
+        while bits < f32::INFINITY.to_bits() {
+            let x = f32::from_bits(bits);
+            assert_eq!(ln_f32_normal(x).to_bits(), ln_f32(x).to_bits(), "{x:e}");
+            bits += 61;
+        }
+        for x in [2f32.powi(-33), 0.5, 1.0 - f32::EPSILON / 2.0, 1.0, f32::MAX] {
+            assert_eq!(ln_f32_normal(x).to_bits(), ln_f32(x).to_bits(), "{x:e}");
+        }
+    }
 
     #[test]
     fn constants_are_what_they_say() {

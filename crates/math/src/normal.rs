@@ -31,7 +31,9 @@
 
 use rand::Rng;
 
-use crate::{dispatch, ln, ln_f32, sin_cos_turns, sin_cos_turns_f32};
+use crate::explog::ln_normal;
+use crate::explog32::ln_f32_normal;
+use crate::{dispatch, sin_cos_turns, sin_cos_turns_f32};
 
 /// Normals produced per block by [`standard_normal_block`] and [`fill_standard_normal`].
 pub const NORMAL_BLOCK: usize = 32;
@@ -67,7 +69,7 @@ pub(crate) fn box_muller_wide(radius_bits: u64, angle_bits: u64) -> (f64, f64) {
     debug_assert!(angle_bits >> 32 == 0);
     // 1 + m·2⁻⁵² built from bits, minus 1: exact; + 2⁻⁵³ centres the grid: exact.
     let u = (f64::from_bits(0x3ff0_0000_0000_0000 | (radius_bits >> 12)) - 1.0) + TWO_M53;
-    let r = (-2.0 * ln(u)).sqrt();
+    let r = (-2.0 * ln_normal(u)).sqrt();
     // a as f64 by the 2⁵² trick (exact), then (a + ½)·2⁻³².
     let a = f64::from_bits(0x4330_0000_0000_0000 | angle_bits) - TWO52;
     let t = (a + 0.5) * TWO_M32;
@@ -124,7 +126,7 @@ pub(crate) fn box_muller_f32_halves(k: u32, a: u32) -> (f32, f32) {
     let h = (k >> 16) as i32 as f32;
     let l = (k & 0xffff) as i32 as f32;
     let u = h * TWO_M16_F32 + (l + 0.5) * TWO_M32_F32; // both terms exact: one rounding
-    let r = (-2.0 * ln_f32(u)).sqrt();
+    let r = (-2.0 * ln_f32_normal(u)).sqrt();
     let s = ((a >> 8) as i32 - (1 << 23)) as f32; // exact, in [-2^23, 2^23)
     let t = (s + 0.5) * TWO_M24_F32; // exact
     let (sn, cs) = sin_cos_turns_f32(t);
