@@ -33,7 +33,9 @@ use rand::Rng;
 
 use crate::explog::ln_normal;
 use crate::explog32::ln_f32_normal;
-use crate::{dispatch, sin_cos_turns, sin_cos_turns_f32};
+use crate::trig::sin_cos_turns_half;
+use crate::trig32::sin_cos_turns_half_f32;
+use crate::{ROUND_MAGIC, dispatch};
 
 /// Normals produced per block by [`standard_normal_block`] and [`fill_standard_normal`].
 pub const NORMAL_BLOCK: usize = 32;
@@ -72,8 +74,11 @@ pub(crate) fn box_muller_wide(radius_bits: u64, angle_bits: u64) -> (f64, f64) {
     let r = (-2.0 * ln_normal(u)).sqrt();
     // a as f64 by the 2⁵² trick (exact), then (a + ½)·2⁻³².
     let a = f64::from_bits(0x4330_0000_0000_0000 | angle_bits) - TWO52;
-    let t = (a + 0.5) * TWO_M32;
-    let (s, c) = sin_cos_turns(t);
+    let t = (a + 0.5) * TWO_M32; // in (0, 1)
+    // `sin_cos_turns(t)` without its range check (t is far inside it): the same reduction to
+    // [−½, ½] turns, then the same kernel.
+    let tr = t - ((t + ROUND_MAGIC) - ROUND_MAGIC);
+    let (s, c) = sin_cos_turns_half(tr);
     (r * c, r * s)
 }
 
@@ -128,8 +133,10 @@ pub(crate) fn box_muller_f32_halves(k: u32, a: u32) -> (f32, f32) {
     let u = h * TWO_M16_F32 + (l + 0.5) * TWO_M32_F32; // both terms exact: one rounding
     let r = (-2.0 * ln_f32_normal(u)).sqrt();
     let s = ((a >> 8) as i32 - (1 << 23)) as f32; // exact, in [-2^23, 2^23)
-    let t = (s + 0.5) * TWO_M24_F32; // exact
-    let (sn, cs) = sin_cos_turns_f32(t);
+    let t = (s + 0.5) * TWO_M24_F32; // exact, in (−½, ½)
+    // `sin_cos_turns_f32(t)` for t already in (−½, ½): the same bits, without the reduction
+    // and the range check.
+    let (sn, cs) = sin_cos_turns_half_f32(t);
     (r * cs, r * sn)
 }
 

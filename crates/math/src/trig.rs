@@ -122,14 +122,23 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 #[inline(always)]
 pub fn sin_cos_turns(t: f64) -> (f64, f64) {
     let tr = t - ((t + ROUND_MAGIC) - ROUND_MAGIC); // exact, in [-0.5, 0.5]
+    let (s, c) = sin_cos_turns_half(tr);
+    let ok = t.abs() < 1_125_899_906_842_624.0; // 2^50; false for NaN
+    (if ok { s } else { f64::NAN }, if ok { c } else { f64::NAN })
+}
+
+/// [`sin_cos_turns`] of `t ∈ [−½, ½]`: the same bits there (t − round(t) = t), without the
+/// first reduction and the range check (Box–Muller reduces its angle in (0, 1) itself and
+/// needs no check). Other arguments (what the reduction leaves of an argument out of the
+/// public domain) give values without meaning, which [`sin_cos_turns`] replaces by NaN.
+#[inline(always)]
+pub(crate) fn sin_cos_turns_half(tr: f64) -> (f64, f64) {
     let t4 = tr * 4.0; // exact
     let kd = t4 + ROUND_MAGIC;
     let q = kd.to_bits(); // low bits: round(4·tr) in two's complement
     let f = t4 - (kd - ROUND_MAGIC); // exact, in [-0.5, 0.5]
     let a = f * core::f64::consts::FRAC_PI_2;
-    let (s, c) = quadrant(kernel_sin(a, 0.0), kernel_cos(a, 0.0), q);
-    let ok = t.abs() < 1_125_899_906_842_624.0; // 2^50; false for NaN
-    (if ok { s } else { f64::NAN }, if ok { c } else { f64::NAN })
+    quadrant(kernel_sin(a, 0.0), kernel_cos(a, 0.0), q)
 }
 
 /// `(sin x, cos x)` for every element, over the whole `f64` range.
@@ -313,6 +322,33 @@ pub fn atan2_slice(y: &[f64], x: &[f64], out: &mut [f64]) -> Result<(), MathErro
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sin_cos_turns_half_is_sin_cos_turns_on_half_turns() {
+        // Every magnitude bit pattern up to ½ at a fixed stride (all exponents, varied
+        // mantissas), both signs, and the ends and quarter points.
+        let stride = 0.5f64.to_bits() / 1_000_003;
+        let mut b: u64 = 0;
+        while b <= 0.5f64.to_bits() {
+            for t in [f64::from_bits(b), -f64::from_bits(b)] {
+                let (h, f) = (sin_cos_turns_half(t), sin_cos_turns(t));
+                assert_eq!(
+                    (h.0.to_bits(), h.1.to_bits()),
+                    (f.0.to_bits(), f.1.to_bits()),
+                    "{t:e}"
+                );
+            }
+            b += stride;
+        }
+        for t in [0.5, -0.5, 0.25, -0.25, 0.125, f64::EPSILON] {
+            let (h, f) = (sin_cos_turns_half(t), sin_cos_turns(t));
+            assert_eq!(
+                (h.0.to_bits(), h.1.to_bits()),
+                (f.0.to_bits(), f.1.to_bits()),
+                "{t:e}"
+            );
+        }
+    }
     use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     #[test]

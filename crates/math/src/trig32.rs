@@ -233,6 +233,17 @@ const TP_LO: f32 = 0.000_483_826_8; // 0x39FDAA22
 #[inline(always)]
 pub fn sin_cos_turns_f32(t: f32) -> (f32, f32) {
     let tr = t - ((t + ROUND32) - ROUND32); // exact, in [-0.5, 0.5]
+    let (s, c) = sin_cos_turns_half_f32(tr);
+    let ok = t.abs() < SIN_COS_TURNS_F32_MAX; // false for NaN
+    (if ok { s } else { f32::NAN }, if ok { c } else { f32::NAN })
+}
+
+/// [`sin_cos_turns_f32`] of `t ∈ [−½, ½]`: the same bits there (t − round(t) = t), without
+/// the first reduction and the range check (Box–Muller's angles lie in (−½, ½)). Other
+/// arguments (what the reduction leaves of an argument out of the public domain) give values
+/// without meaning, which [`sin_cos_turns_f32`] replaces by NaN.
+#[inline(always)]
+pub(crate) fn sin_cos_turns_half_f32(tr: f32) -> (f32, f32) {
     let t4 = tr * 4.0; // exact
     let kd = t4 + ROUND32;
     let q = kd.to_bits(); // low bits: round(4·tr) in two's complement
@@ -245,9 +256,7 @@ pub fn sin_cos_turns_f32(t: f32) -> (f32, f32) {
     let ah = p1 + p2;
     let al = (p1 - ah) + p2; // Fast2Sum tail (|p1| ≥ |p2|): ah + al = p1 + p2 exactly
     let ah = if f == 0.0 { f } else { ah }; // keeps sin(−0) = −0
-    let (s, c) = quadrant_f32(kernel_sin_f32(ah, al), kernel_cos_f32(ah, al), q);
-    let ok = t.abs() < SIN_COS_TURNS_F32_MAX; // false for NaN
-    (if ok { s } else { f32::NAN }, if ok { c } else { f32::NAN })
+    quadrant_f32(kernel_sin_f32(ah, al), kernel_cos_f32(ah, al), q)
 }
 
 /// The largest |x| for which [`sin_cos_f32`] reduces its argument: 10⁴.
@@ -315,6 +324,33 @@ pub fn sin_cos_f32(x: f32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sin_cos_turns_half_f32_is_sin_cos_turns_f32_on_half_turns() {
+        // Every magnitude bit pattern up to ½ at a fixed stride (all exponents, varied
+        // mantissas), both signs, and the ends and quarter points.
+        let stride = 509;
+        let mut b: u32 = 0;
+        while b <= 0.5f32.to_bits() {
+            for t in [f32::from_bits(b), -f32::from_bits(b)] {
+                let (h, f) = (sin_cos_turns_half_f32(t), sin_cos_turns_f32(t));
+                assert_eq!(
+                    (h.0.to_bits(), h.1.to_bits()),
+                    (f.0.to_bits(), f.1.to_bits()),
+                    "{t:e}"
+                );
+            }
+            b += stride;
+        }
+        for t in [0.5, -0.5, 0.25, -0.25, 0.125, f32::EPSILON] {
+            let (h, f) = (sin_cos_turns_half_f32(t), sin_cos_turns_f32(t));
+            assert_eq!(
+                (h.0.to_bits(), h.1.to_bits()),
+                (f.0.to_bits(), f.1.to_bits()),
+                "{t:e}"
+            );
+        }
+    }
     use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     #[test]
