@@ -322,6 +322,7 @@ pub fn atan2_slice(y: &[f64], x: &[f64], out: &mut [f64]) -> Result<(), MathErro
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     #[test]
     fn sin_cos_turns_half_is_sin_cos_turns_on_half_turns() {
@@ -349,7 +350,6 @@ mod tests {
             );
         }
     }
-    use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     #[test]
     fn pi_pieces_sum_to_half_pi() {

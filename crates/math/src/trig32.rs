@@ -324,6 +324,7 @@ pub fn sin_cos_f32(x: f32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     #[test]
     fn sin_cos_turns_half_f32_is_sin_cos_turns_f32_on_half_turns() {
@@ -351,7 +352,6 @@ mod tests {
             );
         }
     }
-    use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     #[test]
     fn constants_are_what_they_say() {
