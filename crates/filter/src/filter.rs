@@ -11,7 +11,8 @@ use crate::streams::{Stage, stream_rng};
 use mcl_geometry::{Pose2, PoseGaussian};
 use mcl_likelihood::MeasurementModel;
 use mcl_resample::{
-    LogWeights, ResampleError, ResamplePolicy, Resampler, Scheme, SoaGather, WeightError,
+    LogWeights, Normalized, ResampleError, ResamplePolicy, Resampler, Scheme, SoaGather,
+    WeightError,
 };
 use mcl_sampling::MotionModel;
 use rand::RngExt;
@@ -600,11 +601,28 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         &mut self,
         first_error: Mutex<Option<S::Error>>,
     ) -> Result<UpdateStatus, FilterError> {
+        self.check_weighed(first_error)?;
+        let normalized = self.weights.normalize();
+        Ok(self.record_normalization(normalized))
+    }
+
+    /// The first error a chunk of the weighing pass reported, if any; else the update counts.
+    fn check_weighed(&mut self, first_error: Mutex<Option<S::Error>>) -> Result<(), FilterError> {
         if let Some(e) = first_error.into_inner().ok().flatten() {
             return Err(FilterError::Measurement(Box::new(e)));
         }
         self.updates_since_resample += 1;
-        let status = match self.weights.normalize() {
+        Ok(())
+    }
+
+    /// The bookkeeping of an update's normalisation: the ESS, and Augmented MCL's average
+    /// (a degenerate update, whose weights the normaliser reset to uniform, observes
+    /// w_avg = 0 and forces a resample with injection, probrob.md §5.6).
+    fn record_normalization(
+        &mut self,
+        normalized: Result<Normalized, WeightError>,
+    ) -> UpdateStatus {
+        let status = match normalized {
             Ok(n) => {
                 self.last_ess = n.ess;
                 UpdateStatus::Normal {
@@ -613,7 +631,6 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 }
             }
             Err(e) => {
-                // The weights were reset to uniform.
                 self.last_ess = self.particles.x.len() as f64;
                 UpdateStatus::Degenerate(e)
             }
@@ -624,13 +641,12 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                     rec.observe(log_likelihood);
                 }
                 UpdateStatus::Degenerate(_) => {
-                    // The book's w_avg = 0, and resample with injection now (probrob.md §5.6).
                     rec.observe(f64::NEG_INFINITY);
                     self.force_resample = true;
                 }
             }
         }
-        Ok(status)
+        status
     }
 
     fn injection_probability(&self) -> f64 {
@@ -648,9 +664,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
 
     fn resample_with(&mut self, frame: Option<(&S::Frame, &S::Map)>) -> (f64, usize) {
         let n = self.len();
-        // The resampler overwrites every entry: only the length matters (no serial zeroing).
-        self.ancestors.resize(n, 0);
-        let mut rng = stream_rng(self.config.seed, self.step, Stage::Resample, 0);
+        let mut rng = self.resample_stream();
         // The weights are normalised and non-degenerate here (a degenerate update reset them
         // to uniform), and the columns hold one value per weight, so this cannot fail; if it
         // did, the set stays as it is. Resample and gather in one pass (the same bits as the
@@ -670,6 +684,13 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
             self.weights.reset_uniform(n);
         }
         self.after_resample(frame)
+    }
+
+    /// Before the resampler's call: the ancestor buffer at the set's length (the resampler
+    /// overwrites every entry, so no serial zeroing) and this step's resample stream.
+    fn resample_stream(&mut self) -> rand_xoshiro::Xoshiro256PlusPlus {
+        self.ancestors.resize(self.len(), 0);
+        stream_rng(self.config.seed, self.step, Stage::Resample, 0)
     }
 
     /// What follows the resampler's call: the counters, and Augmented MCL's injection.
@@ -706,13 +727,8 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         frame: &S::Frame,
         map: &S::Map,
     ) -> Result<StepReport, FilterError> {
-        if let Some(e) = first_error.into_inner().ok().flatten() {
-            return Err(FilterError::Measurement(Box::new(e)));
-        }
-        self.updates_since_resample += 1;
-        let n = self.len();
-        self.ancestors.resize(n, 0);
-        let mut rng = stream_rng(self.config.seed, self.step, Stage::Resample, 0);
+        self.check_weighed(first_error)?;
+        let mut rng = self.resample_stream();
         let p = &mut self.particles;
         let result = self.resampler.normalize_resample_gather(
             &mut self.weights,
@@ -723,15 +739,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         );
         match result {
             Ok(norm) => {
-                self.last_ess = norm.ess;
-                // The buffer was normalised before this update, so the average is defined.
-                let log_likelihood = norm.log_mean_likelihood.unwrap_or(norm.log_total);
-                if let Some(rec) = self.recovery.as_mut() {
-                    rec.observe(log_likelihood);
-                }
+                let update = self.record_normalization(Ok(norm));
                 let (injection_probability, injected) = self.after_resample(Some((frame, map)));
                 Ok(StepReport {
-                    update: UpdateStatus::Normal { log_likelihood },
+                    update,
                     ess: norm.ess,
                     resampled: true,
                     injection_probability,
@@ -740,14 +751,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 })
             }
             Err(ResampleError::Weights(e)) => {
-                // As finish_update's degenerate case: the call reset the weights to uniform
-                // and drew nothing.
-                self.last_ess = n as f64;
-                if let Some(rec) = self.recovery.as_mut() {
-                    rec.observe(f64::NEG_INFINITY);
-                    self.force_resample = true;
-                }
-                self.resample_by_policy(UpdateStatus::Degenerate(e), frame, map)
+                // The call reset the weights to uniform and drew nothing: a degenerate update,
+                // then the policy's resample (with injection under Augmented MCL).
+                let update = self.record_normalization(Err(e));
+                self.resample_by_policy(update, frame, map)
             }
             // The ancestors and the three columns hold one entry per weight, n ≥ 1 and
             // n ≤ u32::MAX (checked by `new`): no other error is possible.

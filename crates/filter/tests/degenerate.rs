@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{arena, filter, prior, world};
+use common::{arena, filter, normal_step, prior, world};
 use mcl_filter::{AugmentedConfig, FilterConfig, Injection, UpdateStatus};
 use mcl_likelihood::{Detection, RangeBearing};
 use mcl_resample::{ResamplePolicy, WeightError};
@@ -36,15 +36,7 @@ fn degenerate_update_on_both_resample_paths() {
             let mut f = filter(cfg, prior.clone());
             // One normal step first: Augmented MCL's averages start equal (w_fast = w_slow), so the
             // degenerate step's w_avg = 0 gives p = 1 − 0.9/0.999 ≈ 0.1.
-            for t in 0..1 {
-                let r = f
-                    .step(&w.controls[t], &w.frames[t], &w.map)
-                    .expect("valid frame");
-                assert!(
-                    matches!(r.update, UpdateStatus::Normal { .. }),
-                    "{what}: {r:?}"
-                );
-            }
+            normal_step(&mut f, &w, 0, &what);
             // The probability the step must use: the estimator's after observing w_avg = 0.
             let want_p = f
                 .recovery()

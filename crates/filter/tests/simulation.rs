@@ -3,10 +3,8 @@
 
 mod common;
 
-use common::{arena, filter, position_error, start_pose, world};
-use mcl_filter::{
-    AugmentedConfig, FilterConfig, Initialization, Injection, KldConfig, UpdateStatus,
-};
+use common::{arena, filter, normal_step, position_error, start_pose, world};
+use mcl_filter::{AugmentedConfig, FilterConfig, Initialization, Injection, KldConfig};
 use mcl_geometry::PoseGaussian;
 
 fn tracking_init() -> Initialization {
@@ -26,13 +24,7 @@ fn tracking_is_consistent() {
     let mut f = filter(FilterConfig::new(2000, 7), tracking_init());
     let mut inside = 0;
     for t in 0..steps {
-        let report = f
-            .step(&w.controls[t], &w.frames[t], &w.map)
-            .expect("valid frame");
-        assert!(
-            matches!(report.update, UpdateStatus::Normal { .. }),
-            "step {t}: {report:?}"
-        );
+        normal_step(&mut f, &w, t, "tracking");
         let e = f.estimate().expect("defined estimate");
         let g = PoseGaussian {
             mean: e.mean,

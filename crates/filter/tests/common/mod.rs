@@ -3,7 +3,7 @@
 
 #![allow(dead_code)] // each test binary uses a different part
 
-use mcl_filter::{FilterConfig, Initialization, ParticleFilter};
+use mcl_filter::{FilterConfig, Initialization, ParticleFilter, StepReport, UpdateStatus};
 use mcl_geometry::Pose2;
 use mcl_likelihood::{Detection, Landmark, LandmarkMap, LandmarkModel, SensorSpec};
 use mcl_sampling::{MotionModel, OdometryControl, OdometryModel};
@@ -94,4 +94,22 @@ pub(crate) fn position_error(a: &Pose2, b: &Pose2) -> f64 {
 
 pub(crate) fn arena() -> mcl_filter::Region {
     mcl_filter::Region::new(0.0, 20.0, 0.0, 20.0).expect("valid region")
+}
+
+/// Step `t` of `w` through `f`, which must be a normal (not degenerate) update; `what` names
+/// the case in the failure message.
+pub(crate) fn normal_step(
+    f: &mut ParticleFilter<OdometryModel, LandmarkModel>,
+    w: &World,
+    t: usize,
+    what: &str,
+) -> StepReport {
+    let r = f
+        .step(&w.controls[t], &w.frames[t], &w.map)
+        .expect("valid frame");
+    assert!(
+        matches!(r.update, UpdateStatus::Normal { .. }),
+        "{what}, step {t}: {r:?}"
+    );
+    r
 }
