@@ -362,7 +362,8 @@ impl Resampler {
     /// )?;
     /// assert_eq!(ancestors, [0, 2, 2, 2]);
     /// assert_eq!(x, [10.0, 30.0, 30.0, 30.0]);
-    /// assert!((norm.ess - 1.6).abs() < 1e-12); // (1 + 3)² / (1 + 9)
+    /// // (1 + 3)² / (1 + 9), up to the rounding of the exponentials and sums (a few ulp).
+    /// assert!((norm.ess - 1.6).abs() < 1e-12);
     /// assert!(weights.is_normalized() && weights.len() == 4);
     /// # Ok::<(), mcl_resample::ResampleError>(())
     /// ```
