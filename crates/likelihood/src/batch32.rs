@@ -161,19 +161,19 @@ impl Pair32 {
     fn term<const DEPTH: bool>(&self, dx: f32, dy: f32, t: f32, c: f32, s: f32) -> (f32, f32) {
         let defined = (dx != 0.0) | (dy != 0.0);
         let er = if DEPTH {
-            self.r - (dx * c + dy * s)
+            self.r - dx.mul_add(c, dy * s)
         } else {
-            self.r - (dx * dx + dy * dy).sqrt()
+            self.r - dx.mul_add(dx, dy * dy).sqrt()
         };
         let e = self.phi + t - mcl_math::atan2_f32(dy, dx);
         let k = e * INV_TAU32;
-        let eb = e - TAU32 * ((k + ROUND_MAGIC32) - ROUND_MAGIC32);
+        let eb = (-TAU32).mul_add((k + ROUND_MAGIC32) - ROUND_MAGIC32, e);
         let (b, eb) = if defined {
             (-self.k_bearing * eb * eb, eb)
         } else {
             (self.bearing_undefined, 0.0)
         };
-        (b - self.k_range * er * er, eb)
+        ((-self.k_range * er).mul_add(er, b), eb)
     }
 }
 

@@ -34,8 +34,9 @@ const TWO23: f32 = 8_388_608.0; // 2^23: exponent field → f32 by the bit trick
 /// x = 2ᵏ·m with m ∈ [√2/2, √2) from the exponent bits (subnormals pre-scaled by 2²⁵);
 /// f = m − 1, s = f/(2+f), ln m = f − f²/2 + s(f²/2 + R(s²)) with FreeBSD's `logf` minimax R;
 /// k·ln 2 added in two pieces (k·LN2_HI exact), in fdlibm's order
-/// `k·LN2_HI − ((f²/2 − (s(f²/2 + R) + k·LN2_LO)) − f)`. Plain IEEE `f32` arithmetic, no FMA,
-/// no libm: the same bits at every [`crate::SimdLevel`].
+/// `k·LN2_HI − ((f²/2 − (s(f²/2 + R) + k·LN2_LO)) − f)`. Plain IEEE `f32` arithmetic, R's two
+/// halves each with one fused multiply-add (`mul_add`, correctly rounded on every level), no
+/// libm: the same bits at every [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```
@@ -86,8 +87,8 @@ fn ln_f32_core(xs: f32, kbias: f32) -> f32 {
     let s = f / (2.0 + f);
     let z = s * s;
     let w = z * z;
-    let t1 = w * (LG2 + w * LG4);
-    let t2 = z * (LG1 + w * LG3);
+    let t1 = w * w.mul_add(LG4, LG2);
+    let t2 = z * w.mul_add(LG3, LG1);
     let r = t2 + t1;
     k * LN2_HI - ((hfsq - (s * (hfsq + r) + k * LN2_LO)) - f)
 }

@@ -4,9 +4,11 @@
 //! Everything here is plain, branch-free Rust (IEEE `+ - * /`, `sqrt`, comparisons turned into
 //! selects, integer bit tricks) so that LLVM auto-vectorises it for whatever target the crate is
 //! built for (SSE2 on baseline x86-64, AVX2/AVX-512 with `-C target-cpu`, NEON on aarch64).
-//! No fused multiply-add (Rust never contracts `a * b + c`) and no libm calls, so a given input
-//! gives the same bits on every machine of a build target, and in fact for every instruction set
-//! width: the slice functions use [`dispatch`] to run their loops with AVX2/AVX-512 when the CPU
+//! The `f64` functions use no fused multiply-add (Rust never contracts `a * b + c`); the `f32`
+//! ones fuse their polynomial steps with `mul_add`, which is correctly rounded wherever it runs
+//! (a hardware FMA on AVX2 + FMA, AVX-512 and NEON, libm's `fmaf` on baseline x86-64). No other
+//! libm calls. So a given input gives the same bits on every machine of a build target, and in
+//! fact for every instruction set width: the slice functions use [`dispatch`] to run their loops with AVX2/AVX-512 when the CPU
 //! has them (`unsafe` calls of the `#[target_feature]` wrappers, justified by the benchmark in
 //! `NOTES.md`), and the results are bit-identical to the baseline SSE2 build (tested). The one
 //! piece written with vector intrinsics is the step of [`LaneRng`]'s eight xoshiro lanes
@@ -28,8 +30,10 @@
 //! likelihood (the same octant reduction with `f32` arithmetic, about twice the `f64` version's
 //! throughput), and [`ln_f32`], [`sin_cos_f32`], [`sin_cos_turns_f32`], [`box_muller_f32`] and
 //! [`LaneRng::normal_block_f32`] (64 normals from 32 words, one pair per `u64`) the motion
-//! sampler. Twice the lanes per vector register, the same rules (branch-free, no FMA, no libm,
-//! the same bits at every [`SimdLevel`]); speeds in `NOTES.md`.
+//! sampler. Twice the lanes per vector register, the same rules (branch-free, no libm but the
+//! baseline's `fmaf`, the same bits at every [`SimdLevel`]), with FMA in the polynomials (their
+//! latency chains halved: `likelihood/gaussian-single` 13–25 % faster, `NOTES.md`, ninth
+//! session); speeds in `NOTES.md`.
 //!
 //! # Accuracy (measured against Rust `std`, i.e. the platform libm; see `NOTES.md` and `tests/`)
 //!
@@ -38,11 +42,11 @@
 //! | [`sin_cos`] | \|x\| ≤ [`SIN_COS_MAX`] = 2²⁰ (NaN outside; the slice form uses std there) | 1 ulp | 1.1e-16 |
 //! | [`sin_cos_turns`] (2πt) | \|t\| < 2⁵⁰ | 1 ulp at the reduced angle | 1.1e-16 + 5.6e-17 |
 //! | [`atan2`] | all of `f64 × f64` | 2 ulp | 4.4e-16 |
-//! | [`atan2_f32`] | all of `f32 × f32` | 2 ulp of `f32` (vs std `f64` atan2 rounded to `f32`; 1.9 ulp vs exact) | 2.1e-7 |
+//! | [`atan2_f32`] | all of `f32 × f32` | 2 ulp of `f32` (vs std `f64` atan2 rounded to `f32`; 1.8 ulp vs exact) | 2.12e-7 |
 //! | [`ln`] | all of `f64`, subnormals included | 1 ulp | 1.1e-13 (at ln ≈ 709) |
 //! | [`ln_f32`] | all of `f32`, subnormals included | 1 ulp of `f32` (vs std `f64` ln rounded to `f32`) | ≤ 1.5 ulp of `f32` vs exact (from the 1-ulp maximum) |
 //! | [`sin_cos_turns_f32`] (2πt) | \|t\| < 2²² | 1 ulp of `f32` (vs std `f64` at the exactly reduced angle) | 4.6e-8 |
-//! | [`sin_cos_f32`] | \|x\| ≤ [`SIN_COS_F32_MAX`] = 10⁴ (NaN outside) | 1 ulp for \|x\| ≤ 2π where \|result\| ≥ 2⁻¹⁰ (large near the zeros) | 4.7e-8 (asserted ≤ 2e-7) |
+//! | [`sin_cos_f32`] | \|x\| ≤ [`SIN_COS_F32_MAX`] = 10⁴ (NaN outside) | 1 ulp for \|x\| ≤ 2π where \|result\| ≥ 2⁻¹⁰ (large near the zeros) | 4.64e-8 (asserted ≤ 2e-7) |
 //! | [`exp`] | all of `f64`, subnormal results included | 1 ulp (also for subnormal results) | relative 2.2e-16 for normal results |
 //!
 //! Special values follow `f64`'s (`f32`'s) methods (documented per function); `sin_cos` returns

@@ -1,10 +1,18 @@
 //! Runtime choice of the widest x86-64 vector instruction set, bit-identical on every path.
 //!
-//! The crate's kernels use only IEEE `+ − × ÷ √`, comparisons/selects and integer bit
-//! operations, and Rust never contracts `a * b + c` into a fused multiply-add, so compiling the
-//! same loop for SSE2, AVX2 or AVX-512 changes how many lanes run at once but not a single result
-//! bit (tested in `tests/dispatch.rs`). [`dispatch`] therefore may pick the widest set the CPU
-//! has at run time without breaking "same seed, same bits" across machines.
+//! The crate's kernels use only correctly rounded IEEE operations (`+ − × ÷ √` and, in the
+//! single-precision kernels, the fused multiply-add `mul_add`), comparisons/selects and
+//! integer bit operations, and Rust never contracts a plain `a * b + c` into a fused
+//! multiply-add, so compiling the same loop for SSE2, AVX2 + FMA or AVX-512 changes how many
+//! lanes run at once but not a single result bit (tested in `tests/dispatch.rs`). [`dispatch`]
+//! therefore may pick the widest set the CPU has at run time without breaking "same seed, same
+//! bits" across machines.
+//!
+//! `mul_add` is one rounding of the exact `a·b + c` wherever it runs: a hardware FMA on the
+//! AVX2 + FMA and AVX-512 levels and on aarch64 (NEON), libm's correctly rounded `fmaf` on
+//! baseline x86-64 (SSE2 has no FMA). So the baseline level gives the same bits but runs the
+//! single-precision kernels several times slower; every x86-64 CPU with AVX2 has FMA too
+//! (Intel since Haswell, AMD since Excavator), and [`SimdLevel::Avx2`] requires both.
 //!
 //! Measured on the 2-core x86-64 VM (see `NOTES.md`): AVX2/AVX-512 make the slice functions
 //! 1.5–3× faster than the baseline SSE2 build; this is the benchmark that justifies the one
@@ -18,7 +26,7 @@
 pub enum SimdLevel {
     /// The build target's own features (SSE2 on baseline x86-64, NEON on aarch64).
     Baseline,
-    /// x86-64 AVX2 (4 × f64 lanes).
+    /// x86-64 AVX2 with FMA (4 × f64 lanes).
     Avx2,
     /// x86-64 AVX-512F (8 × f64 lanes).
     Avx512,
@@ -33,7 +41,7 @@ impl SimdLevel {
             if std::is_x86_feature_detected!("avx512f") {
                 return Self::Avx512;
             }
-            if std::is_x86_feature_detected!("avx2") {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 return Self::Avx2;
             }
         }
@@ -50,7 +58,8 @@ impl SimdLevel {
 /// Runs `f` compiled for the widest vector instruction set of this CPU ([`SimdLevel::detect`]).
 ///
 /// Results are bit-identical to calling `f()` directly as long as `f` does only what this
-/// crate's kernels do (no `mul_add`, no calls into libm whose result depends on the CPU). For
+/// crate's kernels do (correctly rounded operations, `mul_add` included; no calls into libm
+/// whose result depends on the CPU). For
 /// `f`'s loop to be widened, everything it calls per element must be inlined into it: the
 /// crate's lane functions are `#[inline(always)]`; mark your own chunk kernel the same way.
 ///
@@ -90,7 +99,7 @@ pub fn dispatch_at<R, F: FnOnce() -> R>(level: SimdLevel, f: F) -> Result<R, F> 
     match level {
         SimdLevel::Baseline => Ok(f()),
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `is_supported` checked above that this CPU has AVX2.
+        // SAFETY: `is_supported` checked above that this CPU has AVX2 and FMA.
         SimdLevel::Avx2 => Ok(unsafe { run_avx2(f) }),
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `is_supported` checked above that this CPU has AVX-512F.
@@ -101,7 +110,7 @@ pub fn dispatch_at<R, F: FnOnce() -> R>(level: SimdLevel, f: F) -> Result<R, F> 
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn run_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }

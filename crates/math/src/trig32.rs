@@ -37,10 +37,10 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 ///
 /// # Accuracy
 /// Over all of `f32 × f32`, subnormals included: within **2 ulp** (of the `f32` result) of
-/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.9 ulp of the exact value
+/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.8 ulp of the exact value
 /// (measured maxima over 2.7e7 inputs: random bit patterns, subnormal and huge pairs, circles
 /// of every radius, ulp-by-ulp sweeps around the diagonal and the axes; `NOTES.md`,
-/// `tests/accuracy_f32.rs`). Absolute error: at most 2.1e-7 rad (measured; asserted ≤ 2.4e-7 for
+/// `tests/accuracy_f32.rs`). Absolute error: at most 2.12e-7 rad (measured; asserted ≤ 2.4e-7 for
 /// |x|, |y| ≤ 1e6). The worst case is near the diagonal (t → 1, result ≈ π/4), where the
 /// polynomial's correction is largest.
 ///
@@ -61,8 +61,10 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 /// taken as t = 0 and inf/inf as t = 1 (the quotient is NaN there). No range
 /// reduction beyond the swap: a reduction to |t| ≤ tan(π/8), as the `f64` [`crate::atan2`]
 /// does, needs a select of numerators and of denominators by the same condition, which LLVM
-/// turns into one division per branch. Plain IEEE `+ − × ÷`, comparisons as selects: no FMA,
-/// no libm, the same bits at every [`crate::SimdLevel`].
+/// turns into one division per branch. Plain IEEE `+ − × ÷`, the polynomial's Horner steps and
+/// the final `t + t·(z·u)` as fused multiply-adds (`mul_add`: correctly rounded on every level,
+/// and half the latency chain of a multiply then an add), comparisons as selects, no libm: the
+/// same bits at every [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```
@@ -93,9 +95,9 @@ pub fn atan2_f32(y: f32, x: f32) -> f32 {
     let z = t * t;
     let mut u = U[7];
     for &c in U[..7].iter().rev() {
-        u = u * z + c;
+        u = u.mul_add(z, c);
     }
-    let p = t + t * (z * u); // atan(t)
+    let p = t.mul_add(z * u, t); // atan(t)
 
     let neg_x = x.is_sign_negative();
     // b ≤ a: p (x ≥ 0) or π − p (x < 0); b > a: π/2 − p (x ≥ 0) or π/2 + p (x < 0).
@@ -162,7 +164,7 @@ const ROUND32: f32 = 12_582_912.0;
 fn kernel_sin_f32(x: f32, y: f32) -> f32 {
     let z = x * x;
     let v = z * x;
-    let r = KS2 + z * (KS3 + z * KS4);
+    let r = z.mul_add(z.mul_add(KS4, KS3), KS2);
     x - ((z * (0.5 * y - v * r) - y) - v * KS1)
 }
 
@@ -171,7 +173,7 @@ fn kernel_sin_f32(x: f32, y: f32) -> f32 {
 fn kernel_cos_f32(x: f32, y: f32) -> f32 {
     let z = x * x;
     // cos x = 1 − z/2 + z·r.
-    let r = KC0D + z * (KC1 + z * (KC2 + z * KC3));
+    let r = z.mul_add(z.mul_add(z.mul_add(KC3, KC2), KC1), KC0D);
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     w + (((1.0 - w) - hz) + (z * r - x * y))
@@ -219,7 +221,8 @@ const TP_LO: f32 = 0.000_483_826_8; // 0x39FDAA22
 /// operations. The angle f·π/2 is formed as a hi + lo pair (f split in 16 + 8 bits, π/2 as
 /// TP_HI + TP_LO, the product of the top bits with TP_HI exact, the small rest added by
 /// Fast2Sum) so the kernels see the reduced angle to ~2⁻³⁵ relative; FreeBSD's `__kernel_sindf`/`__kernel_cosdf` polynomials evaluated in `f32`.
-/// No FMA, no libm: the same bits at every [`crate::SimdLevel`].
+/// The kernels' polynomials in fused multiply-adds (`mul_add`, correctly rounded on every
+/// level), no libm: the same bits at every [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```
@@ -278,7 +281,7 @@ const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.
 /// [−2π, 2π].
 ///
 /// # Accuracy
-/// Absolute error against `f64` std `sin`/`cos` of the same `f32` x: measured **4.7e-8** over
+/// Absolute error against `f64` std `sin`/`cos` of the same `f32` x: measured **4.64e-8** over
 /// the whole domain (asserted ≤ 2e-7), and within **1 ulp** (of the `f32` result) for
 /// |x| ≤ 2π wherever |result| ≥ 2⁻¹⁰ (3.8e7 inputs, `tests/accuracy_f32.rs`; `NOTES.md`).
 /// Next to a multiple of π/2 the result is tiny and its error in ulp grows (974 ulp at worst,
@@ -295,7 +298,8 @@ const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.
 /// the first two subtractions (every intermediate lies on a grid of 2⁻²² or finer with fewer
 /// than 24 bits), and the last subtraction's rounding error is passed to the kernels as a tail;
 /// FreeBSD's `__kernel_sindf`/`__kernel_cosdf` in `f32`; the quadrant n mod 4 selects and
-/// negates by bit operations. No FMA, no libm: the same bits at every [`crate::SimdLevel`].
+/// negates by bit operations. The kernels' polynomials in fused multiply-adds (`mul_add`,
+/// correctly rounded on every level), no libm: the same bits at every [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```

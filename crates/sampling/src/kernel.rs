@@ -6,8 +6,9 @@
 //! words of the caller's RNG. A branch-free lane loop then applies the model with
 //! [`sin_cos_small`] (fdlibm kernels, f64 selects only) and a branch-free wrap. The whole chunk
 //! loop, normals included, runs under [`mcl_math::dispatch`], i.e. compiled for AVX-512 or AVX2
-//! when the CPU has them, with the same bits on every level (integer and IEEE-exact operations
-//! only, no FMA contraction; tested below for every level this CPU supports).
+//! when the CPU has them, with the same bits on every level (integer and correctly rounded IEEE
+//! operations only: no FMA contraction in `f64`; the single-precision kernels' explicit
+//! `mul_add`s are one rounding on every level; tested below for every level this CPU supports).
 //!
 //! The scalar `sample` methods stay on `std` and rand_distr's ziggurat and draw their three
 //! normals particle by particle, so the batch and the scalar path agree **in distribution, not
@@ -191,9 +192,9 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
         let h = headings_f32(&t[..n]);
         let [mut r1, mut tr, mut r2, mut sn, mut cs] = [[0.0f32; CHUNK32]; 5];
         for j in 0..CHUNK32 {
-            r1[j] = c[0] - s[0] * z[0][j];
-            tr[j] = c[1] - s[1] * z[1][j];
-            r2[j] = c[2] - s[2] * z[2][j];
+            r1[j] = (-s[0]).mul_add(z[0][j], c[0]);
+            tr[j] = (-s[1]).mul_add(z[1][j], c[1]);
+            r2[j] = (-s[2]).mul_add(z[2][j], c[2]);
             (sn[j], cs[j]) = mcl_math::sin_cos_f32(h[j] + r1[j]);
         }
         displace(x, y, &tr, &sn, &cs);
@@ -253,8 +254,8 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
         let dt = u[2];
         let [mut d, mut dth, mut sn, mut cs] = [[0.0f32; CHUNK32]; 4];
         for j in 0..CHUNK32 {
-            let v = u[0] + s[0] * z[0][j];
-            let w = u[1] + s[1] * z[1][j];
+            let v = s[0].mul_add(z[0][j], u[0]);
+            let w = s[1].mul_add(z[1][j], u[1]);
             let g = s[2] * z[2][j];
             let h = 0.5 * w * dt;
             let (sh, _) = mcl_math::sin_cos_f32(h);
