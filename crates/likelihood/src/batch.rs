@@ -334,7 +334,8 @@ impl Pair {
 
 /// The widest vector build of the Gaussian pair loop ([`mcl_math::dispatch`]: AVX-512F, AVX2 or
 /// the baseline, chosen at run time). Same source, same IEEE operations in the same order, no
-/// fused multiply-add, so every build gives the same bits (`tests::vector_levels_agree_bitwise`).
+/// fused multiply-add but `mcl_math`'s explicit, correctly rounded `mul_add`s, so every build
+/// gives the same bits (`tests::vector_levels_agree_bitwise`).
 /// The closure must be `#[inline(always)]`: a closure that is not inlined into the
 /// `#[target_feature]` wrapper is compiled for the baseline and only called from it.
 /// `DEPTH`, `COMMON`, `s1` and `k` as in [`gaussian_body`].

@@ -76,8 +76,8 @@ fn ln_core(xs: f64, kbias: f64) -> f64 {
     let s = f / (2.0 + f);
     let z = s * s;
     let w = z * z;
-    let t1 = w * (LG2 + w * (LG4 + w * LG6));
-    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let t1 = w * w.mul_add(w.mul_add(LG6, LG4), LG2);
+    let t2 = z * w.mul_add(w.mul_add(w.mul_add(LG7, LG5), LG3), LG1);
     let r = t2 + t1;
     s * (hfsq + r) + k * LN2_LO - hfsq + f + k * LN2_HI
 }
@@ -142,20 +142,20 @@ pub fn exp(x: f64) -> f64 {
     let r2 = r * r;
     let r4 = r2 * r2;
     // Estrin-style split of P(r) = E2 + E3 r + … + E13 r¹¹ for shorter dependency chains.
-    let p01 = E2 + r * E3;
-    let p23 = E4 + r * E5;
-    let p45 = E6 + r * E7;
-    let p67 = E8 + r * E9;
-    let p89 = E10 + r * E11;
-    let pab = E12 + r * E13;
-    let q0 = p01 + r2 * p23;
-    let q1 = p45 + r2 * p67;
-    let q2 = p89 + r2 * pab;
-    let p = q0 + r4 * (q1 + r4 * q2);
+    let p01 = r.mul_add(E3, E2);
+    let p23 = r.mul_add(E5, E4);
+    let p45 = r.mul_add(E7, E6);
+    let p67 = r.mul_add(E9, E8);
+    let p89 = r.mul_add(E11, E10);
+    let pab = r.mul_add(E13, E12);
+    let q0 = r2.mul_add(p23, p01);
+    let q1 = r2.mul_add(p67, p45);
+    let q2 = r2.mul_add(pab, p89);
+    let p = r4.mul_add(r4.mul_add(q2, q1), q0);
     // 1 + r + r²·p with 1 + r summed exactly (|r| < 1): only the last addition rounds.
     let s0 = 1.0 + r;
     let e0 = ((1.0 - s0) + r) + rlo;
-    let er = s0 + (e0 + r2 * p);
+    let er = s0 + r2.mul_add(p, e0);
     // 2^k as two factors 2^k1 · 2^k2, k1 = round(k/2), each |k_i| ≤ 539.
     let k1d = k * 0.5 + ROUND_MAGIC;
     let k1 = k1d.to_bits().wrapping_sub(ROUND_MAGIC_BITS);

@@ -4,10 +4,10 @@
 //! Everything here is plain, branch-free Rust (IEEE `+ - * /`, `sqrt`, comparisons turned into
 //! selects, integer bit tricks) so that LLVM auto-vectorises it for whatever target the crate is
 //! built for (SSE2 on baseline x86-64, AVX2/AVX-512 with `-C target-cpu`, NEON on aarch64).
-//! The `f64` functions use no fused multiply-add (Rust never contracts `a * b + c`); the `f32`
-//! ones fuse their polynomial steps with `mul_add`, which is correctly rounded wherever it runs
-//! (a hardware FMA on AVX2 + FMA, AVX-512 and NEON, libm's `fmaf` on baseline x86-64). No other
-//! libm calls. So a given input gives the same bits on every machine of a build target, and in
+//! Rust never contracts `a * b + c` into a fused multiply-add; the polynomial steps (of the
+//! `f64` and the `f32` functions) are explicit `mul_add`s, which are correctly rounded wherever
+//! they run (a hardware FMA on AVX2 + FMA, AVX-512 and NEON, libm's `fma`/`fmaf` on baseline
+//! x86-64). No other libm calls. So a given input gives the same bits on every machine of a build target, and in
 //! fact for every instruction set width: the slice functions use [`dispatch`] to run their loops with AVX2/AVX-512 when the CPU
 //! has them (`unsafe` calls of the `#[target_feature]` wrappers, justified by the benchmark in
 //! `NOTES.md`), and the results are bit-identical to the baseline SSE2 build (tested). The one

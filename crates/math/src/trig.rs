@@ -44,12 +44,19 @@ fn two_sum(a: f64, b: f64) -> (f64, f64) {
     (s, e)
 }
 
+/// The polynomial `c[0] + w·(c[1] + w·(…))` in fused Horner steps.
+#[inline(always)]
+fn horner(w: f64, c: &[f64]) -> f64 {
+    let (last, rest) = c.split_last().expect("a non-empty polynomial");
+    rest.iter().rev().fold(*last, |u, &ci| u.mul_add(w, ci))
+}
+
 /// sin(x + y) for |x + y| ≤ π/4 (+ a hair), y a tail below ulp(x).
 #[inline(always)]
 fn kernel_sin(x: f64, y: f64) -> f64 {
     let z = x * x;
     let w = z * z;
-    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let r = (z * w).mul_add(z.mul_add(S6, S5), z.mul_add(z.mul_add(S4, S3), S2));
     let v = z * x;
     x - ((z * (0.5 * y - v * r) - y) - v * S1)
 }
@@ -59,7 +66,10 @@ fn kernel_sin(x: f64, y: f64) -> f64 {
 fn kernel_cos(x: f64, y: f64) -> f64 {
     let z = x * x;
     let w = z * z;
-    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let r = (w * w).mul_add(
+        z.mul_add(z.mul_add(C6, C5), C4),
+        z * z.mul_add(z.mul_add(C3, C2), C1),
+    );
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     w + (((1.0 - w) - hz) + (z * r - x * y))
@@ -281,9 +291,9 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     let t = num / den;
     let z = t * t;
     let w = z * z;
-    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
-    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    let p = t - t * (s1 + s2); // atan(t)
+    let s1 = z * horner(w, &[AT[0], AT[2], AT[4], AT[6], AT[8], AT[10]]);
+    let s2 = w * horner(w, &[AT[1], AT[3], AT[5], AT[7], AT[9]]);
+    let p = (-t).mul_add(s1 + s2, t); // atan(t)
 
     let neg_x = x.is_sign_negative();
     // x ≥ 0: base + p; x < 0: (π − base) − p.

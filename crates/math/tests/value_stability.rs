@@ -33,7 +33,8 @@ fn fingerprint(v: impl Iterator<Item = f64>) -> u64 {
 
 /// The lane functions on fixed inputs, pinned by fingerprint. The build promise is "same bits
 /// per build target"; these pins also hold across targets (x86-64 SSE2/AVX2/AVX-512, aarch64)
-/// because no libm or fused multiply-add is involved, and a failure on a new target says so.
+/// because no libm is involved and every fused multiply-add is an explicit `mul_add` (one
+/// rounding wherever it runs), and a failure on a new target says so.
 #[test]
 fn lane_function_fingerprints() {
     let xs = || (0..100_000).map(|i| -700.0 + 1400.0 * (i as f64 + 0.25) / 100_000.0);
@@ -51,9 +52,9 @@ fn lane_function_fingerprints() {
 
 const FINGERPRINTS: [u64; 6] = [
     0x437e_4f1b_bfd5_814c,
-    0x3dfe_2ec9_84d7_1b47,
-    0x872a_8b8e_0066_cba6,
+    0xefff_57be_1ecc_abd1,
+    0xe068_571d_6783_6354,
     0xd8a2_201a_7103_0680,
-    0xb1ef_e419_8b76_54c9,
+    0x943a_2d7b_d616_3b19,
     0x0eb8_f888_6278_9c33,
 ];

@@ -7,8 +7,9 @@
 //! [`sin_cos_small`] (fdlibm kernels, f64 selects only) and a branch-free wrap. The whole chunk
 //! loop, normals included, runs under [`mcl_math::dispatch`], i.e. compiled for AVX-512 or AVX2
 //! when the CPU has them, with the same bits on every level (integer and correctly rounded IEEE
-//! operations only: no FMA contraction in `f64`; the single-precision kernels' explicit
-//! `mul_add`s are one rounding on every level; tested below for every level this CPU supports).
+//! operations only: no FMA contraction, and the explicit `mul_add`s of `mcl_math`'s polynomials
+//! and of the single-precision kernels are one rounding on every level; tested below for every
+//! level this CPU supports).
 //!
 //! The scalar `sample` methods stay on `std` and rand_distr's ziggurat and draw their three
 //! normals particle by particle, so the batch and the scalar path agree **in distribution, not
