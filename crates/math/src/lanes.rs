@@ -81,7 +81,7 @@ impl LaneRng {
     /// [`LaneRng::next_words`]).
     ///
     /// On x86-64 the steps are written with vector intrinsics (AVX-512F, else AVX2, else SSE2;
-    /// the level from std's cached feature detection, read once per call), the state held in
+    /// the level from [`crate::SimdLevel::detect`]'s cache, read once per call), the state held in
     /// registers across the `K` steps, because LLVM's SLP vectoriser did not reliably vectorise
     /// the lane loop: the same source came out as vector code in one binary and as scalar
     /// `rol`/`xor` per lane in another, which made the odometry kernels up to 2× slower there
@@ -92,16 +92,14 @@ impl LaneRng {
     fn steps<const K: usize>(&mut self) -> [[u64; RNG_LANES]; K] {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx512f") {
-                // SAFETY: this CPU has AVX-512F (checked on the line above).
-                return unsafe { x86::steps_avx512(&mut self.s) };
+            match crate::SimdLevel::detect() {
+                // SAFETY: this CPU has AVX-512F (detected).
+                crate::SimdLevel::Avx512 => unsafe { x86::steps_avx512(&mut self.s) },
+                // SAFETY: this CPU has AVX2 (detected with FMA, which the step does not use).
+                crate::SimdLevel::Avx2 => unsafe { x86::steps_avx2(&mut self.s) },
+                // SAFETY: SSE2 is part of the x86-64 baseline.
+                crate::SimdLevel::Baseline => unsafe { x86::steps_sse2(&mut self.s) },
             }
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: this CPU has AVX2 (checked on the line above).
-                return unsafe { x86::steps_avx2(&mut self.s) };
-            }
-            // SAFETY: SSE2 is part of the x86-64 baseline.
-            unsafe { x86::steps_sse2(&mut self.s) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         steps_portable(&mut self.s)

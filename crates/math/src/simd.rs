@@ -32,20 +32,51 @@ pub enum SimdLevel {
     Avx512,
 }
 
+/// [`SimdLevel::detect`]'s answer, cached: 0 before the first call, else `1 + level`.
+#[cfg(target_arch = "x86_64")]
+static DETECTED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
 impl SimdLevel {
-    /// The widest level this CPU supports (cached by std's feature detection).
+    /// The widest level this CPU supports.
+    ///
+    /// Cached in a static after the first call, so a call is one relaxed load and a compare:
+    /// the kernels call it per block (std's `is_x86_feature_detected!`, a call into std per
+    /// feature, took 1.6 % of the single-precision step's samples; ninth session).
     #[inline]
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx512f") {
-                return Self::Avx512;
-            }
-            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-                return Self::Avx2;
+            match DETECTED.load(std::sync::atomic::Ordering::Relaxed) {
+                1 => Self::Baseline,
+                2 => Self::Avx2,
+                3 => Self::Avx512,
+                _ => Self::detect_and_cache(),
             }
         }
+        #[cfg(not(target_arch = "x86_64"))]
         Self::Baseline
+    }
+
+    /// The first [`SimdLevel::detect`]: asks the CPU and caches the answer (racing first calls
+    /// store the same value).
+    #[cfg(target_arch = "x86_64")]
+    #[cold]
+    #[inline(never)]
+    fn detect_and_cache() -> Self {
+        let level = if std::is_x86_feature_detected!("avx512f") {
+            Self::Avx512
+        } else if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            Self::Avx2
+        } else {
+            Self::Baseline
+        };
+        let code = match level {
+            Self::Baseline => 1,
+            Self::Avx2 => 2,
+            Self::Avx512 => 3,
+        };
+        DETECTED.store(code, std::sync::atomic::Ordering::Relaxed);
+        level
     }
 
     /// Whether this CPU can run code compiled for `self`.
