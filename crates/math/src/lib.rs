@@ -45,8 +45,8 @@
 //! | [`atan2_f32`] | all of `f32 × f32` | 2 ulp of `f32` (vs std `f64` atan2 rounded to `f32`; 1.8 ulp vs exact) | 2.12e-7 |
 //! | [`ln`] | all of `f64`, subnormals included | 1 ulp | 1.1e-13 (at ln ≈ 709) |
 //! | [`ln_f32`] | all of `f32`, subnormals included | 1 ulp of `f32` (vs std `f64` ln rounded to `f32`) | ≤ 1.5 ulp of `f32` vs exact (from the 1-ulp maximum) |
-//! | [`sin_cos_turns_f32`] (2πt) | \|t\| < 2²² | 1 ulp of `f32` (vs std `f64` at the exactly reduced angle) | 4.6e-8 |
-//! | [`sin_cos_f32`] | \|x\| ≤ [`SIN_COS_F32_MAX`] = 10⁴ (NaN outside) | 1 ulp for \|x\| ≤ 2π where \|result\| ≥ 2⁻¹⁰ (large near the zeros) | 4.64e-8 (asserted ≤ 2e-7) |
+//! | [`sin_cos_turns_f32`] (2πt) | \|t\| < 2²² | 1 ulp of `f32` (vs std `f64` at the exactly reduced angle) | 4.61e-8 |
+//! | [`sin_cos_f32`] | \|x\| ≤ [`SIN_COS_F32_MAX`] = 10⁴ (NaN outside) | 1 ulp for \|x\| ≤ 2π where \|result\| ≥ 2⁻¹⁰ (large near the zeros) | 4.62e-8 (asserted ≤ 2e-7) |
 //! | [`exp`] | all of `f64`, subnormal results included | 1 ulp (also for subnormal results) | relative 2.2e-16 for normal results |
 //!
 //! Special values follow `f64`'s (`f32`'s) methods (documented per function); `sin_cos` returns

@@ -165,7 +165,7 @@ fn kernel_sin_f32(x: f32, y: f32) -> f32 {
     let z = x * x;
     let v = z * x;
     let r = z.mul_add(z.mul_add(KS4, KS3), KS2);
-    x - ((z * (0.5 * y - v * r) - y) - v * KS1)
+    x - (-v).mul_add(KS1, z.mul_add((-v).mul_add(r, 0.5 * y), -y))
 }
 
 /// cos(x + y) for |x + y| ≤ π/4 (+ a hair), y a tail below ulp(x) (fdlibm's `__kernel_cos` form).
@@ -176,7 +176,7 @@ fn kernel_cos_f32(x: f32, y: f32) -> f32 {
     let r = z.mul_add(z.mul_add(z.mul_add(KC3, KC2), KC1), KC0D);
     let hz = 0.5 * z;
     let w = 1.0 - hz;
-    w + (((1.0 - w) - hz) + (z * r - x * y))
+    w + (((1.0 - w) - hz) + z.mul_add(r, -(x * y)))
 }
 
 /// Maps kernel values (sin r, cos r) to (sin x, cos x) for x = r + q·π/2 (q mod 4 in the low bits).
@@ -197,11 +197,6 @@ fn quadrant_f32(ks: f32, kc: f32, q: u32) -> (f32, f32) {
 /// The exclusive bound of [`sin_cos_turns_f32`]'s domain: |t| < 2²².
 pub const SIN_COS_TURNS_F32_MAX: f32 = 4_194_304.0;
 
-// π/2 = TP_HI + TP_LO: TP_HI = π/2 truncated to 12 bits (it has 8 significant bits, 0x3FC90000),
-// so TP_HI times a 16-bit number is exact; TP_LO the rest rounded to f32 (error 2.6e-12).
-const TP_HI: f32 = 1.570_312_5; // 0x3FC90000
-const TP_LO: f32 = 0.000_483_826_8; // 0x39FDAA22
-
 /// `(sin 2πt, cos 2πt)` in single precision for a phase `t` in turns, branch-free.
 ///
 /// # Domain
@@ -212,17 +207,18 @@ const TP_LO: f32 = 0.000_483_826_8; // 0x39FDAA22
 /// Within **1 ulp** of the `f64` std `sin`/`cos` of 2π·(t − round t) (the exactly reduced
 /// angle) rounded to `f32` (measured maximum over 1.3e7 inputs: random bit patterns over the
 /// domain, dense ulp sweeps around every eighth of a turn at several integer offsets, a
-/// 2²²-step sweep of [0, 1]; `tests/accuracy_f32.rs`, `NOTES.md`); absolute error 4.6e-8. Exact zeros and ones: `(0, 1)` at
+/// 2²²-step sweep of [0, 1]; `tests/accuracy_f32.rs`, `NOTES.md`); absolute error 4.61e-8. Exact zeros and ones: `(0, 1)` at
 /// integer t, `(±1, 0)` at quarter turns.
 ///
 /// # Algorithm
 /// As the `f64` [`crate::sin_cos_turns`]: t − round(t), then f = 4t − round(4t) ∈ [−½, ½],
 /// both exact (the 1.5·2²³ trick); the quadrant round(4t) mod 4 selects and negates by bit
-/// operations. The angle f·π/2 is formed as a hi + lo pair (f split in 16 + 8 bits, π/2 as
-/// TP_HI + TP_LO, the product of the top bits with TP_HI exact, the small rest added by
-/// Fast2Sum) so the kernels see the reduced angle to ~2⁻³⁵ relative; FreeBSD's `__kernel_sindf`/`__kernel_cosdf` polynomials evaluated in `f32`.
-/// The kernels' polynomials in fused multiply-adds (`mul_add`, correctly rounded on every
-/// level), no libm: the same bits at every [`crate::SimdLevel`].
+/// operations. The angle f·π/2 is formed as a hi + lo pair, π/2 as PI_2_HI + PI_2_LO (`f32`
+/// nearest and the rest): hi = f·PI_2_HI rounded, lo = its rounding error (exact with one
+/// fused multiply-add) plus f·PI_2_LO, so the kernels see the reduced angle to ~2⁻⁴⁸ relative;
+/// FreeBSD's `__kernel_sindf`/`__kernel_cosdf` polynomials evaluated in `f32`. The
+/// reduction's product and the kernels' polynomials in fused multiply-adds (`mul_add`,
+/// correctly rounded on every level), no libm: the same bits at every [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```
@@ -251,14 +247,10 @@ pub(crate) fn sin_cos_turns_half_f32(tr: f32) -> (f32, f32) {
     let kd = t4 + ROUND32;
     let q = kd.to_bits(); // low bits: round(4·tr) in two's complement
     let f = t4 - (kd - ROUND32); // exact, in [-0.5, 0.5]
-    // a = f·π/2 as ah + al: f = fh + fl (fh the top 16 significant bits, fl ≤ 8 bits).
-    let fh = f32::from_bits(f.to_bits() & 0xFFFF_FF00);
-    let fl = f - fh; // exact
-    let p1 = fh * TP_HI; // exact: 16 × 8 bits
-    let p2 = fl * TP_HI + f * TP_LO; // the rest, |p2| ≤ 3.1e-4·|f|, rounding ~2^-35 of the angle
-    let ah = p1 + p2;
-    let al = (p1 - ah) + p2; // Fast2Sum tail (|p1| ≥ |p2|): ah + al = p1 + p2 exactly
-    let ah = if f == 0.0 { f } else { ah }; // keeps sin(−0) = −0
+    // a = f·π/2 as ah + al: ah = f·PI_2_HI rounded, al its rounding error (exact by the FMA)
+    // plus f·PI_2_LO, so ah + al = f·π/2 to ~2⁻⁴⁸ relative, |al| ≤ ulp(ah); ±0 stays ±0.
+    let ah = f * PI_2_HI;
+    let al = f.mul_add(PI_2_LO, f.mul_add(PI_2_HI, -ah));
     quadrant_f32(kernel_sin_f32(ah, al), kernel_cos_f32(ah, al), q)
 }
 
@@ -281,7 +273,7 @@ const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.
 /// [−2π, 2π].
 ///
 /// # Accuracy
-/// Absolute error against `f64` std `sin`/`cos` of the same `f32` x: measured **4.64e-8** over
+/// Absolute error against `f64` std `sin`/`cos` of the same `f32` x: measured **4.62e-8** over
 /// the whole domain (asserted ≤ 2e-7), and within **1 ulp** (of the `f32` result) for
 /// |x| ≤ 2π wherever |result| ≥ 2⁻¹⁰ (3.8e7 inputs, `tests/accuracy_f32.rs`; `NOTES.md`).
 /// Next to a multiple of π/2 the result is tiny and its error in ulp grows (974 ulp at worst,
@@ -293,13 +285,14 @@ const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.
 /// `(NaN, NaN)`.
 ///
 /// # Algorithm
-/// n = round(x · 2/π) (the 1.5·2²³ trick); r = x − n·PIO2_1 − n·PIO2_2 − n·PIO2_3 with π/2 in
-/// 8 + 11 + 24 bits (Cody–Waite): for |n| < 2¹³ both n·PIO2_1 and n·PIO2_2 are exact and so are
-/// the first two subtractions (every intermediate lies on a grid of 2⁻²² or finer with fewer
+/// n = round(x · 2/π) (the 1.5·2²³ trick on a fused x·2/π + 1.5·2²³); r = x − n·PIO2_1 −
+/// n·PIO2_2 − n·PIO2_3 with π/2 in 8 + 11 + 24 bits (Cody–Waite): for |n| < 2¹³ both n·PIO2_1
+/// and n·PIO2_2 are exact and so are the first two (fused) subtractions (every intermediate lies on a grid of 2⁻²² or finer with fewer
 /// than 24 bits), and the last subtraction's rounding error is passed to the kernels as a tail;
 /// FreeBSD's `__kernel_sindf`/`__kernel_cosdf` in `f32`; the quadrant n mod 4 selects and
-/// negates by bit operations. The kernels' polynomials in fused multiply-adds (`mul_add`,
-/// correctly rounded on every level), no libm: the same bits at every [`crate::SimdLevel`].
+/// negates by bit operations. The kernels' polynomials and final sums in fused multiply-adds
+/// (`mul_add`, correctly rounded on every level), no libm: the same bits at every
+/// [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```
@@ -311,11 +304,11 @@ const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.
 /// ```
 #[inline(always)]
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
-    let kd = x * FRAC_2_PI32 + ROUND32;
+    let kd = x.mul_add(FRAC_2_PI32, ROUND32);
     let q = kd.to_bits();
     let n = kd - ROUND32;
-    let r1 = x - n * PIO2_1; // exact
-    let r2 = r1 - n * PIO2_2; // exact
+    let r1 = (-n).mul_add(PIO2_1, x); // exact
+    let r2 = (-n).mul_add(PIO2_2, r1); // exact
     let p3 = n * PIO2_3;
     let r = r2 - p3;
     let y = (r2 - r) - p3;
@@ -383,18 +376,13 @@ mod tests {
         assert_eq!(ROUND32, 1.5 * 2f32.powi(23));
         assert_eq!(SIN_COS_TURNS_F32_MAX, 2f32.powi(22));
         let pio2 = core::f64::consts::FRAC_PI_2;
-        assert_eq!(TP_HI.to_bits() & 0xFFFF, 0); // ≤ 8 significant bits
-        assert!((f64::from(TP_HI) + f64::from(TP_LO) - pio2).abs() < 3e-12);
-        assert_eq!(PIO2_1, TP_HI);
+        assert_eq!(PIO2_1.to_bits() & 0xFFFF, 0); // ≤ 8 significant bits
         assert_eq!(PIO2_2.to_bits() & 0x1FFF, 0); // ≤ 11 significant bits
         assert!((f64::from(PIO2_1) + f64::from(PIO2_2) + f64::from(PIO2_3) - pio2).abs() < 3e-15);
         // n·PIO2_2 exact for |n| < 2^13 needs n ≤ round(10^4 · 2/π) = 6366 or 6367.
         const { assert!(SIN_COS_F32_MAX * FRAC_2_PI32 < 8191.0) };
         // The decimal literals are the quoted bit patterns.
-        let bits = [
-            KS1, KS2, KS3, KS4, KC0D, KC1, KC2, KC3, TP_LO, PIO2_2, PIO2_3,
-        ]
-        .map(f32::to_bits);
+        let bits = [KS1, KS2, KS3, KS4, KC0D, KC1, KC2, KC3, PIO2_2, PIO2_3].map(f32::to_bits);
         assert_eq!(
             bits,
             [
@@ -406,7 +394,6 @@ mod tests {
                 0x3D2A_AA9F,
                 0xBAB6_043F,
                 0x37CC_9A17,
-                0x39FD_AA22,
                 0x39FD_A000,
                 0x33A2_2169
             ]
