@@ -135,7 +135,7 @@ const GOLDEN: Option<[u64; 3]> = None;
 
 /// The digest of [`run_single`] on x86-64 Linux.
 #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-const GOLDEN_SINGLE: Option<u64> = Some(0xad28_a5f3_bc82_3e0b);
+const GOLDEN_SINGLE: Option<u64> = Some(0x9241_4b57_1602_4b9c);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN_SINGLE: Option<u64> = None;
 

@@ -27,21 +27,27 @@
 //! range, range residual, bearing residual, measured bearing and sensor heading, the computed
 //! residuals are within
 //! `ε_r = 16u·(|r̂| + |e_r|)` and `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)` of the
-//! exact ones (the `f32` rounding of `Δ`, of the heading and of every operation, `atan2_f32`'s
-//! error, and the wrap by a rounded 2π), and the pair's log-term within
+//! exact ones (the `f32` rounding of `Δ`, of the wrapped heading and bearing and of every
+//! operation, `atan2_f32`'s error, and the wrap by a rounded 2π), and the pair's log-term within
 //! `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r e_r² + k_φ e_φ²)` (the last part
 //! the rounding of the weighted squares). Summing a frame's K plain Gaussian terms in `f32`
 //! adds at most `(K − 1)·u·Σ|q_k|` (the terms as computed), where `q_k` is the pair's term
 //! without `c0`. The tests check this bound against the scalar `f64` path (`tests/batch.rs`).
-//! Headings must be below 2²² rad for the wrap's rounding trick (any heading a motion model
-//! produces is wrapped to (−π, π]).
+//!
+//! # The bearing wrap
+//! The block's headings are wrapped to [−π, π] in `f64` when they are rounded to `f32` (once
+//! per block and frame, any heading below 2⁵¹ rad) and each detection's bearing when its
+//! constants are, so the residual `φ + θ − atan2` lies in [−3π, 3π] and one conditional ±2π
+//! wraps it: two comparisons and selects of `e ∓ 2π`, all beside each other, where rounding
+//! `e/2π` to an integer is four dependent steps on the loop's longest chain (ninth session:
+//! `docs/performance.md`).
 
 use super::{BLOCK, Block, Pair, Robust, mix};
 
-/// 1.5·2²³: `(v + M) − M` rounds an `f32` v to the nearest integer (ties to even) for |v| < 2²².
-const ROUND_MAGIC32: f32 = 12_582_912.0;
 const TAU32: f32 = std::f32::consts::TAU;
-const INV_TAU32: f32 = 1.0 / std::f32::consts::TAU;
+const PI32: f32 = std::f32::consts::PI;
+/// 1.5·2⁵²: `(v + M) − M` rounds an `f64` v to the nearest integer (ties to even) for |v| < 2⁵¹.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 
 /// The single-precision loops' per-block data and per-detection scratch (on the stack of
 /// the batch call, reused by every block and detection; 8 KiB).
@@ -103,8 +109,8 @@ impl Scratch32 {
         self.pending = false;
     }
 
-    /// Rounds a block's headings (and with `depth` their cosines and sines) to `f32`, through
-    /// the widest vector build.
+    /// Wraps a block's headings to [−π, π] and rounds them (and with `depth` their cosines and
+    /// sines) to `f32`, through the widest vector build.
     pub(crate) fn load_block(&mut self, b: &Block<'_>, depth: bool) {
         debug_assert!(
             !self.pending,
@@ -114,13 +120,25 @@ impl Scratch32 {
             #[inline(always)]
             || {
                 let n = b.t.len();
-                round_into(b.t, &mut self.t[..n]);
+                wrap_round_into(b.t, &mut self.t[..n]);
                 if depth {
                     round_into(b.c, &mut self.c[..n]);
                     round_into(b.s, &mut self.s[..n]);
                 }
             },
         )
+    }
+}
+
+/// `dst[i] = f32(wrap(src[i]))`, the wrap to [−π, π] by the nearest multiple of 2π (`f64`,
+/// |src| < 2⁵¹; non-finite stays non-finite or NaN).
+#[inline(always)]
+fn wrap_round_into(src: &[f64], dst: &mut [f32]) {
+    use std::f64::consts::TAU;
+    let src = &src[..dst.len()];
+    for (d, s) in dst.iter_mut().zip(src) {
+        let k = (*s * (1.0 / TAU) + ROUND_MAGIC) - ROUND_MAGIC;
+        *d = (-TAU).mul_add(k, *s) as f32;
     }
 }
 
@@ -146,7 +164,8 @@ impl Pair32 {
     fn new(p: &Pair) -> Self {
         Self {
             r: p.r as f32,
-            phi: p.phi as f32,
+            // Wrapped (module docs, "The bearing wrap"): |φ| ≤ π.
+            phi: mcl_math::wrap_angle(p.phi) as f32,
             k_range: p.k_range as f32,
             k_bearing: p.k_bearing as f32,
             bearing_undefined: p.bearing_undefined as f32,
@@ -165,9 +184,15 @@ impl Pair32 {
         } else {
             self.r - dx.mul_add(dx, dy * dy).sqrt()
         };
+        // |φ|, |θ| ≤ π (wrapped), so |e| ≤ 3π: one conditional 2π (module docs).
         let e = self.phi + t - mcl_math::atan2_f32(dy, dx);
-        let k = e * INV_TAU32;
-        let eb = (-TAU32).mul_add((k + ROUND_MAGIC32) - ROUND_MAGIC32, e);
+        let eb = if e > PI32 {
+            e - TAU32
+        } else if e < -PI32 {
+            e + TAU32
+        } else {
+            e
+        };
         let (b, eb) = if defined {
             (-self.k_bearing * eb * eb, eb)
         } else {

@@ -254,6 +254,28 @@ fn shifted(mut c: Case, ox: f64, oy: f64) -> Case {
     c
 }
 
+/// `c` with its headings and bearings off [−π, π] by whole turns: particle `i`'s heading plus
+/// 2π·m for m cycling through −1000, −1, 0, 1, 3, 1000, and every other measured bearing plus or
+/// minus two turns (so that a bearing left unwrapped puts the residual beyond the one
+/// conditional 2π of the single-precision wrap). The same likelihoods up to the f64 rounding; the single-precision path must wrap
+/// them (a residual left 2π off costs k_φ·4π² ≈ 7900 nats at σ_φ = 0.05).
+fn spun(mut c: Case) -> Case {
+    let turns = [-1000.0, -1.0, 0.0, 1.0, 3.0, 1000.0];
+    for (i, t) in c.theta.iter_mut().enumerate() {
+        *t += 2.0 * PI * turns[i % turns.len()];
+    }
+    for (k, d) in c.frame.iter_mut().enumerate() {
+        if k % 2 == 1 {
+            d.measurement.bearing += if d.measurement.bearing < 0.0 {
+                4.0
+            } else {
+                -4.0
+            } * PI;
+        }
+    }
+    c
+}
+
 /// The bound of [`Precision::Single`]'s docs on `|batch(Single) − scalar|` for one particle:
 /// per known detection `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r e_r² +
 /// k_φ e_φ²)` with `ε_r = 16u·(r̂ + |e_r|)`, `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)`
@@ -333,13 +355,16 @@ fn single_precision_within_its_bound() {
     let mut differ = 0;
     // The last case at UTM-like coordinates (Δ is taken in f64 before its rounding to f32,
     // so the distance from the origin does not enter the bound).
-    for (seed, n, unknown, origin) in [
-        (11, 1000, false, (0.0, 0.0)),
-        (12, 777, true, (0.0, 0.0)),
-        (13, 1, true, (0.0, 0.0)),
-        (14, 500, false, (4.5e5, 5.2e6)),
+    // And a case with headings and bearings off [−π, π] by whole turns (`spun`).
+    for (seed, n, unknown, origin, spin) in [
+        (11, 1000, false, (0.0, 0.0), false),
+        (12, 777, true, (0.0, 0.0), false),
+        (13, 1, true, (0.0, 0.0), false),
+        (14, 500, false, (4.5e5, 5.2e6), false),
+        (15, 600, false, (0.0, 0.0), true),
     ] {
         let c = shifted(case(seed, n, unknown), origin.0, origin.1);
+        let c = if spin { spun(c) } else { c };
         for double in models().into_iter().chain(common_models()) {
             let single = double.clone().with_precision(Precision::Single);
             assert_eq!(single.precision(), Precision::Single);

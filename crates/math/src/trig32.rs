@@ -40,7 +40,7 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 /// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.8 ulp of the exact value
 /// (measured maxima over 2.7e7 inputs: random bit patterns, subnormal and huge pairs, circles
 /// of every radius, ulp-by-ulp sweeps around the diagonal and the axes; `NOTES.md`,
-/// `tests/accuracy_f32.rs`). Absolute error: at most 2.12e-7 rad (measured; asserted ≤ 2.4e-7 for
+/// `tests/accuracy_f32.rs`). Absolute error: at most 2.15e-7 rad (measured; asserted ≤ 2.4e-7 for
 /// |x|, |y| ≤ 1e6). The worst case is near the diagonal (t → 1, result ≈ π/4), where the
 /// polynomial's correction is largest.
 ///
@@ -53,7 +53,8 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 ///
 /// # Algorithm
 /// With a = |x|, b = |y|: t = min(a, b) / max(a, b) ∈ [0, 1] (the one division), atan t by
-/// the odd polynomial t + t·z·u(z) of degree 15, and the result
+/// the odd polynomial t + t·z·u(z) of degree 15 (u by Estrin's scheme, `(t·z)·u + t` fused),
+/// and the result
 /// base + (±atan t + lo) with base 0 (b ≤ a, x ≥ 0), π/2 (b > a; minus atan t for x ≥ 0, plus
 /// for x < 0) or π (b ≤ a, x < 0; minus atan t), the base a hi + lo pair of `f32`, so only the
 /// last addition rounds at the result's scale; the sign of y is copied onto the result. The
@@ -61,10 +62,11 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 /// taken as t = 0 and inf/inf as t = 1 (the quotient is NaN there). No range
 /// reduction beyond the swap: a reduction to |t| ≤ tan(π/8), as the `f64` [`crate::atan2`]
 /// does, needs a select of numerators and of denominators by the same condition, which LLVM
-/// turns into one division per branch. Plain IEEE `+ − × ÷`, the polynomial's Horner steps and
-/// the final `t + t·(z·u)` as fused multiply-adds (`mul_add`: correctly rounded on every level,
-/// and half the latency chain of a multiply then an add), comparisons as selects, no libm: the
-/// same bits at every [`crate::SimdLevel`].
+/// turns into one division per branch. Plain IEEE `+ − × ÷`, the polynomial's steps and the
+/// final `(t·z)·u + t` as fused multiply-adds (`mul_add`: correctly rounded on every level;
+/// with Estrin's scheme the chain from z to atan t is 4 dependent steps, with Horner and plain
+/// multiplies and adds it was 18), comparisons as selects, no libm: the same bits at every
+/// [`crate::SimdLevel`].
 ///
 /// # Example
 /// ```
@@ -93,11 +95,14 @@ pub fn atan2_f32(y: f32, x: f32) -> f32 {
         1.0
     };
     let z = t * t;
-    let mut u = U[7];
-    for &c in U[..7].iter().rev() {
-        u = u.mul_add(z, c);
-    }
-    let p = t.mul_add(z * u, t); // atan(t)
+    // u(z) by Estrin's scheme (a 12-cycle dependency chain from z where Horner's is 28), and
+    // t·z formed beside it, so that atan t = (t·z)·u + t is one step after u.
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let q0 = z2.mul_add(z.mul_add(U[3], U[2]), z.mul_add(U[1], U[0]));
+    let q1 = z2.mul_add(z.mul_add(U[7], U[6]), z.mul_add(U[5], U[4]));
+    let u = z4.mul_add(q1, q0);
+    let p = (t * z).mul_add(u, t); // atan(t)
 
     let neg_x = x.is_sign_negative();
     // b ≤ a: p (x ≥ 0) or π − p (x < 0); b > a: π/2 − p (x ≥ 0) or π/2 + p (x < 0).

@@ -27,7 +27,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 // Measured: 2 ulp vs the reference rounded to f32 (1.73 ulp vs the exact value), near the
 // diagonal (t → 1, where the polynomial's correction t·z·u(z) is largest). Bound 2 ulp.
 const ATAN2_F32_ULP: u32 = 2;
-// Measured: 2.09e-7 rad for |x|, |y| ≤ 1e6, 2.11e-7 over every input tested. Bound 2.4e-7 rad, the
+// Measured: 2.14e-7 rad for |x|, |y| ≤ 1e6 and over every input tested. Bound 2.4e-7 rad, the
 // figure `mcl_likelihood::SINGLE_BEARING_ERROR` takes for atan2_f32: a result near ±π off by
 // 2 ulp (4.8e-7) fails it, and so does the kernel without the lo halves of its base angles.
 const ATAN2_F32_ABS: f64 = 2.4e-7;
