@@ -128,7 +128,7 @@ fn in_pool<T: Send>(threads: usize, run: impl FnOnce() -> T + Send) -> T {
 const GOLDEN: Option<[u64; 3]> = Some([
     0xde56_2ddc_d087_8f93,
     0x9792_eb6a_4c3d_32e0,
-    0x24af_9fe4_f556_8767,
+    0x71ab_7b60_df3f_d4db,
 ]);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN: Option<[u64; 3]> = None;
@@ -144,7 +144,7 @@ const GOLDEN_SINGLE: Option<u64> = None;
 /// calls with the ESS policy, which is not guaranteed (an ancestor can differ where a uniform
 /// falls within round-off of a cumulative weight) and not asserted.
 #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-const GOLDEN_DUE: Option<[u64; 2]> = Some([0xde56_2ddc_d087_8f93, 0x0765_1a30_c503_7924]);
+const GOLDEN_DUE: Option<[u64; 2]> = Some([0xde56_2ddc_d087_8f93, 0x9ab8_98db_d85a_c6f7]);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN_DUE: Option<[u64; 2]> = None;
 

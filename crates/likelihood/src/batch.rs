@@ -239,10 +239,10 @@ impl Pair {
     fn quad_and_residual(&self, sx: f64, sy: f64, st: f64) -> (f64, f64, f64) {
         let dx = self.mx - sx;
         let dy = self.my - sy;
-        let r_hat = (dx * dx + dy * dy).sqrt();
+        let r_hat = dx.mul_add(dx, dy * dy).sqrt();
         let er = self.r - r_hat;
         let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, r_hat > 0.0);
-        (b - self.k_range * er * er, eb, one)
+        ((-self.k_range * er).mul_add(er, b), eb, one)
     }
 
     /// The bearing log-term at one sensor pose (`dx, dy` from the sensor to the landmark,
@@ -258,8 +258,7 @@ impl Pair {
         defined: bool,
     ) -> (f64, f64, f64) {
         let e = self.phi + st - mcl_math::atan2(dy, dx);
-        let k = e * INV_TAU;
-        let eb = e - TAU * ((k + ROUND_MAGIC) - ROUND_MAGIC);
+        let eb = (-TAU).mul_add(e.mul_add(INV_TAU, ROUND_MAGIC) - ROUND_MAGIC, e);
         if defined {
             (-self.k_bearing * eb * eb, eb, 1.0)
         } else {
@@ -281,9 +280,10 @@ impl Pair {
     ) -> (f64, f64, f64) {
         let dx = self.mx - sx;
         let dy = self.my - sy;
-        let ed = self.r - (dx * c + dy * s);
-        let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, dx * dx + dy * dy > 0.0);
-        (b - self.k_range * ed * ed, eb, one)
+        let ed = self.r - dx.mul_add(c, dy * s);
+        let (b, eb, one) =
+            self.bearing_term_and_residual(dx, dy, st, dx.mul_add(dx, dy * dy) > 0.0);
+        ((-self.k_range * ed).mul_add(ed, b), eb, one)
     }
 }
 
@@ -334,8 +334,8 @@ impl Pair {
 
 /// The widest vector build of the Gaussian pair loop ([`mcl_math::dispatch`]: AVX-512F, AVX2 or
 /// the baseline, chosen at run time). Same source, same IEEE operations in the same order, no
-/// fused multiply-add but `mcl_math`'s explicit, correctly rounded `mul_add`s, so every build
-/// gives the same bits (`tests::vector_levels_agree_bitwise`).
+/// contraction into fused multiply-adds but explicit, correctly rounded `mul_add`s (here and in
+/// `mcl_math`), so every build gives the same bits (`tests::vector_levels_agree_bitwise`).
 /// The closure must be `#[inline(always)]`: a closure that is not inlined into the
 /// `#[target_feature]` wrapper is compiled for the baseline and only called from it.
 /// `DEPTH`, `COMMON`, `s1` and `k` as in [`gaussian_body`].

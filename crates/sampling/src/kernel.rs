@@ -59,20 +59,24 @@ const C6: f64 = -1.135_964_755_778_819_5e-11;
 ///
 /// # Algorithm
 /// n = round(a·2/π); r = (a − n·PIO2_1) − n·PIO2_1T (the first product exact); fdlibm's kernel
-/// polynomials on r ∈ [−π/4, π/4]; quadrant n mod 4 by float selects. Error within 2.3e-16
+/// polynomials on r ∈ [−π/4, π/4]; quadrant n mod 4 by float selects. The reduction and the
+/// polynomials in fused multiply-adds (`mul_add`, correctly rounded on every level). Error within 2.3e-16
 /// absolute of `f64::sin_cos` on [−2π, 2π] (tested below).
 #[inline(always)]
 pub(crate) fn sin_cos_small(a: f64) -> (f64, f64) {
-    let n = (a * std::f64::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
-    let r = (a - n * PIO2_1) - n * PIO2_1T;
+    let n = a.mul_add(std::f64::consts::FRAC_2_PI, ROUND_MAGIC) - ROUND_MAGIC;
+    let r = (-n).mul_add(PIO2_1T, (-n).mul_add(PIO2_1, a));
     let z = r * r;
     let w = z * z;
-    let sr = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let ks = r + z * r * (S1 + z * sr);
-    let cr = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let sr = (z * w).mul_add(z.mul_add(S6, S5), z.mul_add(z.mul_add(S4, S3), S2));
+    let ks = (z * r).mul_add(z.mul_add(sr, S1), r);
+    let cr = (w * w).mul_add(
+        z.mul_add(z.mul_add(C6, C5), C4),
+        z * z.mul_add(z.mul_add(C3, C2), C1),
+    );
     let hz = 0.5 * z;
     let one_minus = 1.0 - hz;
-    let kc = one_minus + (((1.0 - one_minus) - hz) + z * cr);
+    let kc = one_minus + z.mul_add(cr, (1.0 - one_minus) - hz);
     // q = n mod 4 for n ∈ [−4, 4]: odd n swaps; sin < 0 in quadrants 2, 3; cos < 0 in 1, 2.
     let q = n - 4.0 * ((n * 0.25 + ROUND_MAGIC) - ROUND_MAGIC); // n mod 4 in {−1, 0, 1, 2}
     let q = if q < 0.0 { q + 4.0 } else { q };
@@ -88,15 +92,16 @@ pub(crate) fn sin_cos_small(a: f64) -> (f64, f64) {
 /// argument (no endpoint fix-up needed there).
 #[inline(always)]
 fn reduce(a: f64) -> f64 {
-    a - ((a * (1.0 / TAU) + ROUND_MAGIC) - ROUND_MAGIC) * TAU
+    (-(a.mul_add(1.0 / TAU, ROUND_MAGIC) - ROUND_MAGIC)).mul_add(TAU, a)
 }
 
-/// Branch-free wrap to (−π, π] for |a| < 2⁵⁰: `a − 2π·round(a/2π)` and two endpoint selects.
+/// Branch-free wrap to (−π, π] for |a| < 2⁵⁰: `a − 2π·round(a/2π)` (one fused multiply-add) and
+/// two endpoint selects.
 /// Returns `a` unchanged (bit for bit) when it is already in (−π, π]; NaN stays NaN.
 #[inline(always)]
 pub(crate) fn wrap_fast(a: f64) -> f64 {
-    let n = (a * (1.0 / TAU) + ROUND_MAGIC) - ROUND_MAGIC;
-    let r = a - n * TAU;
+    let n = a.mul_add(1.0 / TAU, ROUND_MAGIC) - ROUND_MAGIC;
+    let r = (-n).mul_add(TAU, a);
     let r = if r > PI { r - TAU } else { r };
     if r <= -PI { r + TAU } else { r }
 }
