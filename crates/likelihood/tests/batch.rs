@@ -254,11 +254,11 @@ fn shifted(mut c: Case, ox: f64, oy: f64) -> Case {
     c
 }
 
-/// `c` with its headings and bearings off [−π, π] by whole turns: particle `i`'s heading plus
-/// 2π·m for m cycling through −1000, −1, 0, 1, 3, 1000, and every other measured bearing plus or
-/// minus two turns (so that a bearing left unwrapped puts the residual beyond the one
-/// conditional 2π of the single-precision wrap). The same likelihoods up to the f64 rounding; the single-precision path must wrap
-/// them (a residual left 2π off costs k_φ·4π² ≈ 7900 nats at σ_φ = 0.05).
+/// `c` with its headings and bearings off [−π, π] by whole turns: particle `i`'s heading plus 2π·m
+/// for m cycling through −1000, −1, 0, 1, 3, 1000, and every other measured bearing plus or minus
+/// two turns (so that a bearing left unwrapped puts the residual beyond the one conditional 2π of
+/// the single-precision wrap). The same likelihoods up to the f64 rounding; the single-precision
+/// path must wrap them (a residual left 2π off costs k_φ·4π² ≈ 7900 nats at σ_φ = 0.05).
 fn spun(mut c: Case) -> Case {
     let turns = [-1000.0, -1.0, 0.0, 1.0, 3.0, 1000.0];
     for (i, t) in c.theta.iter_mut().enumerate() {

@@ -3,17 +3,18 @@
 //!
 //! Everything here is plain, branch-free Rust (IEEE `+ - * /`, `sqrt`, comparisons turned into
 //! selects, integer bit tricks) so that LLVM auto-vectorises it for whatever target the crate is
-//! built for (SSE2 on baseline x86-64, AVX2/AVX-512 with `-C target-cpu`, NEON on aarch64).
-//! Rust never contracts `a * b + c` into a fused multiply-add; the polynomial steps (of the
-//! `f64` and the `f32` functions) are explicit `mul_add`s, which are correctly rounded wherever
-//! they run (a hardware FMA on AVX2 + FMA, AVX-512 and NEON, libm's `fma`/`fmaf` on baseline
-//! x86-64). No other libm calls. So a given input gives the same bits on every machine of a build target, and in
-//! fact for every instruction set width: the slice functions use [`dispatch`] to run their loops with AVX2/AVX-512 when the CPU
-//! has them (`unsafe` calls of the `#[target_feature]` wrappers, justified by the benchmark in
-//! `NOTES.md`), and the results are bit-identical to the baseline SSE2 build (tested). The one
-//! piece written with vector intrinsics is the step of [`LaneRng`]'s eight xoshiro lanes
-//! (AVX-512F, AVX2 or SSE2, chosen at run time; integer operations, so the same words on every
-//! path, tested), which LLVM did not vectorise reliably from plain Rust.
+//! built for (SSE2 on baseline x86-64, AVX2/AVX-512 with `-C target-cpu`, NEON on aarch64). Rust
+//! never contracts `a * b + c` into a fused multiply-add; the polynomial steps (of the `f64` and
+//! the `f32` functions) are explicit `mul_add`s, which are correctly rounded wherever they run (a
+//! hardware FMA on AVX2 + FMA, AVX-512 and NEON, the Rust runtime's correctly rounded `fma`/`fmaf`
+//! on baseline x86-64). No libm calls. So a given input gives the same bits on every machine of a
+//! build target, and in fact for every instruction set width: the slice functions use [`dispatch`]
+//! to run their loops with AVX2/AVX-512 when the CPU has them (`unsafe` calls of the
+//! `#[target_feature]` wrappers, justified by the benchmark in `NOTES.md`), and the results are
+//! bit-identical to the baseline SSE2 build (tested). The one piece written with vector intrinsics
+//! is the step of [`LaneRng`]'s eight xoshiro lanes (AVX-512F, AVX2 or SSE2, chosen at run time;
+//! integer operations, so the same words on every path, tested), which LLVM did not vectorise
+//! reliably from plain Rust.
 //!
 //! # Two layers
 //!
@@ -29,11 +30,11 @@
 //! The `f32` functions serve the opt-in single-precision modes: [`atan2_f32`] the measurement
 //! likelihood (the same octant reduction with `f32` arithmetic, about twice the `f64` version's
 //! throughput), and [`ln_f32`], [`sin_cos_f32`], [`sin_cos_turns_f32`], [`box_muller_f32`] and
-//! [`LaneRng::normal_block_f32`] (64 normals from 32 words, one pair per `u64`) the motion
-//! sampler. Twice the lanes per vector register, the same rules (branch-free, no libm but the
-//! baseline's `fmaf`, the same bits at every [`SimdLevel`]), with FMA in the polynomials (their
-//! latency chains halved: `likelihood/gaussian-single` 13–25 % faster, `NOTES.md`, ninth
-//! session); speeds in `NOTES.md`.
+//! [`LaneRng::normal_block_f32`] (64 normals from 32 words, one pair per `u64`) the motion sampler.
+//! Twice the lanes per vector register, the same rules (branch-free, no libm, the baseline's `fmaf`
+//! from the Rust runtime, the same bits at every [`SimdLevel`]), with FMA in the polynomials (their
+//! latency chains halved: `likelihood/gaussian-single` 13–25 % faster, `NOTES.md`, ninth session);
+//! speeds in `NOTES.md`.
 //!
 //! # Accuracy (measured against Rust `std`, i.e. the platform libm; see `NOTES.md` and `tests/`)
 //!

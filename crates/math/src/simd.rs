@@ -1,18 +1,17 @@
 //! Runtime choice of the widest x86-64 vector instruction set, bit-identical on every path.
 //!
-//! The crate's kernels use only correctly rounded IEEE operations (`+ − × ÷ √` and, in the
-//! polynomials and the single-precision kernels, the fused multiply-add `mul_add`), comparisons/selects and
-//! integer bit operations, and Rust never contracts a plain `a * b + c` into a fused
-//! multiply-add, so compiling the same loop for SSE2, AVX2 + FMA or AVX-512 changes how many
-//! lanes run at once but not a single result bit (tested in `tests/dispatch.rs`). [`dispatch`]
-//! therefore may pick the widest set the CPU has at run time without breaking "same seed, same
-//! bits" across machines.
+//! The crate's kernels (and the callers' kernels built on them) use only correctly rounded IEEE
+//! operations (`+ − × ÷ √` and the fused multiply-add `mul_add`), comparisons/selects and integer
+//! bit operations, and Rust never contracts a plain `a * b + c` into a fused multiply-add, so
+//! compiling the same loop for SSE2, AVX2 + FMA or AVX-512 changes how many lanes run at once but
+//! not a single result bit (tested in `tests/dispatch.rs`). [`dispatch`] therefore may pick the
+//! widest set the CPU has at run time without breaking "same seed, same bits" across machines.
 //!
-//! `mul_add` is one rounding of the exact `a·b + c` wherever it runs: a hardware FMA on the
-//! AVX2 + FMA and AVX-512 levels and on aarch64 (NEON), libm's correctly rounded `fmaf` on
-//! baseline x86-64 (SSE2 has no FMA). So the baseline level gives the same bits but runs the
-//! kernels several times slower; every x86-64 CPU with AVX2 has FMA too
-//! (Intel since Haswell, AMD since Excavator), and [`SimdLevel::Avx2`] requires both.
+//! `mul_add` is one rounding of the exact `a·b + c` wherever it runs: a hardware FMA on the AVX2 +
+//! FMA and AVX-512 levels and on aarch64 (NEON), the Rust runtime's correctly rounded `fma`/`fmaf`
+//! on baseline x86-64 (SSE2 has no FMA; compiler-builtins' port of musl's). So the baseline level
+//! gives the same bits but runs the kernels several times slower; every x86-64 CPU with AVX2 has
+//! FMA too (Intel since Haswell, AMD since Excavator), and [`SimdLevel::Avx2`] requires both.
 //!
 //! Measured on the 2-core x86-64 VM (see `NOTES.md`): AVX2/AVX-512 make the slice functions
 //! 1.5–3× faster than the baseline SSE2 build; this is the benchmark that justifies the one

@@ -209,10 +209,10 @@ pub const SIN_COS_TURNS_F32_MAX: f32 = 4_194_304.0;
 /// below the quarter turn); `(NaN, NaN)` outside it and for non-finite t.
 ///
 /// # Accuracy
-/// Within **1 ulp** of the `f64` std `sin`/`cos` of 2π·(t − round t) (the exactly reduced
-/// angle) rounded to `f32` (measured maximum over 1.3e7 inputs: random bit patterns over the
-/// domain, dense ulp sweeps around every eighth of a turn at several integer offsets, a
-/// 2²²-step sweep of [0, 1]; `tests/accuracy_f32.rs`, `NOTES.md`); absolute error 4.61e-8. Exact zeros and ones: `(0, 1)` at
+/// Within **1 ulp** of the `f64` std `sin`/`cos` of 2π·(t − round t) (the exactly reduced angle)
+/// rounded to `f32` (measured maximum over 1.3e7 inputs: random bit patterns over the domain, dense
+/// ulp sweeps around every eighth of a turn at several integer offsets, a 2²²-step sweep of [0, 1];
+/// `tests/accuracy_f32.rs`, `NOTES.md`); absolute error 4.61e-8. Exact zeros and ones: `(0, 1)` at
 /// integer t, `(±1, 0)` at quarter turns.
 ///
 /// # Algorithm
@@ -290,13 +290,13 @@ const PIO2_3: f32 = 7.549_79e-8; // 0x33A22169 (π/2 − the three pieces: −1.
 /// `(NaN, NaN)`.
 ///
 /// # Algorithm
-/// n = round(x · 2/π) (the 1.5·2²³ trick on a fused x·2/π + 1.5·2²³); r = x − n·PIO2_1 −
-/// n·PIO2_2 − n·PIO2_3 with π/2 in 8 + 11 + 24 bits (Cody–Waite): for |n| < 2¹³ both n·PIO2_1
-/// and n·PIO2_2 are exact and so are the first two (fused) subtractions (every intermediate lies on a grid of 2⁻²² or finer with fewer
-/// than 24 bits), and the last subtraction's rounding error is passed to the kernels as a tail;
-/// FreeBSD's `__kernel_sindf`/`__kernel_cosdf` in `f32`; the quadrant n mod 4 selects and
-/// negates by bit operations. The kernels' polynomials and final sums in fused multiply-adds
-/// (`mul_add`, correctly rounded on every level), no libm: the same bits at every
+/// n = round(x · 2/π) (the 1.5·2²³ trick on a fused x·2/π + 1.5·2²³); r = x − n·PIO2_1 − n·PIO2_2 −
+/// n·PIO2_3 with π/2 in 8 + 11 + 24 bits (Cody–Waite): for |n| < 2¹³ both n·PIO2_1 and n·PIO2_2 are
+/// exact and so are the first two (fused) subtractions (every intermediate lies on a grid of 2⁻²²
+/// or finer with fewer than 24 bits), and the last subtraction's rounding error is passed to the
+/// kernels as a tail; FreeBSD's `__kernel_sindf`/`__kernel_cosdf` in `f32`; the quadrant n mod 4
+/// selects and negates by bit operations. The kernels' polynomials and final sums in fused
+/// multiply-adds (`mul_add`, correctly rounded on every level), no libm: the same bits at every
 /// [`crate::SimdLevel`].
 ///
 /// # Example

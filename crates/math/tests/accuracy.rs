@@ -461,7 +461,8 @@ fn exp_special_values() {
 
 #[test]
 fn slices_equal_lane_functions_bitwise() {
-    // Vectorised slice loops and scalar calls give identical bits (FMA only as explicit, correctly rounded `mul_add`, no reassociation).
+    // Vectorised slice loops and scalar calls give identical bits (FMA only as explicit, correctly
+    // rounded `mul_add`, no reassociation).
     let mut r = rng(7);
     let x: Vec<f64> = (0..10_007).map(|_| r.random_range(-800.0..800.0)).collect();
     let y: Vec<f64> = (0..10_007).map(|_| r.random_range(-10.0..10.0)).collect();

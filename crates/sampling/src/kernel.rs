@@ -60,8 +60,8 @@ const C6: f64 = -1.135_964_755_778_819_5e-11;
 /// # Algorithm
 /// n = round(a·2/π); r = (a − n·PIO2_1) − n·PIO2_1T (the first product exact); fdlibm's kernel
 /// polynomials on r ∈ [−π/4, π/4]; quadrant n mod 4 by float selects. The reduction and the
-/// polynomials in fused multiply-adds (`mul_add`, correctly rounded on every level). Error within 2.3e-16
-/// absolute of `f64::sin_cos` on [−2π, 2π] (tested below).
+/// polynomials in fused multiply-adds (`mul_add`, correctly rounded on every level). Error within
+/// 2.3e-16 absolute of `f64::sin_cos` on [−2π, 2π] (tested below).
 #[inline(always)]
 pub(crate) fn sin_cos_small(a: f64) -> (f64, f64) {
     let n = a.mul_add(std::f64::consts::FRAC_2_PI, ROUND_MAGIC) - ROUND_MAGIC;
