@@ -323,7 +323,8 @@ impl LandmarkModel {
     ///
     /// # What changes with `Single`
     /// The differences `Δ = m − t` from the sensor to the landmark are taken in `f64` and rounded to
-    /// `f32`, the sensor heading (and for depth readings its cosine and sine) is rounded to `f32`;
+    /// `f32`, the sensor heading is wrapped to [−π, π] in `f64` and rounded to `f32` (for depth
+    /// readings also its cosine and sine), the measured bearing wrapped and rounded likewise;
     /// then the predicted range or depth, `mcl_math::atan2_f32`, both residuals, the wrap of the
     /// bearing residual and the weighted squares are computed in `f32`. The pair's log-term is
     /// converted to `f64` and added to the log-weight in `f64`, as are the normaliser, the
@@ -339,9 +340,9 @@ impl LandmarkModel {
     /// k_φ·e_φ²)`, `k = 1/(2σ²)`; the `f32` sum of a frame's K plain Gaussian terms `q_k` adds
     /// at most `(K − 1)·u·Σ|q_k|`. For a particle 10 m from the landmark with σ_r = 0.1 m,
     /// σ_φ = 0.05 rad and one-σ residuals that is about 1e-4 in the log-weight (a weight ratio of
-    /// 1 ± 1e-4), far below the Monte Carlo error of any particle set. Limits: the sensor heading
-    /// must be below 2²² rad in magnitude (the wrap's rounding trick; motion models keep headings
-    /// in (−π, π]); a sensor closer to a landmark than about 1e-22 m predicts `r̂ = 0` (the bearing
+    /// 1 ± 1e-4), far below the Monte Carlo error of any particle set (`|φ|` and `|θ|` in the
+    /// bound may be taken as their wrapped values). Limits: the sensor heading must be below 2⁵¹
+    /// rad in magnitude (the `f64` wrap's rounding trick); a sensor closer to a landmark than about 1e-22 m predicts `r̂ = 0` (the bearing
     /// counts as undefined only where `Δ` is zero in `f32`, below 1e-45 m); one farther than
     /// about 1.8e19 m predicts `r̂ = ∞`.
     ///
