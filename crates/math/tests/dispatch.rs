@@ -317,3 +317,28 @@ impl rand::TryRng for ReplayRng<'_> {
         Ok(())
     }
 }
+
+/// `SimdLevel::detect` (cached after its first call) names what this CPU has: AVX-512F first,
+/// then AVX2 with FMA (the level's `mul_add`s need both), else the baseline; the same answer on
+/// every call and from many threads at once (the first calls may race to fill the cache).
+#[test]
+fn detect_names_the_cpu_and_is_stable() {
+    #[cfg(target_arch = "x86_64")]
+    let want = if std::is_x86_feature_detected!("avx512f") {
+        SimdLevel::Avx512
+    } else if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        SimdLevel::Avx2
+    } else {
+        SimdLevel::Baseline
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let want = SimdLevel::Baseline;
+    let seen: Vec<SimdLevel> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..8).map(|_| s.spawn(SimdLevel::detect)).collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert!(seen.iter().all(|&l| l == want), "{seen:?} vs {want:?}");
+    assert_eq!(SimdLevel::detect(), want);
+    assert!(want.is_supported());
+    println!("detected {want:?}");
+}
