@@ -220,6 +220,7 @@ pub(crate) fn accumulate(
 }
 
 /// What one (landmark, measurement) pair contributes, hoisted out of the particle loop.
+#[derive(Clone, Copy)]
 struct Pair {
     mx: f64,
     my: f64,
@@ -363,6 +364,11 @@ fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     s1: &mut [f64],
     k: &mut [f64],
 ) {
+    // A local copy: read through the reference, the pair's constants were reloaded for every
+    // vector of particles (the log-weight stores might alias them, as far as LLVM could tell),
+    // the ones used in one arm of a select as masked gathers (two `vgatherdpd` per iteration
+    // of the AVX-512 loop; ninth session).
+    let p = *p;
     let n = lw.len();
     let b = b.cut::<DEPTH>(n);
     let (s1, k) = if COMMON {
@@ -469,6 +475,7 @@ fn poses_body(
 }
 
 /// The robust kernel's per-detection constants.
+#[derive(Clone, Copy)]
 struct Robust {
     signature: f64,
     ln_in: f64,
@@ -488,9 +495,10 @@ fn kernel_robust<const DEPTH: bool>(p: &Pair, r: &Robust, b: Block<'_>, lw: &mut
 fn robust_body<const DEPTH: bool>(p: &Pair, r: &Robust, b: Block<'_>, lw: &mut [f64]) {
     let n = lw.len();
     let b = b.cut::<DEPTH>(n);
+    let (p, r) = (*p, *r); // local copies, as in `gaussian_body`
     let g0 = p.c0 - r.signature + r.ln_in;
     for i in 0..n {
-        lw[i] += mix(g0 + p.terms::<DEPTH>(&b, i).0, r);
+        lw[i] += mix(g0 + p.terms::<DEPTH>(&b, i).0, &r);
     }
 }
 
