@@ -145,8 +145,9 @@ pub(crate) fn gather_into(
     for_each_chunk_mut(exec, par, out, |_, m0, out| {
         let anc = &ancestors[m0..m0 + out.len()];
         // Every ancestor is ≤ last, so the `min` changes nothing; it lets the compiler drop
-        // the bounds check, and the loop then vectorises (AVX-512/AVX2 gathers under
-        // `dispatch`; values are moved, never computed).
+        // the bounds check. LLVM keeps the loop scalar loads and stores even under `dispatch`
+        // (no gather instruction in the `mcl` or `resample` bench binaries, ninth session);
+        // values are moved, never computed.
         mcl_math::dispatch(
             #[inline(always)]
             || {
