@@ -260,17 +260,17 @@ const TAN_3PI_8: f64 = 2.414_213_562_373_095; // √2 + 1
 /// 2⁻⁸ first so b + a cannot overflow.
 #[inline(always)]
 pub fn atan2(y: f64, x: f64) -> f64 {
-    let mut a = x.abs();
-    let mut b = y.abs();
-    let both_zero = (a == 0.0) & (b == 0.0);
-    let both_inf = (a == f64::INFINITY) & (b == f64::INFINITY);
-    // atan2(0, 0) behaves as atan2(0, 1); atan2(inf, inf) as atan2(1, 1).
-    a = if both_zero | both_inf { 1.0 } else { a };
-    b = if both_inf { 1.0 } else { b };
-    let big = a.max(b) > 1.071_508_607_186_267_3e301; // 2^1000
+    let (ax, ay) = (x.abs(), y.abs());
+    // The scale from the raw magnitudes, beside the special-value tests rather than after
+    // them (a shorter dependency chain; the same bits: where the tests replace a and b by 1,
+    // the scaled values are not used, and (0, 0) scales to (0, 0)).
+    let big = ax.max(ay) > 1.071_508_607_186_267_3e301; // 2^1000
     let scale = if big { 0.003_906_25 } else { 1.0 }; // 2^-8, exact
-    a *= scale;
-    b *= scale;
+    let both_zero = (ax == 0.0) & (ay == 0.0);
+    let both_inf = (ax == f64::INFINITY) & (ay == f64::INFINITY);
+    // atan2(0, 0) behaves as atan2(0, 1); atan2(inf, inf) as atan2(1, 1).
+    let a = if both_zero | both_inf { 1.0 } else { ax * scale };
+    let b = if both_inf { 1.0 } else { ay * scale };
 
     let low = b <= a * TAN_PI_8;
     let high = b > a * TAN_3PI_8;
