@@ -269,7 +269,11 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     let both_zero = (ax == 0.0) & (ay == 0.0);
     let both_inf = (ax == f64::INFINITY) & (ay == f64::INFINITY);
     // atan2(0, 0) behaves as atan2(0, 1); atan2(inf, inf) as atan2(1, 1).
-    let a = if both_zero | both_inf { 1.0 } else { ax * scale };
+    let a = if both_zero | both_inf {
+        1.0
+    } else {
+        ax * scale
+    };
     let b = if both_inf { 1.0 } else { ay * scale };
 
     let low = b <= a * TAN_PI_8;
