@@ -480,8 +480,8 @@ fn turns_reference(t: f32) -> (f64, f64) {
     }
 }
 
-// Measured: 1 ulp (sin and cos) over the 1.3e7 inputs below; absolute 4.55e-8. Bounds 1 ulp,
-// 6e-8 (one ulp of a result in [0.5, 1) is 5.96e-8).
+// Measured: 1 ulp (sin and cos) over the 1.3e7 inputs below; absolute 4.61e-8 (4.55e-8 before the
+// ninth session's FMA). Bounds 1 ulp, 6e-8 (one ulp of a result in [0.5, 1) is 5.96e-8).
 const TURNS_F32_ULP: u32 = 1;
 const TURNS_F32_ABS: f64 = 6e-8;
 
@@ -567,7 +567,7 @@ fn sin_cos_turns_f32_special_values() {
     }
 }
 
-// Measured over the 3.8e7 inputs below: absolute 4.69e-8 over the domain; 1 ulp for |x| ≤ 2π
+// Measured over the 3.8e7 inputs below: absolute 4.62e-8 over the domain; 1 ulp for |x| ≤ 2π
 // where |result| ≥ 2^-10. On the tiny results next to multiples of π/2 the ulp error is large
 // (974 ulp at x = 6715.15, 14 ulp at 3π/2 ≈ 4.712389) while the absolute error stays ~1e-14:
 // the rounding of n·PIO2_3 and the 1.7e-15 left of π/2. Bounds: 2e-7 absolute, 1 ulp where
