@@ -63,6 +63,14 @@ pub(crate) const BLOCK: usize = 256;
 const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 const INV_TAU: f64 = 1.0 / TAU;
 
+/// `a − 2π·round(a/2π)` (the nearest integer by [`ROUND_MAGIC`], the product fused): `a`
+/// wrapped to [−π, π] up to one rounding, for |a| < 2⁵¹. The bearing residual's wrap here and
+/// the single-precision loops' heading wrap.
+#[inline(always)]
+fn wrap_by_turns(a: f64) -> f64 {
+    (-TAU).mul_add(a.mul_add(INV_TAU, ROUND_MAGIC) - ROUND_MAGIC, a)
+}
+
 pub(crate) fn accumulate(
     model: &LandmarkModel,
     frame: &[Detection],
@@ -259,7 +267,7 @@ impl Pair {
         defined: bool,
     ) -> (f64, f64, f64) {
         let e = self.phi + st - mcl_math::atan2(dy, dx);
-        let eb = (-TAU).mul_add(e.mul_add(INV_TAU, ROUND_MAGIC) - ROUND_MAGIC, e);
+        let eb = wrap_by_turns(e);
         if defined {
             (-self.k_bearing * eb * eb, eb, 1.0)
         } else {

@@ -42,12 +42,10 @@
 //! `e/2π` to an integer is four dependent steps on the loop's longest chain (ninth session:
 //! `docs/performance.md`).
 
-use super::{BLOCK, Block, Pair, Robust, mix};
+use super::{BLOCK, Block, Pair, Robust, mix, wrap_by_turns};
 
 const TAU32: f32 = std::f32::consts::TAU;
 const PI32: f32 = std::f32::consts::PI;
-/// 1.5·2⁵²: `(v + M) − M` rounds an `f64` v to the nearest integer (ties to even) for |v| < 2⁵¹.
-const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 
 /// The single-precision loops' per-block data and per-detection scratch (on the stack of
 /// the batch call, reused by every block and detection; 8 KiB).
@@ -130,15 +128,13 @@ impl Scratch32 {
     }
 }
 
-/// `dst[i] = f32(wrap(src[i]))`, the wrap to [−π, π] by the nearest multiple of 2π (`f64`,
-/// |src| < 2⁵¹; non-finite stays non-finite or NaN).
+/// `dst[i] = f32(wrap_by_turns(src[i]))`: wrapped to [−π, π] in `f64`, then rounded
+/// (|src| < 2⁵¹; non-finite stays non-finite or NaN).
 #[inline(always)]
 fn wrap_round_into(src: &[f64], dst: &mut [f32]) {
-    use std::f64::consts::TAU;
     let src = &src[..dst.len()];
     for (d, s) in dst.iter_mut().zip(src) {
-        let k = (*s * (1.0 / TAU) + ROUND_MAGIC) - ROUND_MAGIC;
-        *d = (-TAU).mul_add(k, *s) as f32;
+        *d = wrap_by_turns(*s) as f32;
     }
 }
 

@@ -95,13 +95,11 @@ fn reduce(a: f64) -> f64 {
     (-(a.mul_add(1.0 / TAU, ROUND_MAGIC) - ROUND_MAGIC)).mul_add(TAU, a)
 }
 
-/// Branch-free wrap to (−π, π] for |a| < 2⁵⁰: `a − 2π·round(a/2π)` (one fused multiply-add) and
-/// two endpoint selects.
+/// Branch-free wrap to (−π, π] for |a| < 2⁵⁰: [`reduce`] and two endpoint selects.
 /// Returns `a` unchanged (bit for bit) when it is already in (−π, π]; NaN stays NaN.
 #[inline(always)]
 pub(crate) fn wrap_fast(a: f64) -> f64 {
-    let n = a.mul_add(1.0 / TAU, ROUND_MAGIC) - ROUND_MAGIC;
-    let r = (-n).mul_add(TAU, a);
+    let r = reduce(a);
     let r = if r > PI { r - TAU } else { r };
     if r <= -PI { r + TAU } else { r }
 }
