@@ -31,6 +31,27 @@ use std::ops::Range;
 use crate::exec::{Execution, map_chunks};
 use crate::weights::Scan;
 
+/// The systematic count rule, for [`Cdf::merge_counts`]'s vector merge: the number of points
+/// `m + s ≤ c·per_weight` (`m = 0, 1, …`), with `per_weight = M/T` (outputs over the total
+/// weight) and `s ∈ (0, 1]` the offset.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SystematicRule {
+    pub(crate) per_weight: f64,
+    pub(crate) s: f64,
+}
+
+impl SystematicRule {
+    /// The number of points `≤ c`: the scalar merge's `count_upto`.
+    #[inline(always)]
+    pub(crate) fn count(self, c: f64) -> usize {
+        crate::scheme::systematic_count(c * self.per_weight, self.s)
+    }
+}
+
+/// The most outputs the vector merge handles: every count `x ≤ M·(1 + nε)` then truncates
+/// exactly to a 32-bit integer (`vcvttpd2dq`), and output positions fit 32-bit lanes.
+pub(crate) const MAX_VECTOR_OUTPUTS: usize = 1 << 30;
+
 /// Reusable per-chunk scratch space: a few values per chunk of particles, kept by
 /// [`crate::LogWeights`] so that a resample allocates nothing after the first.
 #[derive(Clone, Debug, Default)]
@@ -239,11 +260,18 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
     /// written in output order: the gather costs no random access and no second pass.
     ///
     /// `bounds` is scratch (one value per chunk, reused).
+    ///
+    /// With `vector`, the rule that `count_upto` computes (`count_upto(c) =
+    /// systematic_count(c · per_weight, s)`), the chunks with stored running sums are merged by
+    /// the AVX-512 kernel (`merge512.rs`: the same outputs) when this CPU has AVX-512F and there
+    /// are at most [`MAX_VECTOR_OUTPUTS`] outputs.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn merge_counts<C, const K: usize>(
         &self,
         exec: &Execution,
         par: bool,
         count_upto: &C,
+        vector: Option<SystematicRule>,
         bounds: &mut Vec<usize>,
         src: [&[f64]; K],
         outs: Outs<'_, K>,
@@ -251,6 +279,11 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         C: Fn(f64) -> usize + Copy + Sync,
     {
         let m = outs.len();
+        let vector = vector.filter(|_| {
+            m <= MAX_VECTOR_OUTPUTS
+                && self.n as u64 <= u64::from(u32::MAX) + 1
+                && mcl_math::SimdLevel::detect() == mcl_math::SimdLevel::Avx512
+        });
         let last = self.last_positive;
         let last_chunk = last / self.chunk_len;
         // Chunk c's first output; the last positive input's chunk takes the rest, up to m.
@@ -265,9 +298,9 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let prefix = self.prefix.is_some();
         let task = |c: usize, outs: Outs<'_, K>| {
             if prefix {
-                self.merge_chunk::<C, K, true>(c, count_upto, bounds[c], &src, outs)
+                self.merge_chunk::<C, K, true>(c, count_upto, vector, bounds[c], &src, outs)
             } else {
-                self.merge_chunk::<C, K, false>(c, count_upto, bounds[c], &src, outs)
+                self.merge_chunk::<C, K, false>(c, count_upto, None, bounds[c], &src, outs)
             }
         };
         split_outputs(exec, par, 0..last_chunk + 1, bounds, outs, &task);
@@ -289,6 +322,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         &self,
         c: usize,
         count_upto: &C,
+        vector: Option<SystematicRule>,
         first: usize,
         src: &[&[f64]; K],
         outs: Outs<'_, K>,
@@ -314,6 +348,21 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let count_upto = *count_upto;
         let w = &self.w;
         let out = RawOuts::new(outs);
+        #[cfg(target_arch = "x86_64")]
+        if let (true, Some(rule)) = (PREFIX, vector) {
+            // SAFETY: `vector` is only Some on a CPU with AVX-512F, with at most
+            // MAX_VECTOR_OUTPUTS outputs and 2³² inputs (`merge_counts`); every `src` slice and
+            // `sums` have length r_len ≥ 1 (the chunk reaches the last positive input); the
+            // output pointers are this chunk's share, `len` long, borrowed by `out`.
+            unsafe {
+                crate::merge512::merge_chunk(
+                    rule, off, sums, first, len, start, &src, out.anc, out.cols,
+                )
+            };
+            return;
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = vector;
         // Under `dispatch` for the wider stores (integer and exact float operations only: the
         // same bits on every level).
         // `move`: the closure owns copies of every value it reads, which then stay in
@@ -642,7 +691,7 @@ mod tests {
                 anc: &mut out,
                 cols: [&mut col],
             };
-            cdf.merge_counts(&exec, par, &count, &mut Vec::new(), [&src], outs);
+            cdf.merge_counts(&exec, par, &count, None, &mut Vec::new(), [&src], outs);
             let expect: Vec<f64> = out.iter().map(|&a| 10.0 * f64::from(a)).collect();
             assert_eq!(col, expect, "the fused column follows the ancestors");
             out
@@ -667,6 +716,140 @@ mod tests {
                 assert_eq!(merge(&w, chunk_len, 6, par), [0, 1, 3, 3, 3, 4]);
             }
         }
+    }
+
+    /// The AVX-512 systematic merge (`merge512.rs`) against the scalar loop, output for output
+    /// (ancestors and three gathered columns), on weight vectors made to hit its edges: sizes
+    /// around the block of sixteen and the chunk length, zero runs (leading, trailing, whole
+    /// blocks), one input carrying nearly everything (runs over many blocks of outputs), a wide
+    /// dynamic range, exact quarter sums (so that `x − ⌊x⌋ = s`), fewer and more outputs than
+    /// inputs, offsets `s` at both ends of (0, 1], counts scaled to end short of the outputs
+    /// (the tail rule) or past them (the clamp), and one or two threads. Each of these mutants
+    /// of the kernel fails it: `>` for `≥` in the offset's comparison, no clamp of the search
+    /// to the chunk's last input, a three-step search, the last block not marked last when it
+    /// is full, the low half's store mask for the high half, no clamp to the share's end.
+    #[test]
+    fn vector_merge_equals_the_scalar_merge() {
+        use rand::{RngExt, SeedableRng};
+        if mcl_math::SimdLevel::detect() != mcl_math::SimdLevel::Avx512 {
+            eprintln!("skipped: this CPU has no AVX-512F, so the vector merge never runs");
+            return;
+        }
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x5eed_0010);
+        let sizes = [1usize, 2, 15, 16, 17, 31, 32, 33, 100, 1000, 4099];
+        let mut runs = 0;
+        for case in 0..800 {
+            let n = sizes[case % sizes.len()];
+            let chunk_len = [1usize, 3, 16, 17, 64, 1024][rng.random_range(0..6)];
+            let m = [n, n / 2 + 1, 2 * n + 3, 1, n + 16][rng.random_range(0..5)];
+            let kind = rng.random_range(0..6);
+            let heavy = rng.random_range(0..n);
+            let mut w: Vec<f64> = (0..n)
+                .map(|i| match kind {
+                    0 => rng.random::<f64>(),
+                    1 if rng.random_bool(0.8) => 0.0,
+                    1 => rng.random::<f64>(),
+                    2 if i == heavy => 1.0,
+                    2 => rng.random::<f64>() * 1e-6,
+                    3 if i < n / 3 || i > 2 * n / 3 => 0.0,
+                    3 => 1.0 + rng.random::<f64>(),
+                    4 => (rng.random::<f64>() * 60.0 - 50.0).exp(),
+                    // Quarters: exact sums, so that x − ⌊x⌋ = s happens (below).
+                    _ => f64::from(rng.random_range(0..5u8)) * 0.25,
+                })
+                .collect();
+            if w.iter().all(|&x| x == 0.0) {
+                w[heavy] = 0.5;
+            }
+            let mut m = m;
+            if kind == 5 {
+                // An integer total and as many outputs: M/T = 1, the counts' x are the exact
+                // quarter sums, and the comparison with s ∈ {¼, ½, ¾, 1} meets equality.
+                let total: f64 = w.iter().sum();
+                w[heavy] += total.ceil() - total + 1.0;
+                m = w.iter().sum::<f64>() as usize;
+            }
+            // Each chunk's running sums from 0, the offsets and the last positive input.
+            let mut sums = w.clone();
+            let mut totals = Vec::new();
+            for chunk in sums.chunks_mut(chunk_len) {
+                let mut acc = 0.0;
+                let mut last = None;
+                for (j, x) in chunk.iter_mut().enumerate() {
+                    if *x > 0.0 {
+                        last = Some(j);
+                    }
+                    acc += *x;
+                    *x = acc;
+                }
+                let start = totals.len() * chunk_len;
+                totals.push(Totals {
+                    total: acc,
+                    last_positive: last.map(|j| start + j),
+                });
+            }
+            let mut off = Vec::new();
+            let last = prefix(totals.into_iter(), &mut off).expect("a positive weight");
+            let wf = |i: usize| w[i];
+            let cdf = Cdf {
+                w: wf,
+                n,
+                chunk_len,
+                offsets: &off,
+                last_positive: last,
+                prefix: Some(&sums),
+            };
+            let s = match (kind, case % 7) {
+                (5, _) => f64::from(rng.random_range(1..5u8)) * 0.25,
+                (_, 0) => 1.0,
+                (_, 1) => f64::EPSILON / 2.0,
+                _ => 1.0 - rng.random::<f64>(),
+            };
+            // Scaled down, the counts end short of M and the tail rule (the rest to the last
+            // positive input) takes up to a tenth of the outputs; scaled up, they pass the
+            // shares' ends and are clamped. Round-off alone does either for an output or two.
+            let scale = [1.0, 1.0, 0.9, 1.0 - f64::EPSILON * 64.0, 1.1][case % 5];
+            let rule = SystematicRule {
+                per_weight: m as f64 / cdf.total() * scale,
+                s,
+            };
+            let count = move |c: f64| rule.count(c);
+            let src: [Vec<f64>; 3] =
+                std::array::from_fn(|c| (0..n).map(|i| (i * 3 + c) as f64 + 0.25).collect());
+            let par = case % 2 == 1;
+            let exec = Execution::new()
+                .with_chunk_len(chunk_len)
+                .unwrap()
+                .with_parallel_threshold(0);
+            let merge = |vector: Option<SystematicRule>| {
+                let mut anc = vec![u32::MAX; m];
+                let mut cols: [Vec<f64>; 3] = std::array::from_fn(|_| vec![f64::NAN; m]);
+                let [c0, c1, c2] = &mut cols;
+                let outs = Outs {
+                    anc: &mut anc,
+                    cols: [c0, c1, c2],
+                };
+                let src = [&src[0][..], &src[1][..], &src[2][..]];
+                cdf.merge_counts(&exec, par, &count, vector, &mut Vec::new(), src, outs);
+                (
+                    anc,
+                    cols.map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()),
+                )
+            };
+            let (scalar, vector) = (merge(None), merge(Some(rule)));
+            assert_eq!(
+                vector, scalar,
+                "case {case}: n {n}, chunk_len {chunk_len}, m {m}, kind {kind}, s {s}"
+            );
+            assert!(
+                scalar
+                    .0
+                    .iter()
+                    .all(|&a| (a as usize) < n && w[a as usize] > 0.0)
+            );
+            runs += 1;
+        }
+        assert_eq!(runs, 800);
     }
 
     /// Four chunks of `b` weights with zeros (leading, trailing, the whole third chunk) and a

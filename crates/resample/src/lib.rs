@@ -57,6 +57,8 @@
 mod core;
 mod exec;
 mod gather;
+#[cfg(target_arch = "x86_64")]
+mod merge512;
 mod policy;
 mod scheme;
 mod stream;

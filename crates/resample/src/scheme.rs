@@ -5,8 +5,8 @@ use std::fmt;
 use rand::Rng;
 
 use crate::core::{
-    Cdf, Outs, ResidualTotals, Scratch, Totals, chunk_totals, group_sums, prefix, totals_group,
-    totals_of,
+    Cdf, Outs, ResidualTotals, Scratch, SystematicRule, Totals, chunk_totals, group_sums, prefix,
+    totals_group, totals_of,
 };
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::{SoaGather, gather_into};
@@ -682,12 +682,21 @@ impl Resampler {
                 // s ∈ (0, 1]: the book's offset r = s/M is drawn from (0, 1/M] (§5.1).
                 let s = 1.0 - unit_f64(key);
                 let per_weight = n_out as f64 / total;
-                let count_upto = move |c: f64| systematic_count(c * per_weight, s);
+                let rule = SystematicRule { per_weight, s };
+                let count_upto = move |c: f64| rule.count(c);
                 let outs = Outs {
                     anc: ancestors,
                     cols,
                 };
-                cdf.merge_counts(&exec, par, &count_upto, &mut scratch.bounds, src, outs);
+                cdf.merge_counts(
+                    &exec,
+                    par,
+                    &count_upto,
+                    Some(rule),
+                    &mut scratch.bounds,
+                    src,
+                    outs,
+                );
             }
             Scheme::Stratified => stratified(&exec, par, &cdf, total, ancestors, key),
             Scheme::Multinomial => {
@@ -758,7 +767,15 @@ impl Resampler {
                     // points 0, 1, …, branch-free like the systematic merge.
                     let count_upto = |c: f64| c as usize;
                     let outs = Outs { anc: det, cols: [] };
-                    floors.merge_counts(&exec, par, &count_upto, &mut scratch.bounds, [], outs);
+                    floors.merge_counts(
+                        &exec,
+                        par,
+                        &count_upto,
+                        None,
+                        &mut scratch.bounds,
+                        [],
+                        outs,
+                    );
                 }
                 if rest.is_empty() {
                     return;
@@ -829,7 +846,7 @@ fn stratum_point(m: f64, u: f64) -> f64 {
 /// `m + s` to `m` for a tiny `s` and break the (0, 1/M] offset rule (`probrob.md` §5.1: with
 /// `w̃ = [0, .5, .5]`, `M = 4`, `s = 2⁻⁵³` that gives counts [0, 3, 1]).
 #[inline(always)]
-fn systematic_count(x: f64, s: f64) -> usize {
+pub(crate) fn systematic_count(x: f64, s: f64) -> usize {
     // x ≥ 0, so truncation is the floor; through i64 it is one instruction each way on
     // baseline x86-64 (`f64::floor` is a libm call there, and u64 conversions are branchy).
     // x < 2⁶³ since it is at most about M.
