@@ -182,13 +182,20 @@ fn systematic_from_log_weights_equals_from_linear_weights() {
 /// and the weights are uniform after. Every scheme, serial and parallel, with a chunk length
 /// that does not divide N, and with the weights cut into the resampler's chunks or into others
 /// (the normalisation's sums are the weights' own chunks', the merge's totals the
-/// resampler's). Power: the linear weights are not the normalised ones (their
+/// resampler's; 2, 26 and 52 of the resampler's chunks, which its first pass takes one, two
+/// and four to a task). Power: the linear weights are not the normalised ones (their
 /// total is Σ ≥ 1), so a merge that exponentiated them again, or a normalisation that
 /// skipped the maximum, would give other ancestors and fail.
 #[test]
 fn normalize_resample_gather_equals_its_definition() {
     for scheme in Scheme::ALL {
-        for (n, m) in [(1, 1), (1000, 1000), (20_000, 20_000), (20_000, 7_001)] {
+        for (n, m) in [
+            (1, 1),
+            (1000, 1000),
+            (20_000, 20_000),
+            (20_000, 7_001),
+            (40_000, 40_000),
+        ] {
             for (threshold, weight_chunk) in [(0, 777), (usize::MAX, 777), (0, 500)] {
                 let exec = Execution::new()
                     .with_chunk_len(777)
