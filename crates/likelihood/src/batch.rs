@@ -90,19 +90,19 @@ pub(crate) fn accumulate(
     let mount = *model.robot_from_sensor();
     let offset = mount.translation() != DVec2::ZERO;
     let dtheta = mount.theta();
-    let mut sx = [0.0f64; BLOCK];
-    let mut sy = [0.0f64; BLOCK];
-    let mut st = [0.0f64; BLOCK];
     let depth = model.range_measure() == RangeMeasure::Depth;
-    let mut hc = [0.0f64; BLOCK];
-    let mut hs = [0.0f64; BLOCK];
     // The common bearing error's sums (robust is off with it, by construction).
     let common = (model.common_bearing() > 0.0).then(|| Common {
         s2: model.sigma_bearing() * model.sigma_bearing(),
         t2: model.common_bearing() * model.common_bearing(),
     });
-    let mut cs1 = [0.0f64; BLOCK];
-    let mut ck = [0.0f64; BLOCK];
+    // Block buffers only for what the model uses (sensor poses for a mounted sensor, heading
+    // cosines and sines for depth, the common bearing error's sums): zeroing all seven on every
+    // call was 5 % of the single-precision likelihood's samples at N = 1e3 (perf, tenth
+    // session), where a call is one block. `None` costs no zeroing.
+    let mut poses = (offset || dtheta != 0.0).then(|| [[0.0f64; BLOCK]; 3]);
+    let mut heads = depth.then(|| [[0.0f64; BLOCK]; 2]);
+    let mut sums = common.is_some().then(|| [[0.0f64; BLOCK]; 2]);
     let alone = model.alone();
     let single = model.precision() == Precision::Single;
     let mut sc = single.then(single::Scratch32::new);
@@ -111,35 +111,42 @@ pub(crate) fn accumulate(
         let end = (start + BLOCK).min(n);
         let len = end - start;
         let (bx, by, bt) = (&x[start..end], &y[start..end], &theta[start..end]);
-        let (px, py, pt): (&[f64], &[f64], &[f64]) = if offset {
-            let m = [mount.x(), mount.y(), dtheta];
-            sensor_poses(
-                m,
-                bx,
-                by,
-                bt,
-                &mut sx[..len],
-                &mut sy[..len],
-                &mut st[..len],
-            );
-            (&sx[..len], &sy[..len], &st[..len])
-        } else if dtheta != 0.0 {
-            for i in 0..len {
-                st[i] = bt[i] + dtheta;
+        let (px, py, pt): (&[f64], &[f64], &[f64]) = match poses.as_mut() {
+            Some([sx, sy, st]) if offset => {
+                let m = [mount.x(), mount.y(), dtheta];
+                sensor_poses(
+                    m,
+                    bx,
+                    by,
+                    bt,
+                    &mut sx[..len],
+                    &mut sy[..len],
+                    &mut st[..len],
+                );
+                (&sx[..len], &sy[..len], &st[..len])
             }
-            (bx, by, &st[..len])
-        } else {
-            (bx, by, bt)
+            Some([_, _, st]) => {
+                for i in 0..len {
+                    st[i] = bt[i] + dtheta;
+                }
+                (bx, by, &st[..len])
+            }
+            None => (bx, by, bt),
         };
-        if depth {
-            headings(pt, &mut hc[..len], &mut hs[..len]);
-        }
+        // Empty without depth: only the depth loops read them.
+        let (hc, hs): (&[f64], &[f64]) = match heads.as_mut() {
+            Some([hc, hs]) => {
+                headings(pt, &mut hc[..len], &mut hs[..len]);
+                (&hc[..len], &hs[..len])
+            }
+            None => (&[], &[]),
+        };
         let b = Block {
             x: px,
             y: py,
             t: pt,
-            c: &hc[..len],
-            s: &hs[..len],
+            c: hc,
+            s: hs,
         };
         if let Some(sc) = sc.as_mut() {
             sc.load_block(&b, depth);
@@ -147,11 +154,16 @@ pub(crate) fn accumulate(
         let lw = &mut log_weights[start..end];
         // The common bearing error's block sums: `s1[i]` the bearing residuals, `k[i]` the
         // count of defined bearings (as f64), over the frame's known detections.
-        let (s1, k) = (&mut cs1[..len], &mut ck[..len]);
-        if common.is_some() {
-            s1.fill(0.0);
-            k.fill(0.0);
-        }
+        // Empty without the common bearing error: only its loops read them.
+        let (s1, k): (&mut [f64], &mut [f64]) = match sums.as_mut() {
+            Some([cs1, ck]) => {
+                let (s1, k) = (&mut cs1[..len], &mut ck[..len]);
+                s1.fill(0.0);
+                k.fill(0.0);
+                (s1, k)
+            }
+            None => (&mut [], &mut []),
+        };
         for d in frame {
             let m = &d.measurement;
             match d.id.and_then(|id| map.get(id)) {
