@@ -100,9 +100,21 @@ pub(crate) fn accumulate(
     // cosines and sines for depth, the common bearing error's sums): zeroing all seven on every
     // call was 5 % of the single-precision likelihood's samples at N = 1e3 (perf, tenth
     // session), where a call is one block. `None` costs no zeroing.
-    let mut poses = (offset || dtheta != 0.0).then(|| [[0.0f64; BLOCK]; 3]);
-    let mut heads = depth.then(|| [[0.0f64; BLOCK]; 2]);
-    let mut sums = common.is_some().then(|| [[0.0f64; BLOCK]; 2]);
+    let mut poses = if offset || dtheta != 0.0 {
+        Some([[0.0f64; BLOCK]; 3])
+    } else {
+        None
+    };
+    let mut heads = if depth {
+        Some([[0.0f64; BLOCK]; 2])
+    } else {
+        None
+    };
+    let mut sums = if common.is_some() {
+        Some([[0.0f64; BLOCK]; 2])
+    } else {
+        None
+    };
     let alone = model.alone();
     let single = model.precision() == Precision::Single;
     let mut sc = single.then(single::Scratch32::new);
