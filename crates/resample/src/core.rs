@@ -31,20 +31,46 @@ use std::ops::Range;
 use crate::exec::{Execution, map_chunks};
 use crate::weights::Scan;
 
-/// The systematic count rule, for [`Cdf::merge_counts`]'s vector merge: the number of points
-/// `m + s ≤ c·per_weight` (`m = 0, 1, …`), with `per_weight = M/T` (outputs over the total
-/// weight) and `s ∈ (0, 1]` the offset.
+/// The systematic scheme's [`CountRule`]: the number of points `m + s ≤ c·per_weight`
+/// (`m = 0, 1, …`), with `per_weight = M/T` (outputs over the total weight) and `s ∈ (0, 1]`
+/// the offset. The one rule the vector merge knows.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct SystematicRule {
     pub(crate) per_weight: f64,
     pub(crate) s: f64,
 }
 
-impl SystematicRule {
-    /// The number of points `≤ c`: the scalar merge's `count_upto`.
+/// A closed-form count of the points `≤ c`, non-decreasing in `c`, for [`Cdf::merge_counts`].
+pub(crate) trait CountRule: Copy + Sync {
+    /// The number of points `≤ c`.
+    fn count(self, c: f64) -> usize;
+
+    /// The rule as a [`SystematicRule`], if it is one: the vector merge's counts.
+    fn systematic(self) -> Option<SystematicRule> {
+        None
+    }
+}
+
+impl CountRule for SystematicRule {
     #[inline(always)]
-    pub(crate) fn count(self, c: f64) -> usize {
+    fn count(self, c: f64) -> usize {
         crate::scheme::systematic_count(c * self.per_weight, self.s)
+    }
+
+    fn systematic(self) -> Option<SystematicRule> {
+        Some(self)
+    }
+}
+
+/// The points 0, 1, 2, …: `⌊c⌋` of them are `≤ c` for `c ≥ 0` (the residual scheme's
+/// deterministic copies, whose cumulative counts are exact integers).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct IntegerPoints;
+
+impl CountRule for IntegerPoints {
+    #[inline(always)]
+    fn count(self, c: f64) -> usize {
+        c as usize
     }
 }
 
@@ -261,25 +287,22 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
     ///
     /// `bounds` is scratch (one value per chunk, reused).
     ///
-    /// With `vector`, the rule that `count_upto` computes (`count_upto(c) =
-    /// systematic_count(c · per_weight, s)`), the chunks with stored running sums are merged by
-    /// the AVX-512 kernel (`merge512.rs`: the same outputs) when this CPU has AVX-512F and there
-    /// are at most [`MAX_VECTOR_OUTPUTS`] outputs.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn merge_counts<C, const K: usize>(
+    /// `count_upto` is `rule`'s count. For a [`SystematicRule`], the chunks with stored running
+    /// sums are merged by the AVX-512 kernel (`merge512.rs`: the same outputs) when this CPU has
+    /// AVX-512F and there are at most [`MAX_VECTOR_OUTPUTS`] outputs.
+    pub(crate) fn merge_counts<R: CountRule, const K: usize>(
         &self,
         exec: &Execution,
         par: bool,
-        count_upto: &C,
-        vector: Option<SystematicRule>,
+        rule: R,
         bounds: &mut Vec<usize>,
         src: [&[f64]; K],
         outs: Outs<'_, K>,
-    ) where
-        C: Fn(f64) -> usize + Copy + Sync,
-    {
+    ) {
+        let count_upto = move |c: f64| rule.count(c);
+        let count_upto = &count_upto;
         let m = outs.len();
-        let vector = vector.filter(|_| {
+        let vector = rule.systematic().filter(|_| {
             m <= MAX_VECTOR_OUTPUTS
                 && self.n as u64 <= u64::from(u32::MAX) + 1
                 && mcl_math::SimdLevel::detect() == mcl_math::SimdLevel::Avx512
@@ -298,9 +321,9 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let prefix = self.prefix.is_some();
         let task = |c: usize, outs: Outs<'_, K>| {
             if prefix {
-                self.merge_chunk::<C, K, true>(c, count_upto, vector, bounds[c], &src, outs)
+                self.merge_chunk::<_, K, true>(c, count_upto, vector, bounds[c], &src, outs)
             } else {
-                self.merge_chunk::<C, K, false>(c, count_upto, None, bounds[c], &src, outs)
+                self.merge_chunk::<_, K, false>(c, count_upto, None, bounds[c], &src, outs)
             }
         };
         split_outputs(exec, par, 0..last_chunk + 1, bounds, outs, &task);
@@ -676,7 +699,6 @@ mod tests {
     fn merge_counts_by_hand_and_past_the_total() {
         // Weights (1, 0, 2, 0) → C = (1, 1, 3, 3); points m = 0, 1, 2, … go to the first i with
         // C_i > m (count form: count_upto(c) = ⌊c⌋).
-        let count = |c: f64| c as usize;
         let merge = |w: &[f64], chunk_len: usize, m: usize, par: bool| {
             let exec = Execution::new()
                 .with_chunk_len(chunk_len)
@@ -691,7 +713,7 @@ mod tests {
                 anc: &mut out,
                 cols: [&mut col],
             };
-            cdf.merge_counts(&exec, par, &count, None, &mut Vec::new(), [&src], outs);
+            cdf.merge_counts(&exec, par, IntegerPoints, &mut Vec::new(), [&src], outs);
             let expect: Vec<f64> = out.iter().map(|&a| 10.0 * f64::from(a)).collect();
             assert_eq!(col, expect, "the fused column follows the ancestors");
             out
@@ -728,6 +750,16 @@ mod tests {
     /// of the kernel fails it: `>` for `≥` in the offset's comparison, no clamp of the search
     /// to the chunk's last input, a three-step search, the last block not marked last when it
     /// is full, the low half's store mask for the high half, no clamp to the share's end.
+    /// A systematic rule that does not say so: `merge_counts` takes the scalar loop.
+    #[derive(Clone, Copy)]
+    struct Scalar(SystematicRule);
+
+    impl CountRule for Scalar {
+        fn count(self, c: f64) -> usize {
+            self.0.count(c)
+        }
+    }
+
     #[test]
     fn vector_merge_equals_the_scalar_merge() {
         use rand::{RngExt, SeedableRng};
@@ -813,7 +845,6 @@ mod tests {
                 per_weight: m as f64 / cdf.total() * scale,
                 s,
             };
-            let count = move |c: f64| rule.count(c);
             let src: [Vec<f64>; 3] =
                 std::array::from_fn(|c| (0..n).map(|i| (i * 3 + c) as f64 + 0.25).collect());
             let par = case % 2 == 1;
@@ -821,7 +852,7 @@ mod tests {
                 .with_chunk_len(chunk_len)
                 .unwrap()
                 .with_parallel_threshold(0);
-            let merge = |vector: Option<SystematicRule>| {
+            let merge = |vector: bool| {
                 let mut anc = vec![u32::MAX; m];
                 let mut cols: [Vec<f64>; 3] = std::array::from_fn(|_| vec![f64::NAN; m]);
                 let [c0, c1, c2] = &mut cols;
@@ -830,13 +861,17 @@ mod tests {
                     cols: [c0, c1, c2],
                 };
                 let src = [&src[0][..], &src[1][..], &src[2][..]];
-                cdf.merge_counts(&exec, par, &count, vector, &mut Vec::new(), src, outs);
+                if vector {
+                    cdf.merge_counts(&exec, par, rule, &mut Vec::new(), src, outs);
+                } else {
+                    cdf.merge_counts(&exec, par, Scalar(rule), &mut Vec::new(), src, outs);
+                }
                 (
                     anc,
                     cols.map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()),
                 )
             };
-            let (scalar, vector) = (merge(None), merge(Some(rule)));
+            let (scalar, vector) = (merge(false), merge(true));
             assert_eq!(
                 vector, scalar,
                 "case {case}: n {n}, chunk_len {chunk_len}, m {m}, kind {kind}, s {s}"

@@ -5,8 +5,8 @@ use std::fmt;
 use rand::Rng;
 
 use crate::core::{
-    Cdf, Outs, ResidualTotals, Scratch, SystematicRule, Totals, chunk_totals, group_sums, prefix,
-    totals_group, totals_of,
+    Cdf, IntegerPoints, Outs, ResidualTotals, Scratch, SystematicRule, Totals, chunk_totals,
+    group_sums, prefix, totals_group, totals_of,
 };
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::{SoaGather, gather_into};
@@ -683,20 +683,11 @@ impl Resampler {
                 let s = 1.0 - unit_f64(key);
                 let per_weight = n_out as f64 / total;
                 let rule = SystematicRule { per_weight, s };
-                let count_upto = move |c: f64| rule.count(c);
                 let outs = Outs {
                     anc: ancestors,
                     cols,
                 };
-                cdf.merge_counts(
-                    &exec,
-                    par,
-                    &count_upto,
-                    Some(rule),
-                    &mut scratch.bounds,
-                    src,
-                    outs,
-                );
+                cdf.merge_counts(&exec, par, rule, &mut scratch.bounds, src, outs);
             }
             Scheme::Stratified => stratified(&exec, par, &cdf, total, ancestors, key),
             Scheme::Multinomial => {
@@ -765,17 +756,8 @@ impl Resampler {
                     // Copy m goes to the first input with F_i > m (F: the cumulative copy
                     // counts, exact integers): the count form of the strict rule with the
                     // points 0, 1, …, branch-free like the systematic merge.
-                    let count_upto = |c: f64| c as usize;
                     let outs = Outs { anc: det, cols: [] };
-                    floors.merge_counts(
-                        &exec,
-                        par,
-                        &count_upto,
-                        None,
-                        &mut scratch.bounds,
-                        [],
-                        outs,
-                    );
+                    floors.merge_counts(&exec, par, IntegerPoints, &mut scratch.bounds, [], outs);
                 }
                 if rest.is_empty() {
                     return;
