@@ -52,24 +52,11 @@ use crate::measurement::{Detection, RangeMeasure};
 use crate::model::{LandmarkModel, LikelihoodError};
 use mcl_geometry::DVec2;
 use mcl_math::Precision;
-use std::f64::consts::TAU;
 
 /// Particles per block: 4 slices × 256 × 8 bytes = 8 KiB of the block's data, plus 6 KiB of
 /// sensor-pose scratch (and 4 KiB of heading cosines and sines for depth ranges), well inside
 /// a 32 KiB L1.
 pub(crate) const BLOCK: usize = 256;
-
-/// 1.5·2⁵²: `(v + M) − M` rounds v to the nearest integer (ties to even) for |v| < 2⁵¹.
-const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
-const INV_TAU: f64 = 1.0 / TAU;
-
-/// `a − 2π·round(a/2π)` (the nearest integer by [`ROUND_MAGIC`], the product fused): `a`
-/// wrapped to [−π, π] up to one rounding, for |a| < 2⁵¹. The bearing residual's wrap here and
-/// the single-precision loops' heading wrap.
-#[inline(always)]
-fn wrap_by_turns(a: f64) -> f64 {
-    (-TAU).mul_add(a.mul_add(INV_TAU, ROUND_MAGIC) - ROUND_MAGIC, a)
-}
 
 pub(crate) fn accumulate(
     model: &LandmarkModel,
@@ -291,7 +278,7 @@ impl Pair {
         defined: bool,
     ) -> (f64, f64, f64) {
         let e = self.phi + st - mcl_math::atan2(dy, dx);
-        let eb = wrap_by_turns(e);
+        let eb = mcl_math::reduce_angle(e);
         if defined {
             (-self.k_bearing * eb * eb, eb, 1.0)
         } else {

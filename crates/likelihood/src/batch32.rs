@@ -42,7 +42,7 @@
 //! `e/2π` to an integer is four dependent steps on the loop's longest chain (ninth session:
 //! `docs/performance.md`).
 
-use super::{BLOCK, Block, Pair, Robust, mix, wrap_by_turns};
+use super::{BLOCK, Block, Pair, Robust, mix};
 
 const TAU32: f32 = std::f32::consts::TAU;
 const PI32: f32 = std::f32::consts::PI;
@@ -128,13 +128,13 @@ impl Scratch32 {
     }
 }
 
-/// `dst[i] = f32(wrap_by_turns(src[i]))`: wrapped to [−π, π] in `f64`, then rounded
+/// `dst[i] = f32(reduce_angle(src[i]))`: wrapped to [−π, π] in `f64`, then rounded
 /// (|src| < 2⁵¹; non-finite stays non-finite or NaN).
 #[inline(always)]
 fn wrap_round_into(src: &[f64], dst: &mut [f32]) {
     let src = &src[..dst.len()];
     for (d, s) in dst.iter_mut().zip(src) {
-        *d = wrap_by_turns(*s) as f32;
+        *d = mcl_math::reduce_angle(*s) as f32;
     }
 }
 

@@ -96,7 +96,8 @@ pub use normal::{
 pub use precision::Precision;
 pub use simd::{SimdLevel, dispatch, dispatch_at};
 pub use trig::{
-    SIN_COS_MAX, atan2, atan2_slice, sin_cos, sin_cos_slice, sin_cos_turns, wrap_angle,
+    SIN_COS_MAX, atan2, atan2_slice, reduce_angle, sin_cos, sin_cos_slice, sin_cos_turns,
+    wrap_angle,
 };
 pub use trig32::{
     SIN_COS_F32_MAX, SIN_COS_TURNS_F32_MAX, atan2_f32, atan2_f32_slice, sin_cos_f32,

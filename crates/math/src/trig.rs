@@ -193,6 +193,30 @@ fn sin_cos_slice_kernel(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// `a − τ·round(a/τ)` with τ = 2π rounded to `f64`, branch-free in two fused steps, for
+/// |a| < 2⁵¹ (the nearest integer n by the 1.5·2⁵² trick, the product `τ·n` fused into the
+/// subtraction): in [−π, π] up to one rounding.
+///
+/// The cheap reduction of the hot loops (the motion kernels' headings, the likelihood's
+/// bearing residual and single-precision headings): no division and no endpoint handling, so
+/// `±π` may come out as `∓π` and a result may lie an ulp beyond ±π; and as an angle it is off
+/// the exact reduction by n·(2π − τ), about n·2.4e-16 rad. Use [`wrap_angle`] for the (−π, π]
+/// convention. Angles well inside (−π, π) come back unchanged (n = 0). Correctly rounded
+/// operations only: the same bits at every [`crate::SimdLevel`].
+///
+/// # Example
+/// ```
+/// let r = mcl_math::reduce_angle(7.0);
+/// assert!((r - (7.0 - std::f64::consts::TAU)).abs() < 1e-15);
+/// assert_eq!(mcl_math::reduce_angle(0.5), 0.5);
+/// ```
+#[inline(always)]
+pub fn reduce_angle(a: f64) -> f64 {
+    use core::f64::consts::TAU;
+    let n = a.mul_add(1.0 / TAU, ROUND_MAGIC) - ROUND_MAGIC;
+    (-n).mul_add(TAU, a)
+}
+
 /// An angle wrapped to (−π, π], branch-free: bit-identical to `mcl_geometry::wrap_angle`.
 ///
 /// Same formula as geometry's (a − 2π·⌊(a + π)/2π⌋, then one ±2π correction), with `floor`
@@ -337,6 +361,32 @@ pub fn atan2_slice(y: &[f64], x: &[f64], out: &mut [f64]) -> Result<(), MathErro
 mod tests {
     use super::*;
     use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+
+    /// `reduce_angle(a)` against the exact `a − n·τ` (n = round(a/τ), τ = 2π in `f64`, the
+    /// product's rounding error recovered by an FMA, `a − n·τ` then exact by Sterbenz): within
+    /// one rounding (half an ulp of π, ≤ 2.3e-16), within one ulp of [−π, π], the input itself
+    /// well inside (−π, π), and ±π to one of ±π. A wrong rounding constant, or the product `n·τ` rounded before the
+    /// subtraction (an error of up to ulp(a)/2, 7e-12 at |a| = 7e4), fails it.
+    #[test]
+    fn reduce_angle_is_a_minus_n_tau_to_one_rounding() {
+        use core::f64::consts::TAU;
+        for i in 0..200_001 {
+            let a = (i as f64 - 100_000.0) * 0.731 + 1e-3 * (i % 7) as f64;
+            let r = reduce_angle(a);
+            let n = (a / TAU).round();
+            let p = n * TAU;
+            let e = n.mul_add(TAU, -p);
+            let exact = (a - p) - e;
+            assert!((r - exact).abs() <= 2.3e-16, "{a}: {r} vs {exact}");
+            assert!(r.abs() <= PI + 4.0 * f64::EPSILON, "{a}: {r}");
+        }
+        for a in [0.0, -0.0, 1.0, -3.0, PI - 1e-6, 1e-6 - PI] {
+            assert_eq!(reduce_angle(a).to_bits(), a.to_bits(), "{a}");
+        }
+        for a in [PI, -PI] {
+            assert_eq!(reduce_angle(a).abs(), PI, "{a}");
+        }
+    }
 
     #[test]
     fn sin_cos_turns_half_is_sin_cos_turns_on_half_turns() {

@@ -26,7 +26,7 @@
 //! quadrant logic) was ≈ 3 ns per particle slower than [`sin_cos_small`], whose arguments are
 //! already reduced to [−π, π].
 
-use mcl_math::{LaneRng, NORMAL_BLOCK, NORMAL_BLOCK_F32, SimdLevel};
+use mcl_math::{LaneRng, NORMAL_BLOCK, NORMAL_BLOCK_F32, SimdLevel, reduce_angle};
 use std::f64::consts::{PI, TAU};
 
 /// Particles per chunk (one buffer of normals per noise channel).
@@ -52,7 +52,7 @@ const C4: f64 = -2.755_731_435_139_066_3e-7;
 const C5: f64 = 2.087_572_321_298_175e-9;
 const C6: f64 = -1.135_964_755_778_819_5e-11;
 
-/// `(sin a, cos a)` for |a| ≤ 2π (the kernels only pass arguments reduced by [`reduce`]), with
+/// `(sin a, cos a)` for |a| ≤ 2π (the kernels only pass arguments reduced by [`reduce_angle`]), with
 /// only `f64` arithmetic and compares, so that the lane loops vectorise on baseline x86-64
 /// (SSE2). `mcl_math::sin_cos` serves the full range with a double-double reduction and integer
 /// quadrant logic, which did not pay off here (`NOTES.md`).
@@ -88,18 +88,11 @@ pub(crate) fn sin_cos_small(a: f64) -> (f64, f64) {
     (s, c)
 }
 
-/// `a − 2π·round(a/2π)`: in [−π, π] up to rounding, for |a| < 2⁵⁰. Enough for a `sin_cos`
-/// argument (no endpoint fix-up needed there).
-#[inline(always)]
-fn reduce(a: f64) -> f64 {
-    (-(a.mul_add(1.0 / TAU, ROUND_MAGIC) - ROUND_MAGIC)).mul_add(TAU, a)
-}
-
-/// Branch-free wrap to (−π, π] for |a| < 2⁵⁰: [`reduce`] and two endpoint selects.
+/// Branch-free wrap to (−π, π] for |a| < 2⁵⁰: [`reduce_angle`] and two endpoint selects.
 /// Returns `a` unchanged (bit for bit) when it is already in (−π, π]; NaN stays NaN.
 #[inline(always)]
 pub(crate) fn wrap_fast(a: f64) -> f64 {
-    let r = reduce(a);
+    let r = reduce_angle(a);
     let r = if r > PI { r - TAU } else { r };
     if r <= -PI { r + TAU } else { r }
 }
@@ -127,7 +120,7 @@ pub(crate) fn odometry_batch<R: rand::Rng + ?Sized>(
             let r1 = c[0] - s[0] * z[0][j];
             let tr = c[1] - s[1] * z[1][j];
             let r2 = c[2] - s[2] * z[2][j];
-            let (sn, cs) = sin_cos_small(reduce(t[j] + r1));
+            let (sn, cs) = sin_cos_small(reduce_angle(t[j] + r1));
             x[j] += tr * cs;
             y[j] += tr * sn;
             t[j] = wrap_fast(t[j] + r1 + r2);
@@ -295,7 +288,7 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
 fn headings_f32(t: &[f64]) -> [f32; CHUNK32] {
     let mut h = [0.0f32; CHUNK32];
     for (hj, &tj) in h.iter_mut().zip(t) {
-        *hj = reduce(tj) as f32;
+        *hj = reduce_angle(tj) as f32;
     }
     h
 }
@@ -400,14 +393,14 @@ pub(crate) fn velocity_batch<R: rand::Rng + ?Sized>(
             let g = s[2] * z[2][j];
             let h = 0.5 * w * dt;
             // sin h = sin(reduce h); the reduction keeps any finite h inside sin_cos_small's domain.
-            let (sh, _) = sin_cos_small(reduce(h));
+            let (sh, _) = sin_cos_small(reduce_angle(h));
             let sinc = if h.abs() < 1e-4 {
                 1.0 - h * h / 6.0
             } else {
                 sh / h
             };
             let d = v * dt * sinc;
-            let (sn, cs) = sin_cos_small(reduce(t[j] + h));
+            let (sn, cs) = sin_cos_small(reduce_angle(t[j] + h));
             x[j] += d * cs;
             y[j] += d * sn;
             t[j] = wrap_fast(t[j] + w * dt + g * dt);
@@ -507,7 +500,7 @@ mod tests {
             let (u, s) = ([0.3, 0.5, 0.1], [0.05, 0.02, 0.04]);
             let step = |z: &[[f64; CHUNK]; 3], x: &mut [f64], y: &mut [f64], t: &mut [f64]| {
                 for j in 0..x.len() {
-                    let (sn, cs) = sin_cos_small(reduce(t[j] + u[0] - s[0] * z[0][j]));
+                    let (sn, cs) = sin_cos_small(reduce_angle(t[j] + u[0] - s[0] * z[0][j]));
                     let d = u[1] - s[1] * z[1][j];
                     x[j] += d * cs;
                     y[j] += d * sn;
