@@ -129,7 +129,7 @@ pub(crate) fn chunk_totals(w: &impl Fn(usize) -> f64, range: Range<usize>) -> To
 /// With `PREFIX` each weight is also overwritten with its chunk's running sum up to and
 /// including it (`data[i] = w_start + … + w_i`, from 0 in index order: the very additions of
 /// the total and of [`Cdf::merge_counts`]'s running sum, so the same bits), for a merge that
-/// reads the sums instead of adding them up again ([`Cdf::prefix`]); without, `data` is
+/// reads the sums instead of adding them up again ([`RunningSums`]); without, `data` is
 /// only read.
 pub(crate) fn chunk_sums_n<const G: usize, const PREFIX: bool>(
     data: &mut [f64],
@@ -238,10 +238,19 @@ pub(crate) struct Cdf<'a, W> {
     pub(crate) chunk_len: usize,
     pub(crate) offsets: &'a [f64],
     pub(crate) last_positive: usize,
-    /// `w(i)` is the running sum of its chunk up to and including `i` ([`chunk_sums_n`] with `PREFIX`),
-    /// not the weight: [`Cdf::merge_counts`] reads it instead of adding up (only the count
-    /// merge reads it so; the cursor needs the weights).
-    pub(crate) prefix: Option<&'a [f64]>,
+}
+
+/// The running sums of a count merge's inputs: entry `i` is the sum of its chunk's weights up
+/// to and including `i` ([`chunk_sums_n`] with `PREFIX`), which [`Cdf::merge_counts`] reads
+/// instead of adding the weights up.
+///
+/// With `refill`, each chunk's entries are overwritten with that value as soon as the chunk's
+/// merge is done, and the chunks the merge does not visit (past the last positive weight)
+/// after it: the buffer the sums live in is then the uniform log-weights of the resampled set,
+/// without a pass of its own (the chunk was just read, so its lines are in cache).
+pub(crate) struct RunningSums<'a> {
+    pub(crate) sums: &'a mut [f64],
+    pub(crate) refill: Option<f64>,
 }
 
 impl<W: Fn(usize) -> f64> Cdf<'_, W> {
@@ -290,6 +299,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
     /// `count_upto` is `rule`'s count. For a [`SystematicRule`], the chunks with stored running
     /// sums are merged by the AVX-512 kernel (`merge512.rs`: the same outputs) when this CPU has
     /// AVX-512F and there are at most [`MAX_VECTOR_OUTPUTS`] outputs.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn merge_counts<R: CountRule, const K: usize>(
         &self,
         exec: &Execution,
@@ -298,6 +308,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         bounds: &mut Vec<usize>,
         src: [&[f64]; K],
         outs: Outs<'_, K>,
+        sums: Option<RunningSums<'_>>,
     ) {
         let count_upto = move |c: f64| rule.count(c);
         let count_upto = &count_upto;
@@ -318,19 +329,60 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         );
         bounds.push(m);
         let bounds: &[usize] = bounds;
-        let prefix = self.prefix.is_some();
-        let task = |c: usize, outs: Outs<'_, K>| {
+        let (ins, refill) = match sums {
+            Some(RunningSums { sums, refill }) => {
+                assert_eq!(sums.len(), self.n, "one running sum per input");
+                let (visited, rest) =
+                    sums.split_at_mut(((last_chunk + 1) * self.chunk_len).min(self.n));
+                (Some((visited, rest)), refill)
+            }
+            None => (None, None),
+        };
+        let prefix = ins.is_some();
+        let task = |c: usize, outs: Outs<'_, K>, sums: &mut [f64]| {
             if prefix {
-                self.merge_chunk::<_, K, true>(c, count_upto, vector, bounds[c], &src, outs)
+                self.merge_chunk::<_, K, true>(c, count_upto, vector, bounds[c], &src, sums, outs);
+                if let Some(v) = refill {
+                    sums.fill(v);
+                }
             } else {
-                self.merge_chunk::<_, K, false>(c, count_upto, None, bounds[c], &src, outs)
+                self.merge_chunk::<_, K, false>(c, count_upto, None, bounds[c], &src, &[], outs)
             }
         };
-        split_outputs(exec, par, 0..last_chunk + 1, bounds, outs, &task);
+        match ins {
+            Some((visited, rest)) => {
+                let b = self.chunk_len;
+                split_outputs(
+                    exec,
+                    par,
+                    0..last_chunk + 1,
+                    bounds,
+                    outs,
+                    visited,
+                    b,
+                    &task,
+                );
+                if let Some(v) = refill {
+                    // Past the last positive weight: chunks no merge task visits.
+                    rest.fill(v);
+                }
+            }
+            None => split_outputs(
+                exec,
+                par,
+                0..last_chunk + 1,
+                bounds,
+                outs,
+                &mut [],
+                0,
+                &task,
+            ),
+        }
     }
 
     /// Chunk `c`'s share of [`merge_counts`](Self::merge_counts): its outputs start at `first`.
-    /// With `PREFIX` the running sums are read from [`Cdf::prefix`] instead of added up.
+    /// With `PREFIX` the running sums are read from `chunk_sums` (the chunk's entries of
+    /// [`RunningSums`]) instead of added up.
     ///
     /// # Why raw pointers
     /// The loop keeps a dozen slices live (the sums or weights, `K` source columns, the
@@ -348,6 +400,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         vector: Option<SystematicRule>,
         first: usize,
         src: &[&[f64]; K],
+        chunk_sums: &[f64],
         outs: Outs<'_, K>,
     ) where
         C: Fn(f64) -> usize + Copy,
@@ -360,11 +413,8 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let r_len = end - start;
         // Checked once here: every slice the loop reads has length r_len.
         let src: [&[f64]; K] = std::array::from_fn(|j| &src[j][start..end]);
-        let sums: &[f64] = match (PREFIX, self.prefix) {
-            (true, Some(sums)) => &sums[start..end],
-            (true, None) => unreachable!("a PREFIX merge without the running sums"),
-            (false, _) => &[],
-        };
+        // With PREFIX, `chunk_sums` is this chunk's entries from its first input on.
+        let sums: &[f64] = if PREFIX { &chunk_sums[..r_len] } else { &[] };
         let len = outs.len();
         let end_count = first + len;
         // The closure, copied: a local the stores cannot alias, so nothing is reloaded.
@@ -528,35 +578,46 @@ impl<'a, const K: usize> Outs<'a, K> {
     }
 }
 
-/// Runs `task(c, outputs of c)` for each chunk of `chunks`, chunk `c` owning outputs
-/// `[bounds[c], bounds[c + 1])` (relative to `outs`, which starts at `bounds[chunks.start]`):
-/// recursive halving with `rayon::join` when `par`, so that nothing is allocated.
+/// Runs `task(c, outputs of c, inputs of c)` for each chunk of `chunks`, chunk `c` owning
+/// outputs `[bounds[c], bounds[c + 1])` (relative to `outs`, which starts at
+/// `bounds[chunks.start]`) and the entries `[c·b, (c + 1)·b)` of `ins` (relative to `ins`,
+/// which starts at chunk `chunks.start`; clipped to its end, so an empty `ins` gives each task
+/// an empty slice): recursive halving with `rayon::join` when `par`, so that nothing is
+/// allocated.
+#[allow(clippy::too_many_arguments)]
 fn split_outputs<const K: usize, T>(
     exec: &Execution,
     par: bool,
     chunks: Range<usize>,
     bounds: &[usize],
     outs: Outs<'_, K>,
+    ins: &mut [f64],
+    b: usize,
     task: &T,
 ) where
-    T: Fn(usize, Outs<'_, K>) + Sync,
+    T: Fn(usize, Outs<'_, K>, &mut [f64]) + Sync,
 {
     #[cfg(feature = "parallel")]
     if par && chunks.len() > 1 {
         let mid = chunks.start + chunks.len() / 2;
         let (lo, hi) = outs.split_at(bounds[mid] - bounds[chunks.start]);
+        let (ins_lo, ins_hi) = ins.split_at_mut(((mid - chunks.start) * b).min(ins.len()));
         rayon::join(
-            || split_outputs(exec, par, chunks.start..mid, bounds, lo, task),
-            || split_outputs(exec, par, mid..chunks.end, bounds, hi, task),
+            || split_outputs(exec, par, chunks.start..mid, bounds, lo, ins_lo, b, task),
+            || split_outputs(exec, par, mid..chunks.end, bounds, hi, ins_hi, b, task),
         );
         return;
     }
     let _ = (exec, par);
     let mut outs = outs;
+    let mut ins = ins;
     for c in chunks {
         let (mine, rest) = outs.split_at(bounds[c + 1] - bounds[c]);
-        task(c, mine);
+        let len = b.min(ins.len());
+        let (mine_in, rest_in) = std::mem::take(&mut ins).split_at_mut(len);
+        task(c, mine, mine_in);
         outs = rest;
+        ins = rest_in;
     }
 }
 
@@ -652,7 +713,6 @@ mod tests {
             chunk_len,
             offsets: off,
             last_positive: last,
-            prefix: None,
         }
     }
 
@@ -713,7 +773,15 @@ mod tests {
                 anc: &mut out,
                 cols: [&mut col],
             };
-            cdf.merge_counts(&exec, par, IntegerPoints, &mut Vec::new(), [&src], outs);
+            cdf.merge_counts(
+                &exec,
+                par,
+                IntegerPoints,
+                &mut Vec::new(),
+                [&src],
+                outs,
+                None,
+            );
             let expect: Vec<f64> = out.iter().map(|&a| 10.0 * f64::from(a)).collect();
             assert_eq!(col, expect, "the fused column follows the ancestors");
             out
@@ -829,7 +897,6 @@ mod tests {
                 chunk_len,
                 offsets: &off,
                 last_positive: last,
-                prefix: Some(&sums),
             };
             let s = match (kind, case % 7) {
                 (5, _) => f64::from(rng.random_range(1..5u8)) * 0.25,
@@ -861,10 +928,23 @@ mod tests {
                     cols: [c0, c1, c2],
                 };
                 let src = [&src[0][..], &src[1][..], &src[2][..]];
+                // Every third case refills the sums (the uniform log-weight after a resample),
+                // including the chunks past the last positive input that no task visits.
+                let refill = (case % 3 == 0).then_some(-1.5);
+                let mut buf = sums.clone();
+                let run = RunningSums {
+                    sums: &mut buf,
+                    refill,
+                };
                 if vector {
-                    cdf.merge_counts(&exec, par, rule, &mut Vec::new(), src, outs);
+                    cdf.merge_counts(&exec, par, rule, &mut Vec::new(), src, outs, Some(run));
                 } else {
-                    cdf.merge_counts(&exec, par, Scalar(rule), &mut Vec::new(), src, outs);
+                    let scalar = Scalar(rule);
+                    cdf.merge_counts(&exec, par, scalar, &mut Vec::new(), src, outs, Some(run));
+                }
+                match refill {
+                    Some(v) => assert!(buf.iter().all(|&x| x == v), "case {case}: refilled"),
+                    None => assert_eq!(buf, sums, "case {case}: the sums are only read"),
                 }
                 (
                     anc,

@@ -5,8 +5,8 @@ use std::fmt;
 use rand::Rng;
 
 use crate::core::{
-    Cdf, IntegerPoints, Outs, ResidualTotals, Scratch, SystematicRule, Totals, chunk_totals,
-    group_sums, prefix, totals_group, totals_of,
+    Cdf, IntegerPoints, Outs, ResidualTotals, RunningSums, Scratch, SystematicRule, Totals,
+    chunk_totals, group_sums, prefix, totals_group, totals_of,
 };
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::{SoaGather, gather_into};
@@ -491,17 +491,24 @@ impl Resampler {
                 }
             });
             scratch.totals = totals;
-            let buf: &[f64] = buf;
-            self.run(
-                &|i| buf[i],
-                n,
-                par,
-                scratch,
-                outs,
-                src,
-                key,
-                prefix.then_some(buf),
-            );
+            if prefix {
+                // The merge reads the running sums, never the weight function; with as many
+                // outputs as inputs it leaves the uniform log-weight `−ln n` behind, the value
+                // `reset_uniform(n)` writes, chunk by chunk while each is in cache (a pass of
+                // its own was 9 % of this call at 1e6 on two threads: crates/resample/NOTES.md,
+                // eleventh session).
+                let refill = (n_out == n).then(|| -(n as f64).ln());
+                let sums = RunningSums { sums: buf, refill };
+                let no_weights = |_: usize| -> f64 { unreachable!("the merge reads the sums") };
+                self.run(&no_weights, n, par, scratch, outs, src, key, Some(sums));
+                if refill.is_some() {
+                    weights.mark_uniform();
+                    return Ok(());
+                }
+            } else {
+                let buf: &[f64] = buf;
+                self.run(&|i| buf[i], n, par, scratch, outs, src, key, None);
+            }
         }
         weights.reset_uniform(n_out);
         Ok(())
@@ -639,7 +646,7 @@ impl Resampler {
         outs: Outs<'_, K>,
         src: [&[f64]; K],
         key: u64,
-        prefix_sums: Option<&[f64]>,
+        prefix_sums: Option<RunningSums<'_>>,
     ) where
         W: Fn(usize) -> f64 + Sync,
     {
@@ -674,7 +681,6 @@ impl Resampler {
             chunk_len: b,
             offsets: &scratch.off_w,
             last_positive: last,
-            prefix: prefix_sums,
         };
         let total = cdf.total();
         match self.scheme {
@@ -687,7 +693,8 @@ impl Resampler {
                     anc: ancestors,
                     cols,
                 };
-                cdf.merge_counts(&exec, par, rule, &mut scratch.bounds, src, outs);
+                let bounds = &mut scratch.bounds;
+                cdf.merge_counts(&exec, par, rule, bounds, src, outs, prefix_sums);
             }
             Scheme::Stratified => stratified(&exec, par, &cdf, total, ancestors, key),
             Scheme::Multinomial => {
@@ -751,13 +758,13 @@ impl Resampler {
                         chunk_len: b,
                         offsets: &scratch.off_a,
                         last_positive: last_floor,
-                        prefix: None,
                     };
                     // Copy m goes to the first input with F_i > m (F: the cumulative copy
                     // counts, exact integers): the count form of the strict rule with the
                     // points 0, 1, …, branch-free like the systematic merge.
                     let outs = Outs { anc: det, cols: [] };
-                    floors.merge_counts(&exec, par, IntegerPoints, &mut scratch.bounds, [], outs);
+                    let bounds = &mut scratch.bounds;
+                    floors.merge_counts(&exec, par, IntegerPoints, bounds, [], outs, None);
                 }
                 if rest.is_empty() {
                     return;
@@ -770,7 +777,6 @@ impl Resampler {
                             chunk_len: b,
                             offsets: &scratch.off_b,
                             last_positive: last_rem,
-                            prefix: None,
                         };
                         let t = rems.total();
                         stratified(&exec, par, &rems, t, rest, key);

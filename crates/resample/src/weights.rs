@@ -455,6 +455,18 @@ impl LogWeights {
         self.base_normalized = true;
     }
 
+    /// Marks the buffer as the uniform weights that [`reset_uniform`](Self::reset_uniform)
+    /// with its length would leave, for a resampler that has written `−ln n` into every entry
+    /// itself (`RunningSums::refill`).
+    pub(crate) fn mark_uniform(&mut self) {
+        debug_assert!({
+            let l = -(self.log_w.len() as f64).ln();
+            self.log_w.iter().all(|&x| x.to_bits() == l.to_bits())
+        });
+        self.normalized = true;
+        self.base_normalized = true;
+    }
+
     /// The normalised weight `w̃_i = exp ℓ_i` of particle `i`, if the buffer is normalised
     /// (`None` otherwise, or if `i` is out of range).
     pub fn weight(&self, i: usize) -> Option<f64> {

@@ -290,3 +290,55 @@ fn normalize_resample_gather_reports_degenerate_weights() {
     assert_eq!(bits(&x), bits(&columns(3)[0]));
     assert!(w.log_weights().iter().all(|&l| l == -(3f64).ln()));
 }
+
+/// After a systematic resample with as many outputs as inputs, the merge itself leaves the
+/// uniform log-weight `−ln N` in every entry, including the chunks past the last positive
+/// weight, which no merge task visits. Here the weights are positive only in the first 100 of
+/// 5000 entries (chunks of 64: 77 of the 79 chunks hold only zero weights), through each
+/// entry point, serial and parallel; the buffer must be exactly what `reset_uniform` writes.
+#[test]
+fn systematic_leaves_uniform_weights_past_the_last_positive_one() {
+    let n = 5000;
+    let raw = || {
+        let v = (0..n)
+            .map(|i| {
+                if i < 100 {
+                    -((i % 7) as f64)
+                } else {
+                    f64::NEG_INFINITY
+                }
+            })
+            .collect();
+        LogWeights::from_log_weights(v)
+    };
+    let mut want = LogWeights::uniform(n);
+    want.reset_uniform(n);
+    for threshold in [0, usize::MAX] {
+        let exec = Execution::new()
+            .with_chunk_len(64)
+            .unwrap()
+            .with_parallel_threshold(threshold);
+        let r = Resampler::new(Scheme::Systematic).with_execution(exec);
+        for entry in 0..3 {
+            let mut w = raw().with_execution(exec);
+            let mut anc = vec![u32::MAX; n];
+            let [mut x, mut y, mut t] = columns(n);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
+            let mut g = SoaGather::new();
+            match entry {
+                0 => r.resample(&mut w, &mut anc, &mut rng).map(|_| ()),
+                1 => {
+                    r.resample_gather(&mut w, &mut anc, &mut g, [&mut x, &mut y, &mut t], &mut rng)
+                }
+                _ => r
+                    .normalize_resample_gather(&mut w, &mut anc, &mut g, [&mut x], &mut rng)
+                    .map(|_| ()),
+            }
+            .expect("valid");
+            let what = format!("entry {entry}, threshold {threshold}");
+            assert!(anc.iter().all(|&a| a < 100), "{what}");
+            assert!(w.is_normalized() && w.len() == n, "{what}");
+            assert_eq!(bits(w.log_weights()), bits(want.log_weights()), "{what}");
+        }
+    }
+}
