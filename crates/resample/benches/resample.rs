@@ -15,8 +15,10 @@
 //! particle. It computes nothing (the weights are only OR-ed together so that they are read),
 //! so a resampler that moves these bytes with ordinary loads and stores cannot be faster than
 //! it at the same N and thread count (see crates/resample/NOTES.md, fourth session). The
-//! fused call itself moves more (the in-place `exp` writes the weights back, the merge reads
-//! them again, the reset to uniform writes them once more: 84 bytes per particle).
+//! fused call itself moves more (the in-place `exp` writes the weights back as running sums,
+//! the merge reads them again and writes the uniform log-weights over them: 84 bytes per
+//! particle; since the eleventh session that last write is the merge's, into lines it has
+//! just read, not a pass of its own).
 //! `resample/copy-floor-nt/<T>t/<N>` (x86-64) is the same copy with streaming stores, which
 //! skip reading each written line in first (60 bytes of memory traffic per particle instead of
 //! 88); whichever of the two is faster at a size is the floor there.

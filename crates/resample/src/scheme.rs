@@ -196,7 +196,8 @@ const FLOOR_GUARD: f64 = 1e-10;
 ///
 /// # Memory
 /// [`resample`](Self::resample) works in the [`LogWeights`] buffer (converted in place to linear
-/// weights, then reset to uniform) and writes `u32` ancestors; besides a few values per chunk,
+/// weights, then reset to uniform: for the systematic scheme with as many outputs as inputs by
+/// the merge itself, chunk by chunk) and writes `u32` ancestors; besides a few values per chunk,
 /// kept in the `LogWeights`, it allocates nothing.
 ///
 /// # Example
