@@ -5,7 +5,9 @@
 //! (truncation error < 4e-18 relative) and a two-factor power-of-two scale so subnormal results
 //! round once.
 
-use crate::{MathError, ROUND_MAGIC, ROUND_MAGIC_BITS, check_len, dispatch};
+use crate::{
+    MathError, ROUND_MAGIC, ROUND_MAGIC_BITS, SimdLevel, check_len, dispatch, dispatch_at,
+};
 
 const LN2_HI: f64 = 6.931_471_803_691_238e-1; // 0x3FE62E42_FEE00000 (32 significant bits)
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // 0x3DEA39EF_35793C76
@@ -165,6 +167,105 @@ pub fn exp(x: f64) -> f64 {
     er * s1 * s2
 }
 
+/// `x[i] = exp(x[i])` in place: [`exp`] per element, the same bits, vectorised.
+///
+/// On a CPU with AVX-512F (the [`SimdLevel`] that [`dispatch`] picks) the last step, the scale
+/// `eʳ · 2^⌊k/2⌉ · 2^(k−⌊k/2⌉)`, is one `vscalefpd` (`eʳ · 2ᵏ` rounded once) instead of
+/// eleven integer and floating-point instructions: the same value, because the first factor is
+/// exact (`eʳ ∈ [0.7, 1.5]`, `|⌊k/2⌉| ≤ 539`), so the two-factor product rounds once too, to
+/// the same nearest double, subnormal, zero or infinity included. Everything before it is the
+/// same operations in the same order. 33 instead of 44 vector instructions per eight
+/// elements; elsewhere the [`exp`] loop under [`dispatch`].
+pub fn exp_in_place(x: &mut [f64]) {
+    exp_in_place_at(SimdLevel::detect(), x);
+}
+
+/// [`exp_in_place`] at `level` (the tests compare the levels bit for bit); a level this CPU
+/// does not support runs the baseline loop.
+pub(crate) fn exp_in_place_at(level: SimdLevel, x: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if level == SimdLevel::Avx512 && level.is_supported() {
+        // SAFETY: this CPU has AVX-512F (checked just above).
+        unsafe { avx512::exp_in_place(x) };
+        return;
+    }
+    // `#[inline(always)]`: compiled inside the level's `#[target_feature]` wrapper.
+    let run = dispatch_at(
+        level,
+        #[inline(always)]
+        || {
+            for v in x.iter_mut() {
+                *v = exp(*v);
+            }
+        },
+    );
+    if let Err(run) = run {
+        run();
+    }
+}
+
+/// [`exp`] on eight lanes in AVX-512F intrinsics, with `vscalefpd` for the scale
+/// ([`exp_in_place`]).
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::*;
+    use core::arch::x86_64::*;
+
+    /// `x[i] = exp(x[i])`.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn exp_in_place(x: &mut [f64]) {
+        let mut blocks = x.chunks_exact_mut(8);
+        for b in &mut blocks {
+            // SAFETY: `b` is eight f64 (unaligned loads and stores).
+            unsafe {
+                let v = _mm512_loadu_pd(b.as_ptr());
+                _mm512_storeu_pd(b.as_mut_ptr(), exp8(v));
+            }
+        }
+        for v in blocks.into_remainder() {
+            *v = exp(*v);
+        }
+    }
+
+    /// [`exp`] of eight lanes: each operation of the scalar function in the same order (the
+    /// clamps as `min`/`max` with the constant first, which pass a NaN through as the scalar
+    /// comparisons do), then `eʳ · 2ᵏ` by `vscalefpd`.
+    #[target_feature(enable = "avx512f")]
+    fn exp8(x: __m512d) -> __m512d {
+        let c = _mm512_set1_pd;
+        let fma = |a, b, c| _mm512_fmadd_pd(a, b, c);
+        // `if x > 710 { 710 } else { x }`: vminpd returns its second operand unless the first
+        // is smaller, so a NaN x passes; likewise for the lower clamp.
+        let xc = _mm512_min_pd(c(710.0), x);
+        let xc = _mm512_max_pd(c(-746.0), xc);
+        let kd = _mm512_add_pd(_mm512_mul_pd(xc, c(LOG2_E)), c(ROUND_MAGIC));
+        let k = _mm512_sub_pd(kd, c(ROUND_MAGIC));
+        let hi = _mm512_sub_pd(xc, _mm512_mul_pd(k, c(LN2_HI)));
+        let lo = _mm512_mul_pd(k, c(LN2_LO));
+        let r = _mm512_sub_pd(hi, lo);
+        let rlo = _mm512_sub_pd(_mm512_sub_pd(hi, r), lo);
+        let r2 = _mm512_mul_pd(r, r);
+        let r4 = _mm512_mul_pd(r2, r2);
+        let p01 = fma(r, c(E3), c(E2));
+        let p23 = fma(r, c(E5), c(E4));
+        let p45 = fma(r, c(E7), c(E6));
+        let p67 = fma(r, c(E9), c(E8));
+        let p89 = fma(r, c(E11), c(E10));
+        let pab = fma(r, c(E13), c(E12));
+        let q0 = fma(r2, p23, p01);
+        let q1 = fma(r2, p67, p45);
+        let q2 = fma(r2, pab, p89);
+        let p = fma(r4, fma(r4, q2, q1), q0);
+        let s0 = _mm512_add_pd(c(1.0), r);
+        let e0 = _mm512_add_pd(_mm512_add_pd(_mm512_sub_pd(c(1.0), s0), r), rlo);
+        let er = _mm512_add_pd(s0, fma(r2, p, e0));
+        _mm512_scalef_pd(er, k)
+    }
+}
+
 /// `out[i] = exp(x[i])` ([`exp`] per element, vectorised through [`dispatch`]).
 ///
 /// # Errors
@@ -185,6 +286,86 @@ pub fn exp_slice(x: &[f64], out: &mut [f64]) -> Result<(), MathError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `exp_in_place` at every level this CPU has (the AVX-512 kernel with `vscalefpd`, the
+    /// AVX2 and baseline loops) against the scalar `exp`, bit for bit (NaN payloads included),
+    /// on: every special value and the edges of the clamps, the overflow and the subnormal
+    /// range; 300 000 random bit patterns (all of f64: NaNs, infinities, subnormals); 300 000
+    /// uniforms on [−750, 712] (every k, the subnormal and overflow results); 300 000
+    /// normalised log-weights in [−40, 0]; lengths that leave a remainder of 0 to 7 after the
+    /// blocks of eight. A kernel whose scale differed (`er·2ᵏ` rounded twice, or one factor
+    /// for a subnormal 2ᵏ) fails on the subnormal results, and a clamp that swapped its
+    /// operands fails on NaN (it would give exp(710) or exp(−746)).
+    #[test]
+    fn exp_in_place_is_exp_bitwise_at_every_level() {
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            rng
+        };
+        let unit = |b: u64| (b >> 11) as f64 / (1u64 << 53) as f64;
+        let mut x: Vec<f64> = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+            f64::from_bits(0x7ff0_0000_0000_0123),
+            f64::from_bits(0xfff8_0000_dead_beef),
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::MIN,
+            709.782_712_893_384,
+            709.782_712_893_385,
+            709.8,
+            710.0,
+            710.1,
+            711.0,
+            -708.396_418_532_264,
+            -708.4,
+            -709.0,
+            -720.0,
+            -744.0,
+            -745.133_219_101_941_2,
+            -745.133_219_101_941_3,
+            -745.2,
+            -746.0,
+            -746.1,
+            -1e6,
+            0.346_573_590_279_972_6,
+            -0.346_573_590_279_972_6,
+            1e-300,
+            -1e-300,
+        ];
+        for _ in 0..300_000 {
+            x.push(f64::from_bits(next()));
+            x.push(-750.0 + 1462.0 * unit(next()));
+            x.push(-40.0 * unit(next()));
+        }
+        let want: Vec<u64> = x.iter().map(|&v| exp(v).to_bits()).collect();
+        let mut levels = vec![SimdLevel::Baseline];
+        for level in [SimdLevel::Avx2, SimdLevel::Avx512] {
+            if level.is_supported() {
+                levels.push(level);
+            } else {
+                eprintln!("SKIPPED: exp_in_place at {level:?} (not supported by this CPU)");
+            }
+        }
+        for level in levels {
+            for cut in 0..8 {
+                let mut got = x[..x.len() - cut].to_vec();
+                exp_in_place_at(level, &mut got);
+                for (i, g) in got.iter().enumerate() {
+                    assert_eq!(g.to_bits(), want[i], "{level:?}: exp({:e})", x[i]);
+                }
+            }
+        }
+    }
 
     #[test]
     fn ln_normal_is_ln_on_normal_inputs() {
