@@ -171,11 +171,11 @@ pub fn exp(x: f64) -> f64 {
 ///
 /// On a CPU with AVX-512F (the [`SimdLevel`] that [`dispatch`] picks) the last step, the scale
 /// `eʳ · 2^⌊k/2⌉ · 2^(k−⌊k/2⌉)`, is one `vscalefpd` (`eʳ · 2ᵏ` rounded once) instead of
-/// eleven integer and floating-point instructions: the same value, because the first factor is
+/// nine integer and floating-point instructions: the same value, because the first factor is
 /// exact (`eʳ ∈ [0.7, 1.5]`, `|⌊k/2⌉| ≤ 539`), so the two-factor product rounds once too, to
 /// the same nearest double, subnormal, zero or infinity included. Everything before it is the
-/// same operations in the same order. 33 instead of 44 vector instructions per eight
-/// elements; elsewhere the [`exp`] loop under [`dispatch`].
+/// same operations in the same order. The loop is 41 instead of 49 instructions per eight
+/// elements (the resampler's, by `llvm-mca`); elsewhere the [`exp`] loop under [`dispatch`].
 pub fn exp_in_place(x: &mut [f64]) {
     exp_in_place_at(SimdLevel::detect(), x);
 }

@@ -11,10 +11,12 @@
 //! build target, and in fact for every instruction set width: the slice functions use [`dispatch`]
 //! to run their loops with AVX2/AVX-512 when the CPU has them (`unsafe` calls of the
 //! `#[target_feature]` wrappers, justified by the benchmark in `NOTES.md`), and the results are
-//! bit-identical to the baseline SSE2 build (tested). The one piece written with vector intrinsics
-//! is the step of [`LaneRng`]'s eight xoshiro lanes (AVX-512F, AVX2 or SSE2, chosen at run time;
-//! integer operations, so the same words on every path, tested), which LLVM did not vectorise
-//! reliably from plain Rust.
+//! bit-identical to the baseline SSE2 build (tested). Two pieces are written with vector
+//! intrinsics: the step of [`LaneRng`]'s eight xoshiro lanes (AVX-512F, AVX2 or SSE2, chosen at
+//! run time; integer operations, so the same words on every path, tested), which LLVM did not
+//! vectorise reliably from plain Rust, and the AVX-512F kernel of [`exp_in_place`] (the scalar
+//! [`exp`]'s operations, then one `vscalefpd` for its scale, which rounds to the same double;
+//! tested bit for bit against [`exp`]).
 //!
 //! # Two layers
 //!
