@@ -329,16 +329,17 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         );
         bounds.push(m);
         let bounds: &[usize] = bounds;
-        let (ins, refill) = match sums {
+        let prefix = sums.is_some();
+        let (sums, refill) = match sums {
             Some(RunningSums { sums, refill }) => {
                 assert_eq!(sums.len(), self.n, "one running sum per input");
-                let (visited, rest) =
-                    sums.split_at_mut(((last_chunk + 1) * self.chunk_len).min(self.n));
-                (Some((visited, rest)), refill)
+                (sums, refill)
             }
-            None => (None, None),
+            // No sums: each task gets an empty slice.
+            None => (&mut [][..], None),
         };
-        let prefix = ins.is_some();
+        let (visited, rest) =
+            sums.split_at_mut(((last_chunk + 1) * self.chunk_len).min(sums.len()));
         let task = |c: usize, outs: Outs<'_, K>, sums: &mut [f64]| {
             if prefix {
                 self.merge_chunk::<_, K, true>(c, count_upto, vector, bounds[c], &src, sums, outs);
@@ -349,34 +350,20 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
                 self.merge_chunk::<_, K, false>(c, count_upto, None, bounds[c], &src, &[], outs)
             }
         };
-        match ins {
-            Some((visited, rest)) => {
-                let b = self.chunk_len;
-                split_outputs(
-                    exec,
-                    par,
-                    0..last_chunk + 1,
-                    bounds,
-                    outs,
-                    visited,
-                    b,
-                    &task,
-                );
-                if let Some(v) = refill {
-                    // Past the last positive weight: chunks no merge task visits.
-                    rest.fill(v);
-                }
-            }
-            None => split_outputs(
-                exec,
-                par,
-                0..last_chunk + 1,
-                bounds,
-                outs,
-                &mut [],
-                0,
-                &task,
-            ),
+        let chunks = 0..last_chunk + 1;
+        split_outputs(
+            exec,
+            par,
+            chunks,
+            bounds,
+            outs,
+            visited,
+            self.chunk_len,
+            &task,
+        );
+        if let Some(v) = refill {
+            // Past the last positive weight: chunks no merge task visits.
+            rest.fill(v);
         }
     }
 

@@ -11,7 +11,7 @@ use crate::core::{
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
 use crate::gather::{SoaGather, gather_into};
 use crate::stream::{stream_rng, unit_f64};
-use crate::weights::{Bad, LogWeights, Normalized, WeightError};
+use crate::weights::{Bad, LogWeights, Normalized, WeightError, uniform_log_weight};
 
 /// A resampling scheme. All four draw offspring counts `c_i` with `Σ c_i = M` (the number of
 /// outputs) and `E[c_i] = M·w̃_i`; they differ in the variance of the counts.
@@ -492,7 +492,7 @@ impl Resampler {
                 // `reset_uniform(n)` writes, chunk by chunk while each is in cache (a pass of
                 // its own was 9 % of this call at 1e6 on two threads: crates/resample/NOTES.md,
                 // eleventh session).
-                let refill = (n_out == n).then(|| -(n as f64).ln());
+                let refill = (n_out == n).then(|| uniform_log_weight(n));
                 let sums = RunningSums { sums: buf, refill };
                 let no_weights = |_: usize| -> f64 { unreachable!("the merge reads the sums") };
                 self.run(&no_weights, n, par, scratch, outs, src, key, Some(sums));

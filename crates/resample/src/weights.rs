@@ -277,6 +277,12 @@ fn scan(log_w: &[f64], start: usize) -> Scan {
     s
 }
 
+/// The log-weight `−ln n` of `n` uniform weights: what [`LogWeights::reset_uniform`] writes, and
+/// the value a systematic merge refills the buffer with (`RunningSums::refill`).
+pub(crate) fn uniform_log_weight(n: usize) -> f64 {
+    -(n as f64).ln()
+}
+
 /// Partial results kept by [`scan`] and [`sums`] (one per vector lane of an AVX-512 register).
 const SUM_LANES: usize = 8;
 
@@ -442,7 +448,7 @@ impl LogWeights {
     /// Resets to `n` uniform weights `−ln n`, normalised. Reuses the allocation when it is
     /// large enough.
     pub fn reset_uniform(&mut self, n: usize) {
-        let l = -(n as f64).ln();
+        let l = uniform_log_weight(n);
         // Resize without touching the kept entries, then one (parallel, chunked) fill: after
         // every resample this is a pass over the whole buffer, which run serially was a
         // noticeable share of a 2-thread step at N = 1e6.
@@ -460,7 +466,7 @@ impl LogWeights {
     /// itself (`RunningSums::refill`).
     pub(crate) fn mark_uniform(&mut self) {
         debug_assert!({
-            let l = -(self.log_w.len() as f64).ln();
+            let l = uniform_log_weight(self.log_w.len());
             self.log_w.iter().all(|&x| x.to_bits() == l.to_bits())
         });
         self.normalized = true;

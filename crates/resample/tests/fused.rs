@@ -311,8 +311,7 @@ fn systematic_leaves_uniform_weights_past_the_last_positive_one() {
             .collect();
         LogWeights::from_log_weights(v)
     };
-    let mut want = LogWeights::uniform(n);
-    want.reset_uniform(n);
+    let want = LogWeights::uniform(n);
     for threshold in [0, usize::MAX] {
         let exec = Execution::new()
             .with_chunk_len(64)
