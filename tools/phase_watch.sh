@@ -12,8 +12,14 @@
 #     --rounds 5 --precision single --json`, into OUTDIR/fast9.txt;
 #   - issue 5's criterion entries, `resample/(copy-floor|systematic+gather-fused)/(1t|2t)/
 #     (100000|1000000)`, the medians into OUTDIR/fast5.txt.
+# With BASELINE_PY set (a Python with tools/baseline/requirements.txt installed), every sample
+# is followed by the issues' baselines at N = 1e5, one line each in OUTDIR/baselines.txt: the
+# UTC time, then the JSON of tools/baseline/numpy_step.py (filterpy's resample + gather, the
+# NumPy + filterpy step) and of examples/scalar_step.rs (the plain scalar Rust step), so that
+# the baselines and mcl are measured in the same minutes.
 # Anything else running on the VM skews the samples; run it alone. Build first:
-#   cargo build --release && cargo bench -p mcl-resample --bench resample --no-run
+#   cargo build --release --example scalar_step && cargo build --release &&
+#   cargo bench -p mcl-resample --bench resample --no-run
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -30,6 +36,11 @@ while [ "$(date +%s)" -lt "$end" ]; do
     sample=$("$mcl" bench --particles 1000,1000000 --threads 1,2 --steps 20 --rounds 1 \
         --precision single --json)
     echo "$ts $sample" >> "$out/samples.txt"
+    if [ -n "${BASELINE_PY:-}" ]; then
+        echo "$(date -u +%H:%M:%S) $("$BASELINE_PY" tools/baseline/numpy_step.py \
+            --particles 100000 --steps 3 --repeats 1) $(target/release/examples/scalar_step \
+            100000 5)" >> "$out/baselines.txt"
+    fi
     ns=$(python3 -c 'import json,sys; d=json.load(sys.stdin); print(next(r["ns_per_particle_step"] for r in d["runs"] if r["particles"]==1000000 and r["threads"]==2))' <<< "$sample")
     if python3 -c "import sys; sys.exit(0 if $ns < $fast_ns else 1)"; then
         echo "$(date -u +%H:%M:%S) $("$mcl" bench --particles 1000,100000,1000000 --threads 1,2 \

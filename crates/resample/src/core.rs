@@ -804,7 +804,8 @@ mod tests {
     /// (the tail rule) or past them (the clamp), and one or two threads. Each of these mutants
     /// of the kernel fails it: `>` for `≥` in the offset's comparison, no clamp of the search
     /// to the chunk's last input, a three-step search, the last block not marked last when it
-    /// is full, the low half's store mask for the high half, no clamp to the share's end.
+    /// is full, the low half's store mask for the high half, no clamp to the share's end. The
+    /// outputs are followed by guard entries that no merge may write.
     /// A systematic rule that does not say so: `merge_counts` takes the scalar loop.
     #[derive(Clone, Copy)]
     struct Scalar(SystematicRule);
@@ -907,12 +908,14 @@ mod tests {
                 .unwrap()
                 .with_parallel_threshold(0);
             let merge = |vector: bool| {
-                let mut anc = vec![u32::MAX; m];
-                let mut cols: [Vec<f64>; 3] = std::array::from_fn(|_| vec![f64::NAN; m]);
+                // GUARD entries past the outputs, which the kernel may not write.
+                const GUARD: usize = 24;
+                let mut anc = vec![u32::MAX; m + GUARD];
+                let mut cols: [Vec<f64>; 3] = std::array::from_fn(|_| vec![f64::NAN; m + GUARD]);
                 let [c0, c1, c2] = &mut cols;
                 let outs = Outs {
-                    anc: &mut anc,
-                    cols: [c0, c1, c2],
+                    anc: &mut anc[..m],
+                    cols: [&mut c0[..m], &mut c1[..m], &mut c2[..m]],
                 };
                 let src = [&src[0][..], &src[1][..], &src[2][..]];
                 // Every third case refills the sums (the uniform log-weight after a resample),
@@ -933,6 +936,13 @@ mod tests {
                     Some(v) => assert!(buf.iter().all(|&x| x == v), "case {case}: refilled"),
                     None => assert_eq!(buf, sums, "case {case}: the sums are only read"),
                 }
+                assert!(
+                    anc[m..].iter().all(|&a| a == u32::MAX)
+                        && cols.iter().all(|c| c[m..].iter().all(|x| x.is_nan())),
+                    "case {case}: written past the outputs"
+                );
+                anc.truncate(m);
+                cols.iter_mut().for_each(|c| c.truncate(m));
                 (
                     anc,
                     cols.map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()),
