@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Samples this VM's speed while it drifts between phases (docs/performance.md, tenth and
-# eleventh sessions), and measures the issue targets whenever it is in its fast phase.
+# Samples this VM's speed while it drifts between phases (docs/performance.md, tenth to
+# twelfth sessions), and measures the issue targets whenever it is in its fast phase.
 #
 #   tools/phase_watch.sh [MINUTES] [OUTDIR]      (defaults: 60 minutes, ./out/phase)
 #
@@ -17,6 +17,8 @@
 # UTC time, then the JSON of tools/baseline/numpy_step.py (filterpy's resample + gather, the
 # NumPy + filterpy step) and of examples/scalar_step.rs (the plain scalar Rust step), so that
 # the baselines and mcl are measured in the same minutes.
+# With PROBE set (a binary built from tools/cpu_probe.c), every sample is also preceded by the
+# probe's two rates (the clock, the FMA throughput), one line each in OUTDIR/probe.txt.
 # Anything else running on the VM skews the samples; run it alone. Build first:
 #   cargo build --release --example scalar_step && cargo build --release &&
 #   cargo bench -p mcl-resample --bench resample --no-run
@@ -33,6 +35,9 @@ mcl=target/release/mcl
 end=$(( $(date +%s) + 60 * minutes ))
 while [ "$(date +%s)" -lt "$end" ]; do
     ts=$(date -u +%H:%M:%S)
+    if [ -n "${PROBE:-}" ]; then
+        echo "$ts $("$PROBE" | head -2 | paste -sd' ')" >> "$out/probe.txt"
+    fi
     sample=$("$mcl" bench --particles 1000,1000000 --threads 1,2 --steps 20 --rounds 1 \
         --precision single --json)
     echo "$ts $sample" >> "$out/samples.txt"
