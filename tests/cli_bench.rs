@@ -155,6 +155,37 @@ fn bad_flags_are_named_and_exit_2() {
     fails_with(&["bench", "--landmarks", "0"], "--landmarks 0");
     fails_with(&["bench", "--rounds", "0"], "--rounds 0");
     fails_with(&["bench", "--precision", "half"], "--precision");
+    fails_with(&["bench", "--simd", "sse4"], "`sse4` is not a vector level");
+}
+
+/// `--simd`: the JSON names the level, the table the level in effect; a level above this CPU's
+/// is an error naming both.
+#[test]
+fn simd_level_is_capped_and_reported() {
+    let args = ["--particles", "300", "--threads", "1", "--steps", "1"];
+    let mut base = args.to_vec();
+    base.extend(["--simd", "baseline"]);
+    let v = bench_json(&base);
+    assert_eq!(v["simd"], "baseline", "{v}");
+    assert_eq!(v["runs"].as_array().map(Vec::len), Some(1), "{v}");
+    let mut all = vec!["bench"];
+    all.extend_from_slice(&base);
+    let out = mcl(&all);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("vector level: baseline (this CPU: "),
+        "{text}"
+    );
+    let cpu = mcl_math::SimdLevel::cpu();
+    if cpu < mcl_math::SimdLevel::Avx512 {
+        fails_with(
+            &["bench", "--particles", "300", "--simd", "avx512"],
+            &format!("--simd avx512: this CPU runs at most {cpu}"),
+        );
+    } else {
+        eprintln!("skipped the too-wide --simd case: this CPU has AVX-512, the widest level");
+    }
 }
 
 /// `--precision single`: the JSON says so and keeps every run key; the table says so.

@@ -19,6 +19,11 @@
 //! and heading, in `f32`; poses and log-weights in `f64`); the JSON object then also has
 //! `"precision": "single"`.
 //!
+//! `--simd LEVEL` caps the vector level the kernels run at (`mcl_math::SimdLevel::cap`:
+//! `baseline`, `avx2` or `avx512`, at most this CPU's), to time a smaller CPU's code path on a
+//! larger one; every level gives the same bits. The text output names the level in effect; the
+//! JSON object then also has `"simd": LEVEL`.
+//!
 //! `bytes_per_particle` is `ParticleFilter::buffer_bytes() / N` (every per-particle buffer the
 //! filter holds, by capacity); the text output also prints the process's peak RSS.
 //!
@@ -39,6 +44,7 @@ use anyhow::{Context, bail};
 use mcl_filter::{FilterConfig, Initialization, ParticleFilter, ResamplePolicy, Scheme};
 use mcl_geometry::{Pose2, PoseGaussian};
 use mcl_likelihood::{Detection, Landmark, LandmarkMap, LandmarkModel, Precision};
+use mcl_math::SimdLevel;
 use mcl_sampling::{MotionModel, OdometryControl, OdometryModel};
 
 /// Time the full MCL step (predict, K landmark updates, normalise, systematic resample).
@@ -85,6 +91,11 @@ pub(crate) struct BenchArgs {
     /// default) or `single` (`mcl_math::Precision::Single` for both models).
     #[arg(long, value_enum, default_value_t = PrecisionArg::Double)]
     precision: PrecisionArg,
+    /// Run the kernels at this vector level, at most: `baseline`, `avx2` or `avx512`
+    /// (`mcl_math::SimdLevel::cap`; every level gives the same bits, so only the speed
+    /// changes). Default: the widest this CPU has. A level above the CPU's is an error.
+    #[arg(long, value_name = "LEVEL")]
+    simd: Option<SimdLevel>,
 }
 
 /// `--precision`: the values of `mcl_likelihood::Precision`.
@@ -131,6 +142,9 @@ struct Run {
 struct Report<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     precision: Option<PrecisionArg>,
+    /// The vector level, when `--simd` asked for one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    simd: Option<&'static str>,
     runs: &'a [Run],
     #[serde(skip_serializing_if = "Option::is_none")]
     rounds: Option<usize>,
@@ -341,6 +355,12 @@ fn table(runs: &[Run], speedups: &[Speedup], steps: usize, rounds: usize, single
          normalise + systematic resample every step; {steps} timed steps per configuration",
         runs.first().map_or(0, |r| r.landmarks)
     );
+    let _ = writeln!(
+        s,
+        "vector level: {} (this CPU: {}; --simd caps it)",
+        SimdLevel::detect(),
+        SimdLevel::cpu()
+    );
     if single {
         let _ = writeln!(
             s,
@@ -445,6 +465,13 @@ pub(crate) fn run(args: BenchArgs) -> anyhow::Result<()> {
     if args.rounds == 0 || args.rounds > 1000 {
         bail!("--rounds {}: must be in 1..=1000", args.rounds);
     }
+    if let Some(level) = args.simd {
+        let cpu = SimdLevel::cpu();
+        if level > cpu {
+            bail!("--simd {level}: this CPU runs at most {cpu}");
+        }
+        SimdLevel::cap(level);
+    }
     let w = world(
         args.landmarks,
         WARM_UP + 2 * args.steps,
@@ -485,6 +512,7 @@ pub(crate) fn run(args: BenchArgs) -> anyhow::Result<()> {
         let many = args.rounds > 1;
         let report = Report {
             precision: (args.precision == PrecisionArg::Single).then_some(args.precision),
+            simd: args.simd.map(SimdLevel::name),
             runs: &runs,
             rounds: many.then_some(args.rounds),
             speedups: many.then_some(&speedups[..]),

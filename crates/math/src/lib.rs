@@ -96,7 +96,7 @@ pub use normal::{
     fill_standard_normal, standard_normal_block,
 };
 pub use precision::Precision;
-pub use simd::{SimdLevel, dispatch, dispatch_at};
+pub use simd::{ParseSimdLevelError, SimdLevel, dispatch, dispatch_at};
 pub use trig::{
     SIN_COS_MAX, atan2, atan2_slice, reduce_angle, sin_cos, sin_cos_slice, sin_cos_turns,
     wrap_angle,

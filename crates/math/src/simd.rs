@@ -36,7 +36,8 @@ pub enum SimdLevel {
 static DETECTED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 
 impl SimdLevel {
-    /// The widest level this CPU supports.
+    /// The level the kernels run at: the widest this CPU supports, or lower under a
+    /// [`SimdLevel::cap`].
     ///
     /// Cached in a static after the first call, so a call is one relaxed load and a compare:
     /// the kernels call it per block (std's `is_x86_feature_detected!`, a call into std per
@@ -57,31 +58,128 @@ impl SimdLevel {
     }
 
     /// The first [`SimdLevel::detect`]: asks the CPU and caches the answer (racing first calls
-    /// store the same value).
+    /// store the same value; a [`SimdLevel::cap`] racing it may be overwritten by it).
     #[cfg(target_arch = "x86_64")]
     #[cold]
     #[inline(never)]
     fn detect_and_cache() -> Self {
-        let level = if std::is_x86_feature_detected!("avx512f") {
-            Self::Avx512
-        } else if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            Self::Avx2
-        } else {
-            Self::Baseline
-        };
+        let level = Self::cpu();
+        Self::store(level);
+        level
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn store(level: Self) {
         let code = match level {
             Self::Baseline => 1,
             Self::Avx2 => 2,
             Self::Avx512 => 3,
         };
         DETECTED.store(code, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The widest level this CPU supports, asked of the CPU on every call (a [`SimdLevel::cap`]
+    /// does not change it). [`SimdLevel::detect`] is the level the kernels run at.
+    #[cold]
+    pub fn cpu() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                Self::Avx512
+            } else if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+            {
+                Self::Avx2
+            } else {
+                Self::Baseline
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        Self::Baseline
+    }
+
+    /// Caps the level every kernel runs at, for the whole process: from now on
+    /// [`SimdLevel::detect`] (and so [`dispatch`] and every kernel of this workspace) answers
+    /// the lower of `max` and [`SimdLevel::cpu`]. Returns the level now in effect. A later call
+    /// replaces the cap: `cap(SimdLevel::Avx512)` lifts it.
+    ///
+    /// Every level gives the same bits (the module docs), so a cap changes speed only, never a
+    /// result; it lets one CPU run and time the code path of a smaller one (`mcl bench
+    /// --simd avx2`). Kernels running on other threads meanwhile switch at their next block.
+    /// On other architectures than x86-64 there is only [`SimdLevel::Baseline`], and this does
+    /// nothing.
+    ///
+    /// # Example
+    /// (`standalone_crate`: in a process of its own, as the cap holds for the whole process.)
+    /// ```standalone_crate
+    /// use mcl_math::SimdLevel;
+    ///
+    /// let now = SimdLevel::cap(SimdLevel::Baseline);
+    /// assert_eq!((now, SimdLevel::detect()), (SimdLevel::Baseline, SimdLevel::Baseline));
+    /// let x = mcl_math::sin_cos(0.5).0; // the same bits at every level
+    /// assert_eq!(SimdLevel::cap(SimdLevel::Avx512), SimdLevel::cpu());
+    /// assert_eq!(mcl_math::sin_cos(0.5).0, x);
+    /// ```
+    pub fn cap(max: Self) -> Self {
+        let level = Self::cpu().min(max);
+        #[cfg(target_arch = "x86_64")]
+        Self::store(level);
         level
     }
 
-    /// Whether this CPU can run code compiled for `self`.
+    /// The level's name, as [`SimdLevel::from_str`](std::str::FromStr) reads it: `baseline`,
+    /// `avx2` or `avx512`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Baseline => "baseline",
+            Self::Avx2 => "avx2",
+            Self::Avx512 => "avx512",
+        }
+    }
+
+    /// Whether code compiled for `self` may run: `self` ≤ [`SimdLevel::detect`], so this CPU
+    /// has it and no [`SimdLevel::cap`] is below it.
     #[inline]
     pub fn is_supported(self) -> bool {
         self <= Self::detect()
+    }
+}
+
+impl std::fmt::Display for SimdLevel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is not a [`SimdLevel`]'s.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParseSimdLevelError {
+    /// The name given.
+    pub given: String,
+}
+
+impl std::fmt::Display for ParseSimdLevelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "`{}` is not a vector level: expected baseline, avx2 or avx512",
+            self.given
+        )
+    }
+}
+
+impl std::error::Error for ParseSimdLevelError {}
+
+impl std::str::FromStr for SimdLevel {
+    type Err = ParseSimdLevelError;
+
+    /// `baseline`, `avx2` or `avx512` (ASCII case ignored).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [Self::Baseline, Self::Avx2, Self::Avx512]
+            .into_iter()
+            .find(|l| l.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| ParseSimdLevelError {
+                given: s.to_owned(),
+            })
     }
 }
 
@@ -119,8 +217,8 @@ pub fn dispatch<R>(f: impl FnOnce() -> R) -> R {
 /// For tests and benchmarks that compare levels; production code calls [`dispatch`].
 ///
 /// # Errors
-/// Returns `Err(f)` when `level` is not supported by this CPU (or not an x86-64 level on this
-/// architecture).
+/// Returns `Err(f)` when `level` is not supported by this CPU, or is above a
+/// [`SimdLevel::cap`] (or is not an x86-64 level on this architecture).
 #[inline(always)]
 pub fn dispatch_at<R, F: FnOnce() -> R>(level: SimdLevel, f: F) -> Result<R, F> {
     if !level.is_supported() {
