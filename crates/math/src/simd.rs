@@ -5,7 +5,8 @@
 //! bit operations, and Rust never contracts a plain `a * b + c` into a fused multiply-add, so
 //! compiling the same loop for SSE2, AVX2 + FMA or AVX-512 changes how many lanes run at once but
 //! not a single result bit (tested in `tests/dispatch.rs`). [`dispatch`] therefore may pick the
-//! widest set the CPU has at run time without breaking "same seed, same bits" across machines.
+//! widest set the CPU has at run time without breaking "same seed, same bits" across machines,
+//! and [`SimdLevel::cap`] may lower it for the whole process (to time a smaller CPU's path).
 //!
 //! `mul_add` is one rounding of the exact `a·b + c` wherever it runs: a hardware FMA on the AVX2 +
 //! FMA and AVX-512 levels and on aarch64 (NEON), the Rust runtime's correctly rounded `fma`/`fmaf`
