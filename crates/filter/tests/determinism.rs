@@ -223,6 +223,41 @@ fn bit_identical_at_any_thread_count() {
     same_at_any_thread_count("double-precision", run_all, GOLDEN);
 }
 
+/// The promise across vector levels: under each `SimdLevel::cap` this CPU allows (SSE2 with
+/// the runtime's software `fma`, AVX2 + FMA, AVX-512F: two, four or eight `f64` lanes, and
+/// different kernels in the resampler and the RNG), both precisions give the golden digests.
+/// The cap holds for the whole process, so the other tests of this file may run at a capped
+/// level meanwhile: the promise is that they cannot tell. Levels above this CPU's say so.
+/// Power: one rotation changed in the AVX2 build of `LaneRng`'s step alone (a shift of 41 made
+/// 40) fails it, at the baseline level, on a CPU whose widest level is AVX2.
+#[test]
+fn bit_identical_at_every_vector_level() {
+    use mcl_math::SimdLevel;
+    let cpu = SimdLevel::cpu();
+    let (double, single) = (in_pool(2, run_all), in_pool(2, run_single));
+    for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
+        if level > cpu {
+            eprintln!("SKIPPED: vector level {level}: this CPU runs at most {cpu}");
+            continue;
+        }
+        assert_eq!(SimdLevel::cap(level), level);
+        assert_eq!(in_pool(2, run_all), double, "double precision at {level}");
+        assert_eq!(
+            in_pool(2, run_single),
+            single,
+            "single precision at {level}"
+        );
+    }
+    SimdLevel::cap(SimdLevel::Avx512);
+    if let (Some(golden), Some(golden_single)) = (GOLDEN, GOLDEN_SINGLE) {
+        assert_eq!(
+            (double, single),
+            (golden, golden_single),
+            "the golden digests"
+        );
+    }
+}
+
 /// The same promise in single precision. Power: its digest differs from the
 /// double-precision run of the same configuration (the single-precision loop ran).
 #[test]
