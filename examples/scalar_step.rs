@@ -127,20 +127,34 @@ impl Filter {
     }
 }
 
-fn main() {
+/// The command line: particle counts and the number of timed steps, or what is wrong with it.
+fn parse_args() -> Result<(Vec<usize>, usize), String> {
     let mut args = std::env::args().skip(1);
-    let sizes: Vec<usize> = args
-        .next()
-        .unwrap_or_else(|| "1000,100000,1000000".into())
+    let list = args.next().unwrap_or_else(|| "1000,100000,1000000".into());
+    let sizes = list
         .split(',')
-        .map(|s| {
-            s.parse()
-                .expect("particle counts: comma-separated integers")
+        .map(|s| match s.parse::<usize>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(format!(
+                "particle counts `{list}`: `{s}` is not a positive integer"
+            )),
         })
-        .collect();
-    let steps: usize = args
-        .next()
-        .map_or(10, |s| s.parse().expect("steps: an integer"));
+        .collect::<Result<Vec<_>, _>>()?;
+    let steps = match args.next() {
+        None => 10,
+        Some(s) => match s.parse::<usize>() {
+            Ok(n) if n > 0 => n,
+            _ => return Err(format!("steps `{s}`: not a positive integer")),
+        },
+    };
+    Ok((sizes, steps))
+}
+
+fn main() {
+    let (sizes, steps) = parse_args().unwrap_or_else(|e| {
+        eprintln!("scalar_step: {e}");
+        std::process::exit(2)
+    });
     let landmarks: Vec<(f64, f64)> = (0..K)
         .map(|i| {
             let a = TAU * i as f64 / K as f64;

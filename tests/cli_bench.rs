@@ -31,6 +31,19 @@ fn bench_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("valid JSON")
 }
 
+/// Runs `mcl bench ARGS`, asserts success (with its stderr), returns the table.
+fn bench_text(args: &[&str]) -> String {
+    let mut all = vec!["bench"];
+    all.extend_from_slice(args);
+    let out = mcl(&all);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8")
+}
+
 #[test]
 fn json_has_one_run_per_configuration_with_the_issue_keys() {
     let v = bench_json(&[
@@ -122,21 +135,7 @@ fn rounds_add_the_speedups_and_keep_the_run_keys() {
 
 #[test]
 fn table_has_a_row_per_configuration_and_the_rates() {
-    let out = mcl(&[
-        "bench",
-        "--particles",
-        "200",
-        "--threads",
-        "1",
-        "--steps",
-        "1",
-    ]);
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).expect("utf-8");
+    let text = bench_text(&["--particles", "200", "--threads", "1", "--steps", "1"]);
     let rows: Vec<&str> = text
         .lines()
         .filter(|l| l.split_whitespace().next() == Some("200"))
@@ -168,11 +167,7 @@ fn simd_level_is_capped_and_reported() {
     let v = bench_json(&base);
     assert_eq!(v["simd"], "baseline", "{v}");
     assert_eq!(v["runs"].as_array().map(Vec::len), Some(1), "{v}");
-    let mut all = vec!["bench"];
-    all.extend_from_slice(&base);
-    let out = mcl(&all);
-    assert!(out.status.success());
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = bench_text(&base);
     assert!(
         text.contains("vector level: baseline (this CPU: "),
         "{text}"
@@ -216,11 +211,7 @@ fn single_precision_is_reported() {
     let v = bench_json(&double);
     assert_eq!(v.as_object().expect("an object").len(), 1, "{v}");
     single.retain(|a| *a != "--json");
-    let mut all = vec!["bench"];
-    all.extend_from_slice(&single);
-    let out = mcl(&all);
-    assert!(out.status.success());
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = bench_text(&single);
     assert!(
         text.contains("single precision (--precision single"),
         "{text}"

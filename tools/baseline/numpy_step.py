@@ -127,18 +127,34 @@ def time_step(rng, n, steps, repeats, k=6):
     return best * 1e9 / (n * steps)
 
 
+def positive(s):
+    """An argument that must be a positive integer (argparse names the flag on error)."""
+    try:
+        n = int(s)
+    except ValueError:
+        n = 0
+    if n <= 0:
+        raise argparse.ArgumentTypeError(f"`{s}` is not a positive integer")
+    return n
+
+
+def counts(s):
+    """A comma-separated list of positive integers."""
+    return [positive(x) for x in s.split(",")]
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--particles", default="1000,100000,1000000")
-    p.add_argument("--steps", type=int, default=5)
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--particles", type=counts, default=[1000, 100000, 1000000])
+    p.add_argument("--steps", type=positive, default=5)
+    p.add_argument("--repeats", type=positive, default=3)
     p.add_argument("--seed", type=int, default=1)
     a = p.parse_args()
     # filterpy draws its offset from numpy.random's global state.
     np.random.seed(a.seed)
     rng = np.random.default_rng(a.seed)
     runs = []
-    for n in (int(s) for s in a.particles.split(",")):
+    for n in a.particles:
         runs.append(
             {
                 "particles": n,

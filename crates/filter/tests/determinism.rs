@@ -235,7 +235,7 @@ fn bit_identical_at_every_vector_level() {
     use mcl_math::SimdLevel;
     let cpu = SimdLevel::cpu();
     let (double, single) = (in_pool(2, run_all), in_pool(2, run_single));
-    for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
+    for level in SimdLevel::ALL {
         if level > cpu {
             eprintln!("SKIPPED: vector level {level}: this CPU runs at most {cpu}");
             continue;

@@ -37,6 +37,9 @@ pub enum SimdLevel {
 static DETECTED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 
 impl SimdLevel {
+    /// Every level, narrowest first (the order of `Ord`).
+    pub const ALL: [SimdLevel; 3] = [Self::Baseline, Self::Avx2, Self::Avx512];
+
     /// The level the kernels run at: the widest this CPU supports, or lower under a
     /// [`SimdLevel::cap`].
     ///
@@ -154,8 +157,8 @@ impl std::fmt::Display for SimdLevel {
 /// A name that is not a [`SimdLevel`]'s.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ParseSimdLevelError {
-    /// The name given.
-    pub given: String,
+    /// The rejected name.
+    pub name: String,
 }
 
 impl std::fmt::Display for ParseSimdLevelError {
@@ -163,7 +166,7 @@ impl std::fmt::Display for ParseSimdLevelError {
         write!(
             f,
             "`{}` is not a vector level: expected baseline, avx2 or avx512",
-            self.given
+            self.name
         )
     }
 }
@@ -175,12 +178,10 @@ impl std::str::FromStr for SimdLevel {
 
     /// `baseline`, `avx2` or `avx512` (ASCII case ignored).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        [Self::Baseline, Self::Avx2, Self::Avx512]
+        Self::ALL
             .into_iter()
             .find(|l| l.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| ParseSimdLevelError {
-                given: s.to_owned(),
-            })
+            .ok_or_else(|| ParseSimdLevelError { name: s.to_owned() })
     }
 }
 

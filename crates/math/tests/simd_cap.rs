@@ -1,7 +1,7 @@
 //! `SimdLevel::cap`: in its own test binary (its own process), since a cap holds for the whole
 //! process and the other tests compare levels through `dispatch_at`.
 
-use mcl_math::{SimdLevel, dispatch, sin_cos_slice};
+use mcl_math::{SimdLevel, sin_cos_slice};
 
 #[test]
 fn a_cap_lowers_the_level_the_kernels_run_at_and_a_later_cap_lifts_it() {
@@ -14,7 +14,7 @@ fn a_cap_lowers_the_level_the_kernels_run_at_and_a_later_cap_lifts_it() {
         (s, c)
     };
     let wide = run();
-    for max in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
+    for max in SimdLevel::ALL {
         let now = SimdLevel::cap(max);
         assert_eq!(now, cpu.min(max), "cap({max})");
         assert_eq!(SimdLevel::detect(), now, "detect() under cap({max})");
@@ -27,7 +27,6 @@ fn a_cap_lowers_the_level_the_kernels_run_at_and_a_later_cap_lifts_it() {
         );
         // The same bits at every level.
         assert_eq!(run(), wide, "sin_cos_slice under cap({max})");
-        assert_eq!(dispatch(|| 1 + 1), 2);
     }
     assert_eq!(SimdLevel::cap(SimdLevel::Avx512), cpu, "lifted");
     assert_eq!(SimdLevel::detect(), cpu);
@@ -35,13 +34,13 @@ fn a_cap_lowers_the_level_the_kernels_run_at_and_a_later_cap_lifts_it() {
 
 #[test]
 fn levels_read_and_print_by_name() {
-    for level in [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512] {
+    for level in SimdLevel::ALL {
         assert_eq!(level.to_string().parse::<SimdLevel>(), Ok(level));
         assert_eq!(level.to_string(), level.name());
     }
     assert_eq!("AVX2".parse::<SimdLevel>(), Ok(SimdLevel::Avx2));
     let err = "sse4".parse::<SimdLevel>().unwrap_err();
-    assert_eq!(err.given, "sse4");
+    assert_eq!(err.name, "sse4");
     assert_eq!(
         err.to_string(),
         "`sse4` is not a vector level: expected baseline, avx2 or avx512"

@@ -795,6 +795,16 @@ mod tests {
         }
     }
 
+    /// A systematic rule that does not say so: `merge_counts` takes the scalar loop.
+    #[derive(Clone, Copy)]
+    struct Scalar(SystematicRule);
+
+    impl CountRule for Scalar {
+        fn count(self, c: f64) -> usize {
+            self.0.count(c)
+        }
+    }
+
     /// The AVX-512 systematic merge (`merge512.rs`) against the scalar loop, output for output
     /// (ancestors and three gathered columns), on weight vectors made to hit its edges: sizes
     /// around the block of sixteen and the chunk length, zero runs (leading, trailing, whole
@@ -806,16 +816,6 @@ mod tests {
     /// to the chunk's last input, a three-step search, the last block not marked last when it
     /// is full, the low half's store mask for the high half, no clamp to the share's end. The
     /// outputs are followed by guard entries that no merge may write.
-    /// A systematic rule that does not say so: `merge_counts` takes the scalar loop.
-    #[derive(Clone, Copy)]
-    struct Scalar(SystematicRule);
-
-    impl CountRule for Scalar {
-        fn count(self, c: f64) -> usize {
-            self.0.count(c)
-        }
-    }
-
     #[test]
     fn vector_merge_equals_the_scalar_merge() {
         use rand::{RngExt, SeedableRng};
