@@ -74,6 +74,25 @@ impl CountRule for IntegerPoints {
     }
 }
 
+/// How [`Cdf::merge_counts`] computes a systematic rule's counts when the running sums are
+/// stored.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum CountPath {
+    /// The AVX-512 kernel (`merge512.rs`): counts and runs both in vectors.
+    Avx512(SystematicRule),
+    /// Every other CPU: the counts of a block of [`COUNT_BLOCK`] inputs in one loop that
+    /// vectorises (32-bit counts, [`crate::scheme::systematic_count32`]: the same counts),
+    /// then the block's runs by the one-loop merge's stores. Why: in the one-loop merge each
+    /// input's count is a chain of about nine dependent instructions (two conversions, the
+    /// floor's correction, the clamp) ahead of the stores that need it; split, the fused
+    /// systematic call took 0.84–0.91× the time on the AVX2 VM (`NOTES.md`, thirteenth
+    /// session).
+    Blocked(SystematicRule),
+}
+
+/// Inputs per block of [`CountPath::Blocked`] (1 KiB of counts on the stack).
+const COUNT_BLOCK: usize = 256;
+
 /// The most outputs the vector merge handles: every count `x ≤ M·(1 + nε)` then truncates
 /// exactly to a 32-bit integer (`vcvttpd2dq`), and output positions fit 32-bit lanes.
 pub(crate) const MAX_VECTOR_OUTPUTS: usize = 1 << 30;
@@ -296,9 +315,10 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
     ///
     /// `bounds` is scratch (one value per chunk, reused).
     ///
-    /// `count_upto` is `rule`'s count. For a [`SystematicRule`], the chunks with stored running
-    /// sums are merged by the AVX-512 kernel (`merge512.rs`: the same outputs) when this CPU has
-    /// AVX-512F and there are at most [`MAX_VECTOR_OUTPUTS`] outputs.
+    /// `count_upto` is `rule`'s count. For a [`SystematicRule`] with at most
+    /// [`MAX_VECTOR_OUTPUTS`] outputs, the chunks with stored running sums take a
+    /// [`CountPath`]: the AVX-512 kernel (`merge512.rs`) when this CPU has AVX-512F, else the
+    /// blocked counts; both give the scalar loop's outputs.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn merge_counts<R: CountRule, const K: usize>(
         &self,
@@ -310,14 +330,38 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         outs: Outs<'_, K>,
         sums: Option<RunningSums<'_>>,
     ) {
+        let avx512 = mcl_math::SimdLevel::detect() == mcl_math::SimdLevel::Avx512;
+        self.merge_counts_at(exec, par, rule, avx512, bounds, src, outs, sums)
+    }
+
+    /// [`merge_counts`](Self::merge_counts), with the AVX-512 kernel allowed or not (`avx512`:
+    /// true only on a CPU with AVX-512F; false takes the blocked counts of [`CountPath`]
+    /// instead, for the tests on such a CPU).
+    #[allow(clippy::too_many_arguments)]
+    fn merge_counts_at<R: CountRule, const K: usize>(
+        &self,
+        exec: &Execution,
+        par: bool,
+        rule: R,
+        avx512: bool,
+        bounds: &mut Vec<usize>,
+        src: [&[f64]; K],
+        outs: Outs<'_, K>,
+        sums: Option<RunningSums<'_>>,
+    ) {
         let count_upto = move |c: f64| rule.count(c);
         let count_upto = &count_upto;
         let m = outs.len();
-        let vector = rule.systematic().filter(|_| {
-            m <= MAX_VECTOR_OUTPUTS
-                && self.n as u64 <= u64::from(u32::MAX) + 1
-                && mcl_math::SimdLevel::detect() == mcl_math::SimdLevel::Avx512
-        });
+        let vector = rule
+            .systematic()
+            .filter(|_| m <= MAX_VECTOR_OUTPUTS && self.n as u64 <= u64::from(u32::MAX) + 1)
+            .map(|r| {
+                if avx512 {
+                    CountPath::Avx512(r)
+                } else {
+                    CountPath::Blocked(r)
+                }
+            });
         let last = self.last_positive;
         let last_chunk = last / self.chunk_len;
         // Chunk c's first output; the last positive input's chunk takes the rest, up to m.
@@ -384,7 +428,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         &self,
         c: usize,
         count_upto: &C,
-        vector: Option<SystematicRule>,
+        vector: Option<CountPath>,
         first: usize,
         src: &[&[f64]; K],
         chunk_sums: &[f64],
@@ -409,8 +453,8 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let w = &self.w;
         let out = RawOuts::new(outs);
         #[cfg(target_arch = "x86_64")]
-        if let (true, Some(rule)) = (PREFIX, vector) {
-            // SAFETY: `vector` is only Some on a CPU with AVX-512F, with at most
+        if let (true, Some(CountPath::Avx512(rule))) = (PREFIX, vector) {
+            // SAFETY: `CountPath::Avx512` is only chosen on a CPU with AVX-512F, with at most
             // MAX_VECTOR_OUTPUTS outputs and 2³² inputs (`merge_counts`); every `src` slice and
             // `sums` have length r_len ≥ 1 (the chunk reaches the last positive input); the
             // output pointers are this chunk's share, `len` long, borrowed by `out`.
@@ -421,8 +465,10 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
             };
             return;
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = vector;
+        let blocked = match (PREFIX, vector) {
+            (true, Some(CountPath::Blocked(rule))) => Some(rule),
+            _ => None,
+        };
         // Under `dispatch` for the wider stores (integer and exact float operations only: the
         // same bits on every level).
         // `move`: the closure owns copies of every value it reads, which then stay in
@@ -434,25 +480,56 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
                 // 0 = count_upto(off) − first (counts clamped: a chunk whose first count is
                 // past the end owns nothing).
                 let mut prev = 0;
-                let mut acc = 0.0;
-                // Every input is visited (no early exit: the loop stays branch-free; runs past
-                // the share are clipped to empty).
-                for j in 0..r_len {
-                    acc = if PREFIX {
-                        // SAFETY: j < r_len = sums.len().
-                        unsafe { *sums.get_unchecked(j) }
-                    } else {
-                        acc + w(start + j)
-                    };
-                    // Non-decreasing in j (the running sum of non-negative weights and the
-                    // count are), so prev ≤ k ≤ len.
-                    let k = count_upto(off + acc).min(end_count) - first;
-                    // SAFETY: j < r_len, the length of every `src` slice.
-                    let vals: [f64; K] =
-                        std::array::from_fn(|c| unsafe { *src[c].get_unchecked(j) });
-                    // SAFETY: prev ≤ k ≤ len (above).
-                    unsafe { out.write_run((start + j) as u32, vals, prev, k) };
-                    prev = k;
+                if let Some(rule) = blocked {
+                    // `CountPath::Blocked`: each block's counts in one vector loop, then its
+                    // runs; the same counts as `count_upto` (`systematic_count32`).
+                    let (first32, len32) = (first as u32, len as u32);
+                    let mut ks = [0u32; COUNT_BLOCK];
+                    let mut base = 0;
+                    while base < r_len {
+                        let b_len = COUNT_BLOCK.min(r_len - base);
+                        let (sb, kb) = (&sums[base..base + b_len], &mut ks[..b_len]);
+                        for (k, &acc) in kb.iter_mut().zip(sb) {
+                            let c = crate::scheme::systematic_count32(
+                                (off + acc) * rule.per_weight,
+                                rule.s,
+                            );
+                            // count_upto(C_j) ≥ count_upto(off) ≥ first (non-decreasing).
+                            *k = c.min(first32 + len32) - first32;
+                        }
+                        for (t, &k) in kb.iter().enumerate() {
+                            let j = base + t;
+                            let k = k as usize;
+                            // SAFETY: j < r_len, the length of every `src` slice.
+                            let vals: [f64; K] =
+                                std::array::from_fn(|c| unsafe { *src[c].get_unchecked(j) });
+                            // SAFETY: prev ≤ k ≤ len (the counts are non-decreasing, clamped).
+                            unsafe { out.write_run((start + j) as u32, vals, prev, k) };
+                            prev = k;
+                        }
+                        base += b_len;
+                    }
+                } else {
+                    let mut acc = 0.0;
+                    // Every input is visited (no early exit: the loop stays branch-free; runs
+                    // past the share are clipped to empty).
+                    for j in 0..r_len {
+                        acc = if PREFIX {
+                            // SAFETY: j < r_len = sums.len().
+                            unsafe { *sums.get_unchecked(j) }
+                        } else {
+                            acc + w(start + j)
+                        };
+                        // Non-decreasing in j (the running sum of non-negative weights and the
+                        // count are), so prev ≤ k ≤ len.
+                        let k = count_upto(off + acc).min(end_count) - first;
+                        // SAFETY: j < r_len, the length of every `src` slice.
+                        let vals: [f64; K] =
+                            std::array::from_fn(|c| unsafe { *src[c].get_unchecked(j) });
+                        // SAFETY: prev ≤ k ≤ len (above).
+                        unsafe { out.write_run((start + j) as u32, vals, prev, k) };
+                        prev = k;
+                    }
                 }
                 if prev < len {
                     // Only the last positive input's chunk ends short of its share: round-off
@@ -516,14 +593,16 @@ impl<'a, const K: usize> RawOuts<'a, K> {
         unsafe {
             let mut o = start;
             if start + RUN <= self.len {
-                // Column by column with a constant trip count: one vector store each.
-                for r in 0..RUN {
-                    *self.anc.add(start + r) = v;
-                }
+                // One unaligned array store per column: one vector store each (written as
+                // loops over RUN, LLVM made them RUN scalar stores in some callers).
+                self.anc
+                    .add(start)
+                    .cast::<[u32; RUN]>()
+                    .write_unaligned([v; RUN]);
                 for (col, x) in self.cols.iter().zip(vals) {
-                    for r in 0..RUN {
-                        *col.add(start + r) = x;
-                    }
+                    col.add(start)
+                        .cast::<[f64; RUN]>()
+                        .write_unaligned([x; RUN]);
                 }
                 o = start + RUN;
             }
@@ -805,7 +884,9 @@ mod tests {
         }
     }
 
-    /// The AVX-512 systematic merge (`merge512.rs`) against the scalar loop, output for output
+    /// The systematic merge's two count paths ([`CountPath`]: the AVX-512 kernel of
+    /// `merge512.rs` on a CPU with AVX-512F, and the blocked counts on every CPU) against the
+    /// scalar loop, output for output
     /// (ancestors and three gathered columns), on weight vectors made to hit its edges: sizes
     /// around the block of sixteen and the chunk length, zero runs (leading, trailing, whole
     /// blocks), one input carrying nearly everything (runs over many blocks of outputs), a wide
@@ -814,14 +895,19 @@ mod tests {
     /// (the tail rule) or past them (the clamp), and one or two threads. Each of these mutants
     /// of the kernel fails it: `>` for `≥` in the offset's comparison, no clamp of the search
     /// to the chunk's last input, a three-step search, the last block not marked last when it
-    /// is full, the low half's store mask for the high half, no clamp to the share's end. The
-    /// outputs are followed by guard entries that no merge may write.
+    /// is full, the low half's store mask for the high half, no clamp to the share's end; and
+    /// of the blocked counts: `>` for `≥`, no clamp to the share's end, a block's last input
+    /// skipped, the tail's run not written. The outputs are followed by guard entries that no
+    /// merge may write.
     #[test]
     fn vector_merge_equals_the_scalar_merge() {
         use rand::{RngExt, SeedableRng};
-        if mcl_math::SimdLevel::detect() != mcl_math::SimdLevel::Avx512 {
-            eprintln!("skipped: this CPU has no AVX-512F, so the vector merge never runs");
-            return;
+        let avx512 = mcl_math::SimdLevel::detect() == mcl_math::SimdLevel::Avx512;
+        if !avx512 {
+            eprintln!(
+                "note: this CPU has no AVX-512F: the AVX-512 kernel is not tested here, only \
+                 the blocked counts"
+            );
         }
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x5eed_0010);
         let sizes = [1usize, 2, 15, 16, 17, 31, 32, 33, 100, 1000, 4099];
@@ -907,7 +993,8 @@ mod tests {
                 .with_chunk_len(chunk_len)
                 .unwrap()
                 .with_parallel_threshold(0);
-            let merge = |vector: bool| {
+            // Path 0: the scalar loop; 1: the blocked counts; 2: the AVX-512 kernel.
+            let merge = |path: u8| {
                 // GUARD entries past the outputs, which the kernel may not write.
                 const GUARD: usize = 24;
                 let mut anc = vec![u32::MAX; m + GUARD];
@@ -926,11 +1013,13 @@ mod tests {
                     sums: &mut buf,
                     refill,
                 };
-                if vector {
-                    cdf.merge_counts(&exec, par, rule, &mut Vec::new(), src, outs, Some(run));
-                } else {
+                let bounds = &mut Vec::new();
+                if path == 0 {
                     let scalar = Scalar(rule);
-                    cdf.merge_counts(&exec, par, scalar, &mut Vec::new(), src, outs, Some(run));
+                    cdf.merge_counts_at(&exec, par, scalar, false, bounds, src, outs, Some(run));
+                } else {
+                    let avx512 = path == 2;
+                    cdf.merge_counts_at(&exec, par, rule, avx512, bounds, src, outs, Some(run));
                 }
                 match refill {
                     Some(v) => assert!(buf.iter().all(|&x| x == v), "case {case}: refilled"),
@@ -948,11 +1037,15 @@ mod tests {
                     cols.map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()),
                 )
             };
-            let (scalar, vector) = (merge(false), merge(true));
-            assert_eq!(
-                vector, scalar,
-                "case {case}: n {n}, chunk_len {chunk_len}, m {m}, kind {kind}, s {s}"
-            );
+            let scalar = merge(0);
+            for path in if avx512 { 1..=2 } else { 1..=1 } {
+                assert_eq!(
+                    merge(path),
+                    scalar,
+                    "case {case}, path {path}: n {n}, chunk_len {chunk_len}, m {m}, kind {kind}, \
+                     s {s}"
+                );
+            }
             assert!(
                 scalar
                     .0

@@ -841,6 +841,23 @@ pub(crate) fn systematic_count(x: f64, s: f64) -> usize {
     (k + i64::from(x - k as f64 >= s)) as usize
 }
 
+/// [`systematic_count`] in 32 bits, for `x < 2³¹`: the same count, by the same exact
+/// operations (the truncation of `x` to an integer and `x − ⌊x⌋`), in a form that vectorises
+/// (`vcvttpd2dq` and back; x86-64 has no vector conversion of `f64` to 64-bit integers before
+/// AVX-512). [`crate::core::CountPath::Blocked`]'s counts.
+#[inline(always)]
+pub(crate) fn systematic_count32(x: f64, s: f64) -> u32 {
+    debug_assert!(
+        (0.0..2_147_483_648.0).contains(&x),
+        "systematic count of {x}"
+    );
+    // SAFETY: x is finite and in [0, 2³¹): the caller's invariant (at most about M ≤ 2³⁰
+    // outputs, `MAX_VECTOR_OUTPUTS`).
+    let k: i32 = unsafe { x.to_int_unchecked() };
+    // 0 ≤ k < 2³¹, so k + 1 fits a u32.
+    k as u32 + u32::from(x - f64::from(k) >= s)
+}
+
 /// An Exp(1) variate `−ln(1 − U)`, `U ∈ [0, 1)`.
 #[inline]
 fn exp1<R: Rng>(rng: &mut R) -> f64 {
@@ -932,6 +949,45 @@ mod tests {
             .ancestors_from_weights_keyed(w, &mut a, key)
             .unwrap();
         offspring_counts(&a, w.len()).unwrap()
+    }
+
+    /// The 32-bit count is the 64-bit one wherever it is used (x < 2³¹): at integers and
+    /// next to them (where the truncation and the offset's comparison decide), at x − ⌊x⌋ = s
+    /// exactly, and at random x and s. A count that truncated through `f32`, or compared with
+    /// `>`, fails at the hand-picked points.
+    #[test]
+    fn systematic_count32_is_systematic_count() {
+        use rand::RngExt;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(32);
+        let mut xs = vec![0.0, 0.25, 0.5, 1.0, 7.75, 16_777_219.0, 2_147_483_647.0];
+        for k in [
+            1.0f64,
+            2.0,
+            1e6,
+            16_777_216.0,
+            1_073_741_824.0,
+            2_147_483_647.0,
+        ] {
+            xs.extend([k.next_down(), k, k.next_up()]);
+        }
+        let ss = [f64::EPSILON / 2.0, 0.25, 0.5, 0.75, 1.0, 1.0f64.next_down()];
+        for &x in &xs {
+            for &s in &ss {
+                assert_eq!(
+                    systematic_count32(x, s) as usize,
+                    systematic_count(x, s),
+                    "x {x}, s {s}"
+                );
+            }
+        }
+        for _ in 0..100_000 {
+            let x = rng.random::<f64>() * 2_147_483_647.0 * rng.random::<f64>();
+            let s = 1.0 - rng.random::<f64>();
+            assert_eq!(systematic_count32(x, s) as usize, systematic_count(x, s));
+        }
+        // The hand cases: 7.75 with s = 0.75 counts 8 (frac = s), with s just above, 7.
+        assert_eq!(systematic_count32(7.75, 0.75), 8);
+        assert_eq!(systematic_count32(7.75, 0.75f64.next_up()), 7);
     }
 
     #[test]
