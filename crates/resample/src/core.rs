@@ -85,8 +85,8 @@ pub(crate) enum CountPath {
     /// then the block's runs by the one-loop merge's stores. Why: in the one-loop merge each
     /// input's count is a chain of about nine dependent instructions (two conversions, the
     /// floor's correction, the clamp) ahead of the stores that need it; split, the fused
-    /// systematic call took 0.84–0.91× the time on the AVX2 VM (`NOTES.md`, thirteenth
-    /// session).
+    /// systematic call took 0.84–0.94× the time at N = 1e3 and 1e5 on the AVX2 VM
+    /// (`NOTES.md`, thirteenth session).
     Blocked(SystematicRule),
 }
 
