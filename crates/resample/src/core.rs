@@ -334,9 +334,9 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         self.merge_counts_at(exec, par, rule, avx512, bounds, src, outs, sums)
     }
 
-    /// [`merge_counts`](Self::merge_counts), with the AVX-512 kernel allowed or not (`avx512`:
-    /// true only on a CPU with AVX-512F; false takes the blocked counts of [`CountPath`]
-    /// instead, for the tests on such a CPU).
+    /// [`merge_counts`](Self::merge_counts), with the AVX-512 kernel allowed or not: with
+    /// `avx512` false, or on a CPU without AVX-512F, the blocked counts of [`CountPath`] run
+    /// instead (the tests compare both on such a CPU).
     #[allow(clippy::too_many_arguments)]
     fn merge_counts_at<R: CountRule, const K: usize>(
         &self,
@@ -352,6 +352,8 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let count_upto = move |c: f64| rule.count(c);
         let count_upto = &count_upto;
         let m = outs.len();
+        // Checked here as well, so that no caller can choose the kernel on a CPU without it.
+        let avx512 = avx512 && mcl_math::SimdLevel::detect() == mcl_math::SimdLevel::Avx512;
         let vector = rule
             .systematic()
             .filter(|_| m <= MAX_VECTOR_OUTPUTS && self.n as u64 <= u64::from(u32::MAX) + 1)
