@@ -17,20 +17,6 @@ const KEYS: [&str; 8] = [
     "bytes_per_particle",
 ];
 
-/// Runs `mcl bench ARGS --json`, asserts success (with its stderr), parses the object.
-fn bench_json(args: &[&str]) -> serde_json::Value {
-    let mut all = vec!["bench"];
-    all.extend_from_slice(args);
-    all.push("--json");
-    let out = mcl(&all);
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("valid JSON")
-}
-
 /// Runs `mcl bench ARGS`, asserts success (with its stderr), returns the table.
 fn bench_text(args: &[&str]) -> String {
     let mut all = vec!["bench"];
@@ -42,6 +28,13 @@ fn bench_text(args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout).expect("utf-8")
+}
+
+/// Runs `mcl bench ARGS --json` ([`bench_text`] with `--json`), parses the object.
+fn bench_json(args: &[&str]) -> serde_json::Value {
+    let mut all = args.to_vec();
+    all.push("--json");
+    serde_json::from_str(&bench_text(&all)).expect("valid JSON")
 }
 
 #[test]

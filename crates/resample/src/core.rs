@@ -354,7 +354,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let m = outs.len();
         // Checked here as well, so that no caller can choose the kernel on a CPU without it.
         let avx512 = avx512 && mcl_math::SimdLevel::detect() == mcl_math::SimdLevel::Avx512;
-        let vector = rule
+        let path = rule
             .systematic()
             .filter(|_| m <= MAX_VECTOR_OUTPUTS && self.n as u64 <= u64::from(u32::MAX) + 1)
             .map(|r| {
@@ -388,7 +388,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
             sums.split_at_mut(((last_chunk + 1) * self.chunk_len).min(sums.len()));
         let task = |c: usize, outs: Outs<'_, K>, sums: &mut [f64]| {
             if prefix {
-                self.merge_chunk::<_, K, true>(c, count_upto, vector, bounds[c], &src, sums, outs);
+                self.merge_chunk::<_, K, true>(c, count_upto, path, bounds[c], &src, sums, outs);
                 if let Some(v) = refill {
                     sums.fill(v);
                 }
@@ -430,7 +430,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         &self,
         c: usize,
         count_upto: &C,
-        vector: Option<CountPath>,
+        path: Option<CountPath>,
         first: usize,
         src: &[&[f64]; K],
         chunk_sums: &[f64],
@@ -455,7 +455,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
         let w = &self.w;
         let out = RawOuts::new(outs);
         #[cfg(target_arch = "x86_64")]
-        if let (true, Some(CountPath::Avx512(rule))) = (PREFIX, vector) {
+        if let (true, Some(CountPath::Avx512(rule))) = (PREFIX, path) {
             // SAFETY: `CountPath::Avx512` is only chosen on a CPU with AVX-512F, with at most
             // MAX_VECTOR_OUTPUTS outputs and 2³² inputs (`merge_counts`); every `src` slice and
             // `sums` have length r_len ≥ 1 (the chunk reaches the last positive input); the
@@ -467,7 +467,7 @@ impl<W: Fn(usize) -> f64 + Sync> Cdf<'_, W> {
             };
             return;
         }
-        let blocked = match (PREFIX, vector) {
+        let blocked = match (PREFIX, path) {
             (true, Some(CountPath::Blocked(rule))) => Some(rule),
             _ => None,
         };
