@@ -16,8 +16,9 @@
 //!
 //! `--precision single` runs the same workload with both models in single precision
 //! (`mcl_math::Precision::Single`: the likelihood's pair loop, and the odometry sampler's noise
-//! and heading, in `f32`; poses and log-weights in `f64`); the JSON object then also has
-//! `"precision": "single"`.
+//! and heading, in `f32`; poses and log-weights in `f64`), and the log-weights' exponentials by
+//! `mcl_math::exp_single` (`FilterConfig::weight_precision`, as `mcl run` sets it with
+//! `measurement.precision = "single"`); the JSON object then also has `"precision": "single"`.
 //!
 //! `--simd LEVEL` caps the vector level the kernels run at (`mcl_math::SimdLevel::cap`:
 //! `baseline`, `avx2` or `avx512`, at most this CPU's), to time a smaller CPU's code path on a
@@ -87,8 +88,9 @@ pub(crate) struct BenchArgs {
     /// The seed of the synthetic world and of the filter.
     #[arg(long, value_name = "SEED", default_value_t = 1)]
     seed: u64,
-    /// The precision of the likelihood's pair loop and of the odometry sampler: `double` (the
-    /// default) or `single` (`mcl_math::Precision::Single` for both models).
+    /// The precision of the likelihood's pair loop, of the odometry sampler and of the weights'
+    /// exponentials: `double` (the default) or `single` (`mcl_math::Precision::Single` for both
+    /// models and the filter's `weight_precision`).
     #[arg(long, value_enum, default_value_t = PrecisionArg::Double)]
     precision: PrecisionArg,
     /// Run the kernels at this vector level, at most: `baseline`, `avx2` or `avx512`
@@ -283,6 +285,8 @@ fn measure(w: &World, particles: usize, steps: usize, seed: u64) -> anyhow::Resu
     let mut config = FilterConfig::new(particles, seed);
     config.scheme = Scheme::Systematic;
     config.policy = ResamplePolicy::always();
+    // The weights' exponentials follow the likelihood's precision (as `mcl run` does).
+    config.weight_precision = w.sensor.precision();
     let prior = PoseGaussian::from_variances(w.start, [0.01, 0.01, 0.0025]).context("prior")?;
     let mut f = ParticleFilter::new(
         w.motion,

@@ -128,7 +128,8 @@ pub struct MeasurementConfig {
     /// The precision of the filter's likelihood loop: `"double"` (the default) or
     /// `"single"` (each (particle, detection) pair computed in `f32`, the log-weights in
     /// `f64`: about 1.7× faster on that loop, within the bound documented on
-    /// `mcl_likelihood::LandmarkModel::with_precision`).
+    /// `mcl_likelihood::LandmarkModel::with_precision`; and the log-weights' exponentials by
+    /// `mcl_math::exp_single`, relative error below 1.1e-8: `FilterConfig::weight_precision`).
     pub precision: PrecisionKind,
 }
 

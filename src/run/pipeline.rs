@@ -621,6 +621,8 @@ where
     };
     let f = &config.filter;
     let mut fc = FilterConfig::new(f.particles, config.seed);
+    // The weights' exponentials follow the likelihood's precision.
+    fc.weight_precision = precision(config.measurement.precision);
     fc.scheme = f
         .resampler
         .parse()

@@ -10,6 +10,7 @@ use crate::recovery::{RecoveryError, RecoveryEstimator};
 use crate::streams::{Stage, stream_rng};
 use mcl_geometry::{Pose2, PoseGaussian};
 use mcl_likelihood::MeasurementModel;
+use mcl_likelihood::Precision;
 use mcl_resample::{
     LogWeights, Normalized, ResampleError, ResamplePolicy, Resampler, Scheme, SoaGather,
     WeightError,
@@ -114,6 +115,11 @@ pub struct FilterConfig {
     pub kld: Option<KldConfig>,
     /// Covariance estimator of the estimates.
     pub covariance: CovarianceEstimator,
+    /// The precision of the log-weights' exponentials in the normalisation and the resample
+    /// ([`LogWeights::with_precision`]): `Double` (the default) or `Single`, the companion of
+    /// the single-precision likelihood (`mcl_likelihood::LandmarkModel::with_precision`),
+    /// about half the work for a relative error below 1.1e-8 (`mcl_math::exp_single`).
+    pub weight_precision: Precision,
 }
 
 impl FilterConfig {
@@ -127,6 +133,7 @@ impl FilterConfig {
             augmented: None,
             kld: None,
             covariance: CovarianceEstimator::Unbiased,
+            weight_precision: Precision::Double,
         }
     }
 }
@@ -427,7 +434,7 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
                 });
             }
         }
-        let mut weights = LogWeights::uniform(capacity);
+        let mut weights = LogWeights::uniform(capacity).with_precision(config.weight_precision);
         weights.reset_uniform(n);
         let kld_capacity = if config.kld.is_some() { capacity } else { 0 };
         Ok(Self {

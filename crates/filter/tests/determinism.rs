@@ -70,24 +70,35 @@ fn run_all() -> [u64; 3] {
     [digest(&plain), digest(&aug), digest(&kld)]
 }
 
-/// The plain configuration of [`run_all`] with both models in single precision
-/// (`Precision::Single`: the likelihood's pair loop and the odometry sampler): its digest.
-fn run_single() -> u64 {
+/// The plain configuration of [`run_all`] with both models and the weights' exponentials in
+/// single precision (`Precision::Single`: the likelihood's pair loop, the odometry sampler and
+/// `FilterConfig::weight_precision`, as `mcl run` sets them): its digest, and that of the same
+/// with the policy "always" (the fused normalise-and-resample path).
+fn run_single() -> [u64; 2] {
     let steps = 25;
     let w = world(21, 10, steps, Some(12));
     let prior = prior();
-    let mut f = ParticleFilter::new(
-        motion_model().with_precision(Precision::Single),
-        sensor_model().with_precision(Precision::Single),
-        FilterConfig::new(10 * mcl_filter::PARTICLE_CHUNK + 17, 5),
-        prior,
-    )
-    .expect("valid filter");
+    let mut cfg = FilterConfig::new(10 * mcl_filter::PARTICLE_CHUNK + 17, 5);
+    cfg.weight_precision = Precision::Single;
+    let mut always_cfg = cfg;
+    always_cfg.policy = ResamplePolicy::always();
+    let single = |cfg| {
+        ParticleFilter::new(
+            motion_model().with_precision(Precision::Single),
+            sensor_model().with_precision(Precision::Single),
+            cfg,
+            prior.clone(),
+        )
+        .expect("valid filter")
+    };
+    let (mut plain, mut always) = (single(cfg), single(always_cfg));
     for t in 0..steps {
-        f.step(&w.controls[t], &w.frames[t], &w.map)
-            .expect("valid frame");
+        for f in [&mut plain, &mut always] {
+            f.step(&w.controls[t], &w.frames[t], &w.map)
+                .expect("valid frame");
+        }
     }
-    digest(&f)
+    [digest(&plain), digest(&always)]
 }
 
 /// The plain configuration of [`run_all`] with the policy "always", and its Augmented
@@ -133,11 +144,14 @@ const GOLDEN: Option<[u64; 3]> = Some([
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
 const GOLDEN: Option<[u64; 3]> = None;
 
-/// The digest of [`run_single`] on x86-64 Linux.
+/// The digests of [`run_single`] on x86-64 Linux. Both are the digest this test had before
+/// the weights' exponentials moved to `exp_single` (fourteenth session), when it ran the first
+/// configuration alone: in these 25 steps neither their 1e-8 nor the fused path moved an
+/// ancestor, which is not guaranteed.
 #[cfg(all(target_arch = "x86_64", target_os = "linux"))]
-const GOLDEN_SINGLE: Option<u64> = Some(0x9241_4b57_1602_4b9c);
+const GOLDEN_SINGLE: Option<[u64; 2]> = Some([0x9241_4b57_1602_4b9c, 0x9241_4b57_1602_4b9c]);
 #[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
-const GOLDEN_SINGLE: Option<u64> = None;
+const GOLDEN_SINGLE: Option<[u64; 2]> = None;
 
 /// The digests of [`run_due`] on x86-64 Linux. The first equals [`run_all`]'s plain digest
 /// (`GOLDEN[0]`): after those 25 steps the fused path left the same bits as the separate
@@ -258,10 +272,15 @@ fn bit_identical_at_every_vector_level() {
     }
 }
 
-/// The same promise in single precision. Power: its digest differs from the
-/// double-precision run of the same configuration (the single-precision loop ran).
+/// The same promise in single precision. Power: its digests differ from the
+/// double-precision runs of the same configurations (the single-precision loops ran).
 #[test]
 fn single_precision_bit_identical_at_any_thread_count() {
     let one = same_at_any_thread_count("single-precision", run_single, GOLDEN_SINGLE);
-    assert_ne!(one, in_pool(1, run_all)[0], "single vs double precision");
+    assert_ne!(one[0], in_pool(1, run_all)[0], "single vs double precision");
+    assert_ne!(
+        one[1],
+        in_pool(1, run_due)[0],
+        "single vs double precision, policy always"
+    );
 }

@@ -167,6 +167,68 @@ pub fn exp(x: f64) -> f64 {
     er * s1 * s2
 }
 
+/// Below this argument [`exp_single`] returns +0 (its scale `2ᵏ⁻¹` needs `k ≥ −1021`).
+pub const EXP_SINGLE_FLUSH: f64 = -708.0;
+
+/// eˣ to about single-precision accuracy, in `f64`, branch-free: the exponential of the
+/// log-weights in the opt-in single-precision mode (`Precision::Single`), where the
+/// likelihood's terms carry `f32` errors anyway. About half the floating-point operations of
+/// [`exp`], which it replaces there.
+///
+/// # Accuracy
+/// Relative error below **1.1e-8** for every x in [[`EXP_SINGLE_FLUSH`], 709.78] against
+/// `f64::exp` (the Taylor polynomial's truncation, at most `|r|⁸/8!·e^{2|r|}` = 1.04e-8 with
+/// |r| ≤ ln 2 / 2, plus a few ulp of rounding; the measured maximum is printed by
+/// `tests/accuracy.rs`). For comparison, one `f32` rounding is 6e-8.
+///
+/// # Special values
+/// `exp_single(x < −708) = +0` (**flushed**: the results below e⁻⁷⁰⁸ = 3.3e-308 are 0, where
+/// [`exp`] gives them down to 2⁻¹⁰⁷⁴), `exp_single(−inf) = +0`, `exp_single(±0) = 1`,
+/// `exp_single(x > 709.782712893384) = +inf` (as std), `exp_single(+inf) = +inf`,
+/// `exp_single(NaN) = NaN`.
+///
+/// # Algorithm
+/// x clamped to [−708, 709.79]; k = round(x/ln 2), r = x − k·ln 2 by two fused multiply-adds
+/// (ln 2 as a 32-bit head, whose product with k is exact, and a tail); eʳ by the Taylor
+/// polynomial to r⁷ (Estrin's scheme); the result `(eʳ · 2ᵏ⁻¹) · 2`, where the first product is
+/// exact (`2ᵏ⁻¹` normal for k ≥ −1021) and the doubling rounds once, to +inf above the
+/// largest double; arguments below the flush bound select +0.
+///
+/// # Example
+/// ```
+/// let x = -3.25;
+/// assert!((mcl_math::exp_single(x) / x.exp() - 1.0).abs() < 1.1e-8);
+/// assert_eq!(mcl_math::exp_single(-708.5), 0.0);
+/// ```
+#[inline(always)]
+pub fn exp_single(x: f64) -> f64 {
+    let xc = if x > 709.79 { 709.79 } else { x };
+    let xc = if xc < EXP_SINGLE_FLUSH {
+        EXP_SINGLE_FLUSH
+    } else {
+        xc
+    }; // NaN passes through both
+    let kd = xc.mul_add(LOG2_E, ROUND_MAGIC);
+    let k = kd - ROUND_MAGIC;
+    // k·(−LN2_HI) is exact (at most 43 bits). No negated k: a NaN x reaches both operands with
+    // the same bits, so the NaN that comes out does not depend on which one an FMA passes on.
+    let r = k.mul_add(-LN2_HI, xc);
+    let r = k.mul_add(-LN2_LO, r);
+    let r2 = r * r;
+    let p01 = r.mul_add(1.0, 1.0); // 1 + r, one rounding (as an add)
+    let p23 = r.mul_add(E3, E2);
+    let p45 = r.mul_add(E5, E4);
+    let p67 = r.mul_add(E7, E6);
+    let q0 = r2.mul_add(p23, p01);
+    let q1 = r2.mul_add(p67, p45);
+    let er = (r2 * r2).mul_add(q1, q0);
+    // 2^(k−1) from k's integer bits in kd (k ≥ −1021 after the clamp: a normal power of two).
+    let k1 = kd.to_bits().wrapping_sub(ROUND_MAGIC_BITS);
+    let s = f64::from_bits(k1.wrapping_add(1022) << 52);
+    let y = (er * s) * 2.0;
+    if x < EXP_SINGLE_FLUSH { 0.0 } else { y }
+}
+
 /// `x[i] = exp(x[i])` in place: [`exp`] per element, the same bits, vectorised.
 ///
 /// On a CPU with AVX-512F (the [`SimdLevel`] that [`dispatch`] picks) the last step, the scale

@@ -88,7 +88,7 @@ mod trig;
 mod trig32;
 
 pub use error::MathError;
-pub use explog::{exp, exp_in_place, exp_slice, ln, ln_slice};
+pub use explog::{EXP_SINGLE_FLUSH, exp, exp_in_place, exp_single, exp_slice, ln, ln_slice};
 pub use explog32::ln_f32;
 pub use lanes::{LaneRng, RNG_LANES};
 pub use normal::{

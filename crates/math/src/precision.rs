@@ -8,7 +8,9 @@
 /// `f32`, and the resulting error bound, are documented by each model that accepts it:
 /// `mcl_likelihood::LandmarkModel::with_precision` (the likelihood's pair loop),
 /// `mcl_sampling::OdometryModel::with_precision` and `mcl_sampling::VelocityModel::with_precision`
-/// (the motion samplers' noise and heading).
+/// (the motion samplers' noise and heading), `mcl_resample::LogWeights::with_precision` (the
+/// weights' exponentials, by [`crate::exp_single`]; `mcl_filter::FilterConfig::with_precision`
+/// sets it for a filter).
 /// Either precision gives the same bits at every thread count and every vector level; only
 /// `Double` reproduces the golden outputs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]

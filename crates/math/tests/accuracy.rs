@@ -11,8 +11,8 @@
 use core::f64::consts::{FRAC_PI_2, PI};
 
 use mcl_math::{
-    SIN_COS_MAX, atan2, atan2_slice, exp, exp_slice, ln, ln_slice, sin_cos, sin_cos_slice,
-    sin_cos_turns,
+    EXP_SINGLE_FLUSH, SIN_COS_MAX, atan2, atan2_slice, exp, exp_single, exp_slice, ln, ln_slice,
+    sin_cos, sin_cos_slice, sin_cos_turns,
 };
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -457,6 +457,85 @@ fn exp_special_values() {
     let mut out = [0.0; 2];
     exp_slice(&[1.0, -1.0], &mut out).unwrap();
     assert!(ulp_diff(out[1], (-1f64).exp()) <= EXP_ULP);
+}
+
+// Measured: 7.0e-9 (NOTES.md). Bound: the truncation |r|⁸/8!·e^{2|r|} = 1.04e-8 plus rounding.
+const EXP_SINGLE_REL: f64 = 1.1e-8;
+
+#[test]
+fn exp_single_random_and_dense() {
+    let mut worst = (0.0f64, 0.0f64);
+    let mut check = |x: f64| {
+        let (got, want) = (exp_single(x), x.exp());
+        if x < EXP_SINGLE_FLUSH {
+            assert_eq!(got.to_bits(), 0, "x = {x:e}: not flushed to +0");
+        } else if want.is_infinite() {
+            assert_eq!(got, f64::INFINITY, "x = {x:e}");
+        } else {
+            // want ≥ e^-708 > 0: a relative error.
+            let rel = ((got - want) / want).abs();
+            if rel > worst.0 {
+                worst = (rel, x);
+            }
+        }
+    };
+    let mut r = rng(16);
+    // Uniform over the whole range, both ends included.
+    for _ in 0..2_000_000 {
+        check(r.random_range(-746.0..710.0));
+    }
+    // Dense on [-1, 1] (k = -1, 0, 1: both ends of r) and on the weights' range [-40, 0].
+    let n = 1_000_000;
+    for i in 0..=n {
+        let f = (i as f64) / (n as f64);
+        check(-1.0 + 2.0 * f);
+        check(-40.0 * f);
+    }
+    // r at its extremes: x = ln 2 · (k ± ½) for every k, ± 3 ulp.
+    for k in -1022i64..=1024 {
+        let x = core::f64::consts::LN_2 * (k as f64 + 0.5);
+        for d in -3i64..=3 {
+            check(f64::from_bits((x.to_bits() as i64 + d) as u64));
+        }
+    }
+    // Both edges, ± 1000 ulp: the flush bound and the overflow threshold ln(MAX).
+    for x0 in [EXP_SINGLE_FLUSH, 709.782_712_893_384] {
+        for d in -1000i64..=1000 {
+            check(f64::from_bits((x0.to_bits() as i64 + d) as u64));
+        }
+    }
+    // Random bit patterns.
+    for _ in 0..500_000 {
+        check(random_finite(&mut r));
+    }
+    println!(
+        "exp_single: max relative error {:.3e} at x = {:e} (bound {EXP_SINGLE_REL:e})",
+        worst.0, worst.1
+    );
+    assert!(worst.0 < EXP_SINGLE_REL, "{worst:?}");
+    // Power: the Taylor polynomial one degree shorter (to r⁶) errs by up to
+    // |r|⁷/7!·e^{|r|} ≈ 1.7e-7 at |r| = ln 2 / 2, 15 times this bound, so a dropped term fails.
+}
+
+#[test]
+fn exp_single_special_values() {
+    assert_eq!(exp_single(0.0), 1.0);
+    assert_eq!(exp_single(-0.0), 1.0);
+    assert_eq!(exp_single(f64::INFINITY), f64::INFINITY);
+    assert_eq!(exp_single(f64::MAX), f64::INFINITY);
+    assert_eq!(exp_single(709.782_712_893_385), f64::INFINITY);
+    assert!(exp_single(709.782_712_893_384).is_finite());
+    assert_eq!(exp_single(f64::NEG_INFINITY).to_bits(), 0);
+    assert_eq!(exp_single(-f64::MAX).to_bits(), 0);
+    assert_eq!(exp_single(-708.000_000_000_001).to_bits(), 0);
+    // The flush bound itself is not flushed: e^-708 = 3.3e-308, a normal double.
+    let at = exp_single(EXP_SINGLE_FLUSH);
+    assert!(at > 3.2e-308 && at < 3.4e-308, "{at:e}");
+    assert!(exp_single(f64::NAN).is_nan());
+    assert_eq!(exp_single(f64::from_bits(1)), 1.0);
+    // Exact at the integers of k with r = 0: e^(k ln 2) to within the bound of 2^k.
+    let x = 10.0 * core::f64::consts::LN_2;
+    assert!((exp_single(x) / 1024.0 - 1.0).abs() < 1e-15);
 }
 
 #[test]

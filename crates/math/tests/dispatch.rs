@@ -1,24 +1,27 @@
 //! The same loop compiled for every vector level this CPU supports gives the same bits, and the
 //! slice functions (which dispatch to the widest level) agree with the baseline build's bits.
-//! The f32 functions (`atan2_f32`, `ln_f32`, `sin_cos_turns_f32`, `sin_cos_f32`,
+//! `exp_single` is among the `f64` kernels. The f32 functions (`atan2_f32`, `ln_f32`, `sin_cos_turns_f32`, `sin_cos_f32`,
 //! `box_muller_f32`, `LaneRng::normal_block_f32`) are checked the same way (twice the lanes per
 //! register, same promise).
 
 use mcl_math::{
     LaneRng, NORMAL_BLOCK, NORMAL_BLOCK_F32, NORMAL_BLOCK_WORDS, SimdLevel, atan2, atan2_f32,
     atan2_f32_slice, atan2_slice, box_muller, box_muller_f32, dispatch, dispatch_at, exp,
-    exp_slice, fill_standard_normal, ln, ln_f32, ln_slice, sin_cos, sin_cos_f32, sin_cos_slice,
-    sin_cos_turns_f32,
+    exp_single, exp_slice, fill_standard_normal, ln, ln_f32, ln_slice, sin_cos, sin_cos_f32,
+    sin_cos_slice, sin_cos_turns_f32,
 };
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 const LEVELS: [SimdLevel; 3] = [SimdLevel::Baseline, SimdLevel::Avx2, SimdLevel::Avx512];
 
-/// All outputs of the five kernels on fixed inputs, computed at `level` (None if unsupported).
+/// All outputs of the six kernels on fixed inputs, computed at `level` (None if unsupported):
+/// `exp_single(x)` last, after the normals (x includes random bit patterns, NaNs among them:
+/// their payloads must not depend on the level either).
 fn run_all(level: SimdLevel, x: &[f64], y: &[f64], words: &[u64]) -> Option<Vec<u64>> {
     let n = x.len();
-    let mut out = vec![0.0; 5 * n + words.len() / NORMAL_BLOCK_WORDS * NORMAL_BLOCK];
+    let normals = words.len() / NORMAL_BLOCK_WORDS * NORMAL_BLOCK;
+    let mut out = vec![0.0; 6 * n + normals];
     dispatch_at(
         level,
         #[inline(always)]
@@ -27,12 +30,14 @@ fn run_all(level: SimdLevel, x: &[f64], y: &[f64], words: &[u64]) -> Option<Vec<
             let (b, rest) = rest.split_at_mut(n);
             let (c, rest) = rest.split_at_mut(n);
             let (d, rest) = rest.split_at_mut(n);
-            let (e, z) = rest.split_at_mut(n);
+            let (e, rest) = rest.split_at_mut(n);
+            let (z, f) = rest.split_at_mut(normals);
             for i in 0..n {
                 (a[i], b[i]) = sin_cos(x[i]);
                 c[i] = atan2(y[i], x[i]);
                 d[i] = ln(x[i]);
                 e[i] = exp(y[i]);
+                f[i] = exp_single(x[i]);
             }
             for (wb, zb) in words
                 .chunks_exact(NORMAL_BLOCK_WORDS)
@@ -115,7 +120,7 @@ fn slice_functions_match_the_baseline_loop() {
     };
     let mut z = vec![0.0; 500 * NORMAL_BLOCK];
     fill_standard_normal(&mut r2, &mut z);
-    assert_eq!(bits(&z), base[5 * n..]);
+    assert_eq!(bits(&z), base[5 * n..5 * n + z.len()]);
 }
 
 /// `atan2_f32` over fixed inputs, computed at `level` (None if unsupported), as bits.

@@ -456,13 +456,15 @@ impl Resampler {
         }
         let exec = self.exec;
         let par = exec.parallel_for(n.max(n_out));
+        let single = weights.precision() == mcl_math::Precision::Single;
         {
             let (buf, scratch) = weights.parts_mut();
             // Normalised log-weights are ≤ 0 up to round-off, so exp cannot overflow, and the
             // largest is ≥ −ln N, so the total cannot underflow. `mcl_math::exp` (1 ulp, the
             // same bits on every vector level) by `exp_in_place` (its scale one `vscalefpd` on
             // AVX-512F), then the chunk's total while the chunk is in cache; 1.3 against 4.0 ns
-            // per element for libm in the math bench (`exp/mcl` vs `exp/std`).
+            // per element for libm in the math bench (`exp/mcl` vs `exp/std`); with single
+            // precision `mcl_math::exp_single` (`LogWeights::with_precision`).
             let mut totals = std::mem::take(&mut scratch.totals);
             totals.clear();
             totals.resize(exec.chunks(n), Totals::default());
@@ -472,7 +474,11 @@ impl Resampler {
             // Linear weights (largest 1, total ≥ 1) are summed as they are.
             map_chunk_groups_mut(&exec, par, group, buf, &mut totals, |start, data, out| {
                 if !linear {
-                    mcl_math::exp_in_place(data);
+                    if single {
+                        crate::weights::exp_single_in_place(data);
+                    } else {
+                        mcl_math::exp_in_place(data);
+                    }
                 }
                 // Each chunk's total in index order from 0, as the merge's running sum adds it
                 // up; a full group's chunks at once (several add chains in flight). For the

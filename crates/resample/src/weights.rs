@@ -5,6 +5,7 @@ use std::fmt;
 
 use crate::core::Scratch;
 use crate::exec::{Execution, for_each_chunk_mut, map_chunk_groups_mut, map_chunks};
+use mcl_math::Precision;
 
 /// The importance weights of a particle set, kept as natural logarithms.
 ///
@@ -63,6 +64,8 @@ pub struct LogWeights {
     /// The buffer was normalised when the current accumulation began.
     base_normalized: bool,
     exec: Execution,
+    /// The precision of the exponentials ([`LogWeights::with_precision`]).
+    precision: Precision,
     pub(crate) scratch: Scratch,
 }
 
@@ -73,6 +76,7 @@ impl Clone for LogWeights {
             normalized: self.normalized,
             base_normalized: self.base_normalized,
             exec: self.exec,
+            precision: self.precision,
             scratch: self.scratch.clone(),
         }
     }
@@ -84,6 +88,7 @@ impl Clone for LogWeights {
         self.normalized = source.normalized;
         self.base_normalized = source.base_normalized;
         self.exec = source.exec;
+        self.precision = source.precision;
     }
 }
 
@@ -302,13 +307,46 @@ fn for_lanes(x: &[f64], mut f: impl FnMut(usize, f64)) {
 }
 
 /// `(S, Q) = (Σ exp(ℓ − m), Σ exp(2(ℓ − m)))` over a chunk, with `mcl_math::exp` (within 1 ulp
-/// of libm's; the same bits on every vector level) under [`mcl_math::dispatch`].
+/// of libm's; the same bits on every vector level) or with [`Precision::Single`]
+/// `mcl_math::exp_single`, under [`mcl_math::dispatch`].
 ///
 /// The sums are taken in a fixed order that does not depend on the vector width: element `j`
 /// goes to partial sum `j mod 8`, and the eight partials are added pairwise at the end
 /// (`((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7))`). Eight independent chains instead of one
 /// take the floating-point add latency off the critical path.
-fn sums(log_w: &[f64], m: f64) -> (f64, f64) {
+fn sums(log_w: &[f64], m: f64, precision: Precision) -> (f64, f64) {
+    if precision == Precision::Single {
+        sums_at::<true>(log_w, m)
+    } else {
+        sums_at::<false>(log_w, m)
+    }
+}
+
+/// The exponential of a precision: [`mcl_math::exp`] or, with `SINGLE`,
+/// [`mcl_math::exp_single`].
+#[inline(always)]
+fn exp_of<const SINGLE: bool>(x: f64) -> f64 {
+    if SINGLE {
+        mcl_math::exp_single(x)
+    } else {
+        mcl_math::exp(x)
+    }
+}
+
+/// `x[i] = exp_single(x[i])` under [`mcl_math::dispatch`] (the resamplers' exponentials with
+/// [`Precision::Single`]).
+pub(crate) fn exp_single_in_place(x: &mut [f64]) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || {
+            for v in x.iter_mut() {
+                *v = mcl_math::exp_single(*v);
+            }
+        },
+    );
+}
+
+fn sums_at<const SINGLE: bool>(log_w: &[f64], m: f64) -> (f64, f64) {
     mcl_math::dispatch(
         #[inline(always)]
         || {
@@ -317,7 +355,7 @@ fn sums(log_w: &[f64], m: f64) -> (f64, f64) {
                 log_w,
                 #[inline(always)]
                 |k, l| {
-                    let e = mcl_math::exp(l - m);
+                    let e = exp_of::<SINGLE>(l - m);
                     s[k] += e;
                     q[k] += e * e;
                 },
@@ -336,12 +374,20 @@ fn sums(log_w: &[f64], m: f64) -> (f64, f64) {
 /// that stores `e` and adds it to lane-indexed partials (measured: scalar `exp` in the
 /// AVX-512 build, and the fused step 5–6 ns per particle-step slower than the separate calls at
 /// N = 1e6 on two threads, `mcl bench --rounds 3`, alternated).
-fn sums_store(log_w: &mut [f64], m: f64) -> (f64, f64) {
+fn sums_store(log_w: &mut [f64], m: f64, precision: Precision) -> (f64, f64) {
+    if precision == Precision::Single {
+        sums_store_at::<true>(log_w, m)
+    } else {
+        sums_store_at::<false>(log_w, m)
+    }
+}
+
+fn sums_store_at<const SINGLE: bool>(log_w: &mut [f64], m: f64) -> (f64, f64) {
     mcl_math::dispatch(
         #[inline(always)]
         || {
             for l in log_w.iter_mut() {
-                *l = mcl_math::exp(*l - m);
+                *l = exp_of::<SINGLE>(*l - m);
             }
             let (mut s, mut q) = ([0.0; SUM_LANES], [0.0; SUM_LANES]);
             for_lanes(
@@ -368,6 +414,7 @@ impl LogWeights {
             normalized: true,
             base_normalized: true,
             exec: Execution::default(),
+            precision: Precision::Double,
             scratch: Scratch::default(),
         };
         w.reset_uniform(n);
@@ -382,6 +429,7 @@ impl LogWeights {
             normalized: false,
             base_normalized: false,
             exec: Execution::default(),
+            precision: Precision::Double,
             scratch: Scratch::default(),
         }
     }
@@ -395,6 +443,23 @@ impl LogWeights {
     /// How the chunked passes run.
     pub fn execution(&self) -> Execution {
         self.exec
+    }
+
+    /// Sets the precision of the exponentials `exp(ℓ_i − max ℓ)` in
+    /// [`normalize`](Self::normalize), [`ess`](Self::ess) and the resamplers (default
+    /// [`Precision::Double`]: [`mcl_math::exp`], within 1 ulp). With [`Precision::Single`] they
+    /// are [`mcl_math::exp_single`]: relative error below 1.1e-8, and 0 for weights below e⁻⁷⁰⁸
+    /// of the largest (a particle that far down is drawn with probability below N·3.3e-308);
+    /// about half the floating-point work. For the opt-in single-precision likelihood, whose
+    /// terms carry `f32` errors (6e-8 relative per rounding) already.
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.precision = precision;
+        self
+    }
+
+    /// The precision of the exponentials ([`with_precision`](Self::with_precision)).
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     /// The number of weights.
@@ -509,6 +574,7 @@ impl LogWeights {
             return Err(WeightError::Empty);
         }
         let exec = self.exec;
+        let precision = self.precision;
         let par = exec.parallel_for(n);
         let nc = exec.chunks(n);
         let log_w = &mut self.log_w;
@@ -553,10 +619,10 @@ impl LogWeights {
         parts.resize(nc, (0.0, 0.0));
         if linear {
             map_chunk_groups_mut(&exec, par, 1, log_w, parts, |_, chunk, out| {
-                out[0] = sums_store(chunk, m);
+                out[0] = sums_store(chunk, m, precision);
             });
         } else {
-            map_chunks(&exec, par, n, parts, |_, r| sums(&log_w[r], m));
+            map_chunks(&exec, par, n, parts, |_, r| sums(&log_w[r], m, precision));
         }
         let (s, q) = parts
             .iter()
@@ -611,7 +677,7 @@ impl LogWeights {
         }
         let (mut sum, mut sq) = (0.0, 0.0);
         for chunk in self.log_w.chunks(self.exec.chunk_len()) {
-            let (a, b) = sums(chunk, s.max);
+            let (a, b) = sums(chunk, s.max, self.precision);
             sum += a;
             sq += b;
         }
