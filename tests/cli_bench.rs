@@ -150,6 +150,25 @@ fn bad_flags_are_named_and_exit_2() {
     fails_with(&["bench", "--simd", "sse4"], "`sse4` is not a vector level");
 }
 
+/// A set too large for the process's memory limit (`ulimit -v`, 4 GB here, for 100 million
+/// particles' 5.6 GiB of buffers) is an error naming the size, exit 2, not an abort in the
+/// allocator (exit 134 before the filter reserved its buffers up front).
+#[test]
+fn too_many_particles_for_the_memory_limit_is_an_error() {
+    let o = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(r#"ulimit -v 4000000 && exec "$0" bench --particles 100000000 --steps 1"#)
+        .arg(env!("CARGO_BIN_EXE_mcl"))
+        .output()
+        .expect("sh runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the buffers of 100000000 particles (5.6 GiB) could not be allocated"),
+        "{err}"
+    );
+}
+
 /// `--simd`: the JSON names the level, the table the level in effect; a level above this CPU's
 /// is an error naming both.
 #[test]

@@ -146,6 +146,15 @@ pub enum FilterError {
     NoParticles,
     /// More particles than the `u32` ancestor indices can address.
     TooManyParticles(usize),
+    /// The buffers for this many particles could not be reserved (the process's memory limit,
+    /// e.g. `ulimit -v`, or the machine's): nothing was allocated.
+    OutOfMemory {
+        /// The particle capacity asked for.
+        particles: usize,
+        /// The bytes its buffers need (at most: [`ParticleFilter::buffer_bytes`] of the new
+        /// filter once every buffer is in use).
+        bytes: usize,
+    },
     /// A given initial particle is not finite.
     NonFiniteParticle {
         /// Its index.
@@ -166,6 +175,11 @@ impl fmt::Display for FilterError {
             Self::TooManyParticles(n) => {
                 write!(f, "{n} particles exceed the limit of {}", u32::MAX)
             }
+            Self::OutOfMemory { particles, bytes } => write!(
+                f,
+                "the buffers of {particles} particles ({:.1} GiB) could not be allocated",
+                *bytes as f64 / (1u64 << 30) as f64
+            ),
             Self::NonFiniteParticle { index } => {
                 write!(f, "initial particle {index} has a non-finite coordinate")
             }
@@ -391,6 +405,19 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         let capacity = config.kld.map_or(n, |k| k.max_particles().max(n));
         if capacity > u32::MAX as usize {
             return Err(FilterError::TooManyParticles(capacity));
+        }
+        // Every per-particle buffer below, reserved once up front so that a set too large for
+        // the process's memory limit is an error instead of an abort in the allocator. (x, y, θ)
+        // and the KLD set: 24 bytes each, a log-weight 8, an ancestor 4, the gather's spare
+        // columns 24: `buffer_bytes` of the result once all are in use (an upper bound of it
+        // with KLD-sampling).
+        let per_particle = 24 + 8 + 4 + 24 + if config.kld.is_some() { 24 } else { 0 };
+        let bytes = capacity.saturating_mul(per_particle);
+        if Vec::<u8>::new().try_reserve_exact(bytes).is_err() {
+            return Err(FilterError::OutOfMemory {
+                particles: capacity,
+                bytes,
+            });
         }
         let mut particles = Particles::with_capacity(capacity);
         particles.resize(n);
