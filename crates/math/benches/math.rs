@@ -2,7 +2,8 @@
 //! (`atan2-f32`: the single-precision `atan2_f32` against `f32::atan2`; `ln-f32`,
 //! `sin_cos_turns-f32`, `sin_cos-f32`: the single-precision motion-sampler blocks against the
 //! f32 std functions; `normal-block-f32`: `LaneRng::normal_block_f32` against the f64
-//! `normal/mcl_lanes`), and
+//! `normal/mcl_lanes`; `exp_single/mcl`: the single-precision weights' `exp_single` in the
+//! dispatched loop of `exp/mcl`), and
 //! two sketches of the downstream kernels (odometry sampling, landmark likelihood) built on the
 //! lane functions, to show the per-particle budget is reachable.
 //!
@@ -248,6 +249,19 @@ fn bench_unary(c: &mut Criterion) {
                         *o = exp(*x);
                     }
                 })
+            })
+        });
+        // `exp_single` (the single-precision weights' exponential) in the same dispatched loop.
+        g.bench_function(BenchmarkId::new("exp_single/mcl", n), |b| {
+            b.iter(|| {
+                dispatch(
+                    #[inline(always)]
+                    || {
+                        for (x, o) in black_box(&ex).iter().zip(&mut o1) {
+                            *o = mcl_math::exp_single(*x);
+                        }
+                    },
+                )
             })
         });
         g.bench_function(BenchmarkId::new("exp/std", n), |b| {

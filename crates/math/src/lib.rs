@@ -21,7 +21,7 @@
 //! # Two layers
 //!
 //! * `#[inline(always)]` lane functions, [`sin_cos`], [`sin_cos_turns`], [`atan2`], [`ln`],
-//!   [`exp`], [`box_muller`], [`LaneRng::normal_block`], and in `f32` [`atan2_f32`],
+//!   [`exp`], [`exp_single`], [`box_muller`], [`LaneRng::normal_block`], and in `f32` [`atan2_f32`],
 //!   [`ln_f32`], [`sin_cos_f32`], [`sin_cos_turns_f32`], [`box_muller_f32`],
 //!   [`LaneRng::normal_block_f32`]:
 //!   call them per element inside your own fused loop over structure-of-arrays slices and the loop
@@ -51,6 +51,7 @@
 //! | [`sin_cos_turns_f32`] (2πt) | \|t\| < 2²² | 1 ulp of `f32` (vs std `f64` at the exactly reduced angle) | 4.61e-8 |
 //! | [`sin_cos_f32`] | \|x\| ≤ [`SIN_COS_F32_MAX`] = 10⁴ (NaN outside) | 1 ulp for \|x\| ≤ 2π where \|result\| ≥ 2⁻¹⁰ (large near the zeros) | 4.62e-8 (asserted ≤ 2e-7) |
 //! | [`exp`] | all of `f64`, subnormal results included | 1 ulp (also for subnormal results) | relative 2.2e-16 for normal results |
+//! | [`exp_single`] | all of `f64`; +0 below [`EXP_SINGLE_FLUSH`] = −708 | relative 7.0e-9 (bound 1.1e-8) | — |
 //!
 //! Special values follow `f64`'s (`f32`'s) methods (documented per function); `sin_cos` returns
 //! NaN for |x| > 2²⁰, `sin_cos_f32` for |x| > 10⁴, rather than a wrong value.
