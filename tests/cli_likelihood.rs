@@ -281,3 +281,235 @@ fn bad_flags_exit_2_with_a_message() {
         "--measurement",
     );
 }
+
+/// `mcl likelihood` with the given pose, landmark, measurement, sigmas and extra flags.
+fn likelihood_args<'a>(
+    pose: &'a str,
+    landmark: &'a str,
+    measurement: &'a str,
+    sigmas: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut v = vec![
+        "likelihood",
+        "--pose",
+        pose,
+        "--landmark",
+        landmark,
+        "--measurement",
+        measurement,
+        "--sigmas",
+        sigmas,
+    ];
+    v.extend_from_slice(extra);
+    v
+}
+
+#[test]
+fn likelihood_rejects_inputs_whose_result_would_not_be_finite() {
+    // Used to print -inf (huge coordinates) or NaN (sigmas whose squares underflow).
+    for (pose, landmark, z, sigmas, needle) in [
+        (
+            "1e308,0,0",
+            "3,4",
+            "5,0.93",
+            "0.1,0.05",
+            "--pose 1e308,0,0: x = 1e308 is out of range",
+        ),
+        (
+            "0,0,0",
+            "1e308,0",
+            "5,0.93",
+            "0.1,0.05",
+            "--landmark 1e308,0: x = 1e308",
+        ),
+        (
+            "0,0,0",
+            "3,4",
+            "1e308,0",
+            "0.1,0.05",
+            "--measurement 1e308,0: range = 1e308",
+        ),
+        (
+            "0,0,0",
+            "3,4",
+            "5,0.93",
+            "1e-320,0.05",
+            "--sigmas 1e-320,0.05: sigma_range = 1e-320",
+        ),
+        (
+            "0,0,0",
+            "3,4",
+            "5,0.93",
+            "1e-200,1e-200",
+            "must be in [1e-100, 1e9]",
+        ),
+        (
+            "0,0,0",
+            "3,4,1",
+            "5,0.93,1",
+            "0.1,0.05,1e-200",
+            "sigma_signature = 1e-200",
+        ),
+        // Angles beyond 1e6 rad used to collapse to 0.
+        (
+            "0,0,1e17",
+            "3,4",
+            "5,0.93",
+            "0.1,0.05",
+            "--pose 0,0,1e17: theta = 1e17",
+        ),
+        (
+            "0,0,0",
+            "3,4",
+            "5,1e17",
+            "0.1,0.05",
+            "--measurement 5,1e17: bearing = 1e17",
+        ),
+    ] {
+        fails_with(&likelihood_args(pose, landmark, z, sigmas, &[]), needle);
+    }
+    // The bounds themselves are accepted and give a finite number.
+    let o = mcl(&likelihood_args(
+        "1e9,0,1e6",
+        "-1e9,0",
+        "1e9,0",
+        "1e-100,1e-100",
+        &[],
+    ));
+    let ll: f64 = stdout(&o).trim().parse().expect("a number");
+    assert!(ll.is_finite(), "{ll}");
+}
+
+#[test]
+fn likelihood_sensor_flags_need_robust_and_take_negative_numbers() {
+    let base = ("0,0,0", "3,4", "5,0.93", "0.1,0.05");
+    let run = |extra: &[&str], needle: &str| {
+        fails_with(
+            &likelihood_args(base.0, base.1, base.2, base.3, extra),
+            needle,
+        );
+    };
+    // Options that did nothing without --robust.
+    run(
+        &["--max-range", "10"],
+        "--max-range applies only with --robust",
+    );
+    run(&["--fov", "1"], "--fov applies only with --robust");
+    // Negative values as a separate argument reach the range checks (were "unexpected
+    // argument '-0'").
+    run(
+        &["--robust", "-0.1", "--max-range", "10"],
+        "--robust -0.1: outlier weight z_rand is -0.1",
+    );
+    run(&["--robust", "0.1", "--max-range", "-1"], "max_range is -1");
+    run(
+        &["--robust", "0.1", "--max-range", "10", "--fov", "-1"],
+        "field_of_view is -1",
+    );
+    run(
+        &["--robust", "0.1", "--max-range", "1e308"],
+        "--max-range = 1e308 is out of range",
+    );
+    // A sensor so small that the uniform density overflows: refused, not printed as inf.
+    run(
+        &[
+            "--robust",
+            "0.5",
+            "--max-range",
+            "1e-320",
+            "--fov",
+            "1e-320",
+        ],
+        "the log-likelihood overflowed (inf) for --pose 0,0,0",
+    );
+    let o = mcl(&likelihood_args(
+        base.0,
+        base.1,
+        base.2,
+        base.3,
+        &["--robust", "0.1", "--max-range", "10", "--fov", "1"],
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn sample_measurement_rejects_a_landmark_at_the_sensor_and_huge_values() {
+    let args = |pose: &'static str, landmark: &'static str, n: &'static str| {
+        vec![
+            "sample",
+            "measurement",
+            "--pose",
+            pose,
+            "--landmark",
+            landmark,
+            "--sigmas",
+            "0.1,0.05",
+            "-n",
+            n,
+        ]
+    };
+    fails_with(
+        &args("0,0,0", "0,0", "10"),
+        "--landmark 0,0 is at the sensor's position (--pose 0,0,0)",
+    );
+    fails_with(
+        &args("1,2,3", "1,2", "10"),
+        "--landmark 1,2 is at the sensor's position (--pose 1,2,3)",
+    );
+    // Used to print a range of inf.
+    fails_with(
+        &args("0,0,0", "1e308,1e308", "10"),
+        "--landmark 1e308,1e308: x = 1e308",
+    );
+    fails_with(
+        &args("0,0,1e17", "3,4", "10"),
+        "--pose 0,0,1e17: theta = 1e17",
+    );
+    fails_with(
+        &args("0,0,0", "3,4", "18446744073709551615"),
+        "-n 18446744073709551615 is too large",
+    );
+    // The book's sampler does not truncate: a landmark within σ_r gives negative ranges
+    // (documented in --help).
+    let r = rows(&mcl(&args("0,0,0", "0.01,0", "200")), "range,bearing");
+    assert_eq!(r.len(), 200);
+    assert!(r.iter().any(|z| z[0] < 0.0));
+    assert!(r.iter().all(|z| z[0].is_finite() && z[1].is_finite()));
+}
+
+#[test]
+fn sample_pose_range_checks_name_the_flag() {
+    for (landmark, z, needle) in [
+        ("1e308,0", "2,0.2", "--landmark 1e308,0: x = 1e308"),
+        ("3,4", "1e308,0.2", "--measurement 1e308,0.2: range = 1e308"),
+        ("3,4", "2,1e17", "--measurement 2,1e17: bearing = 1e17"),
+    ] {
+        fails_with(
+            &[
+                "sample",
+                "pose",
+                "--landmark",
+                landmark,
+                "--measurement",
+                z,
+                "--sigmas",
+                "0.1,0.1",
+            ],
+            needle,
+        );
+    }
+    fails_with(
+        &[
+            "sample",
+            "pose",
+            "--landmark",
+            "3,4",
+            "--measurement",
+            "2,0.2",
+            "--sigmas",
+            "1e308,0.1",
+        ],
+        "--sigmas 1e308,0.1: sigma_range = 1e308",
+    );
+}

@@ -124,12 +124,12 @@ fn weights_file_and_count() {
     std::fs::write(&path, "1, 2\n3 x\n").expect("write");
     fails_with(
         &["resample", "--scheme", "residual", "--weights-file", p],
-        "line 2: \"x\" is not a number",
+        "line 2, field 2: \"x\" is not a number",
     );
     std::fs::write(&path, "1, nan\n").expect("write");
     fails_with(
         &["resample", "--scheme", "residual", "--weights-file", p],
-        "NaN, the first at index 1",
+        "line 1, field 2: weight \"nan\" is not finite",
     );
     fails_with(
         &[
@@ -181,4 +181,58 @@ fn bad_weights_are_clear_errors_with_exit_code_2() {
         ],
         "--count",
     );
+}
+
+#[test]
+fn count_has_a_documented_upper_bound() {
+    // Used to panic (capacity overflow, exit 101) or abort (allocation failure, exit 134).
+    for count in ["18446744073709551615", "10000000000", "100000001"] {
+        fails_with(
+            &[
+                "resample",
+                "--scheme",
+                "systematic",
+                "--weights",
+                "0.2,0.5",
+                "--count",
+                count,
+            ],
+            &format!("--count {count} is too large: at most 100000000 draws per trial"),
+        );
+    }
+}
+
+#[test]
+fn weights_file_is_strict_and_names_the_file_line_and_field() {
+    let path = std::env::temp_dir().join(format!(
+        "mcl-cli-resample-strict-{}.txt",
+        std::process::id()
+    ));
+    let p = path.to_str().expect("utf-8 path");
+    let args = ["resample", "--scheme", "systematic", "--weights-file", p];
+    // Empty fields are errors, as in --weights 1,,2.
+    for (text, at) in [
+        ("0.2,,0.5\n", "line 1, field 2"),
+        (",0.5\n", "line 1, field 1"),
+        ("0.5,\n", "line 1, field 2"),
+        ("# c\n1 2\n3, ,4\n", "line 3, field 2"),
+    ] {
+        std::fs::write(&path, text).expect("write");
+        fails_with(&args, &format!("{p}: {at}: empty field"));
+    }
+    // Value errors give the 1-based line and field, not an index into the list.
+    std::fs::write(&path, "0.2\n0.5\n-1\n").expect("write");
+    fails_with(
+        &args,
+        &format!("{p}: line 3, field 1: weight -1 is negative"),
+    );
+    std::fs::write(&path, "0.2 0.5, inf\n").expect("write");
+    fails_with(
+        &args,
+        &format!("{p}: line 1, field 3: weight \"inf\" is not finite"),
+    );
+    // Bytes that are not UTF-8: the line and column.
+    std::fs::write(&path, b"0.2\n0.5 \xff\n").expect("write");
+    fails_with(&args, &format!("{p}: line 2, column 5: not valid UTF-8"));
+    let _ = std::fs::remove_file(&path);
 }

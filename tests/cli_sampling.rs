@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{mcl, stderr, stdout};
+use common::{fails_with, mcl, stderr, stdout};
 
 use std::process::Output;
 
@@ -328,4 +328,214 @@ fn plot_writes_an_svg() {
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     // 200 sample dots plus the start-pose dot.
     assert_eq!(svg.matches("<circle").count(), 201);
+}
+
+/// `mcl sample motion args` is refused with `needle` in the message (see `fails_with`).
+fn motion_fails_with(args: &[&str], needle: &str) {
+    fails_with(&with(&["sample", "motion"], args), needle);
+}
+
+const VEL: [&str; 4] = [
+    "--model",
+    "velocity",
+    "--alphas",
+    "0.01,0.01,0.01,0.01,0.01,0.01",
+];
+const ODO: [&str; 8] = [
+    "--model",
+    "odometry",
+    "--alphas",
+    "0.01,0.01,0.01,0.01",
+    "--odom-from",
+    "0,0,0",
+    "--odom-to",
+    "1,1,0",
+];
+
+/// `base` followed by `extra`.
+fn with<'a>(base: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+    base.iter().chain(extra).copied().collect()
+}
+
+#[test]
+fn inputs_that_would_overflow_are_refused_with_the_flag_named() {
+    // Each used to print NaN or inf.
+    for (args, needle) in [
+        (
+            with(&VEL, &["--control", "1,0.5", "--dt", "1e308"]),
+            "--dt = 1e308 is out of range",
+        ),
+        (
+            with(&VEL, &["--control", "1e308,0.5"]),
+            "--control 1e308,0.5: v = 1e308",
+        ),
+        (
+            with(
+                &[
+                    "--model",
+                    "velocity",
+                    "--alphas",
+                    "1e308,0.01,0.01,0.01,0.01,0.01",
+                ],
+                &["--control", "1,0.5"],
+            ),
+            "alpha1 = 1e308",
+        ),
+        (
+            with(&VEL, &["--control", "1e300,1e300", "--linearized"]),
+            "--control 1e300,1e300: v = 1e300",
+        ),
+        (
+            with(
+                &[
+                    "--model",
+                    "odometry",
+                    "--alphas",
+                    "0.01,0.01,0.01,0.01",
+                    "--odom-from",
+                    "0,0,0",
+                ],
+                &["--odom-to", "1e308,1e308,0"],
+            ),
+            "--odom-to 1e308,1e308,0: x = 1e308",
+        ),
+        (
+            with(
+                &VEL,
+                &[
+                    "--control",
+                    "1,0.5",
+                    "--linearized",
+                    "--cov",
+                    "1e308,1e308,1e308",
+                ],
+            ),
+            "--cov 1e308,1e308,1e308: variance 1 = 1e308",
+        ),
+        (
+            with(
+                &["--model", "point", "--noise", "state", "--R", "1e308,1e308"],
+                &["--control", "1,1", "--linearized"],
+            ),
+            "--R 1e308,1e308: variance 1 = 1e308",
+        ),
+        (
+            with(
+                &["--model", "point", "--control", "1e308,1e308", "--M", "0,0"],
+                &["--dt", "10"],
+            ),
+            "--control 1e308,1e308: vx = 1e308",
+        ),
+        (
+            with(
+                &["--model", "point", "--control", "1,1", "--M", "0,1e10"],
+                &[],
+            ),
+            "--M 0,1e10: variance 2 = 1e10",
+        ),
+        (
+            with(&VEL, &["--control", "1,0.5", "-n", "100000000000"]),
+            "-n 100000000000 is too large",
+        ),
+    ] {
+        motion_fails_with(&args, needle);
+    }
+}
+
+#[test]
+fn angles_beyond_1e6_rad_are_refused_not_collapsed() {
+    // θ = 1e17 used to wrap to 0 (the true remainder mod 2π is about 1.24).
+    let omni = ["--model", "omni", "--M", "0,0,0", "-n", "1"];
+    motion_fails_with(
+        &with(&omni, &["--control", "1,1,1e17"]),
+        "--control 1,1,1e17: omega = 1e17",
+    );
+    motion_fails_with(
+        &with(&omni, &["--control", "1,1,1e5", "--dt", "100"]),
+        "the heading change omega·dt = 1e7 is out of range",
+    );
+    motion_fails_with(
+        &with(&omni, &["--control", "1,1,1", "--pose", "0,0,1e17"]),
+        "--pose 0,0,1e17: theta = 1e17",
+    );
+    motion_fails_with(
+        &with(
+            &[
+                "--model",
+                "odometry",
+                "--alphas",
+                "0,0,0,0",
+                "--odom-from",
+                "0,0,0",
+            ],
+            &["--odom-to", "1,1,-2e6"],
+        ),
+        "--odom-to 1,1,-2e6: theta = -2e6",
+    );
+    // Just inside the bound works.
+    let r = rows(&mcl(&[
+        "sample",
+        "motion",
+        "--model",
+        "omni",
+        "--M",
+        "0,0,0",
+        "-n",
+        "1",
+        "--control",
+        "0,0,1e6",
+    ]));
+    assert!(r[0][2].abs() <= std::f64::consts::PI);
+}
+
+#[test]
+fn options_that_do_not_apply_are_errors() {
+    motion_fails_with(
+        &with(&VEL, &["--control", "1,0.5", "--growth", "linear"]),
+        "--growth applies only to --model odometry",
+    );
+    motion_fails_with(
+        &with(&ODO, &["--dt=-5"]),
+        "--dt does not apply to --model odometry",
+    );
+    motion_fails_with(
+        &with(&ODO, &["--dt", "2"]),
+        "--dt does not apply to --model odometry",
+    );
+    motion_fails_with(
+        &with(&ODO, &["--noise", "state"]),
+        "--noise does not apply to --model odometry",
+    );
+    motion_fails_with(
+        &with(&VEL, &["--control", "1,0.5", "--noise", "action"]),
+        "--noise does not apply to --model velocity",
+    );
+    // Negative values as a separate argument reach the model's check.
+    motion_fails_with(
+        &[
+            "--model",
+            "velocity",
+            "--alphas",
+            "-1,0,0,0,0,0",
+            "--control",
+            "1,0",
+        ],
+        "alpha1 is -1",
+    );
+    // --growth is accepted where it applies.
+    let ok = with(&["sample", "motion"], &ODO);
+    let r = rows(&mcl(&with(&ok, &["--growth", "linear", "-n", "5"])));
+    assert_eq!(r.len(), 5);
+}
+
+#[test]
+fn plot_refuses_a_name_it_would_not_write() {
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli_sampling_cloud.png");
+    let _ = std::fs::remove_file(&path);
+    let p = path.to_str().expect("utf-8 path");
+    motion_fails_with(
+        &with(&VEL, &["--control", "1,0.5", "-n", "20", "--plot", p]),
+        "the cloud is written as SVG only; give a file name ending in .svg",
+    );
+    assert!(!path.exists(), "an SVG was written into a .png file");
 }

@@ -39,9 +39,52 @@ impl FromStr for FloatList {
 
 impl fmt::Display for FloatList {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let items: Vec<String> = self.0.iter().map(|v| v.to_string()).collect();
+        let items: Vec<String> = self.0.iter().map(|v| num(*v)).collect();
         f.write_str(&items.join(","))
     }
+}
+
+/// The largest magnitude accepted for a length (m), speed, time (s), signature, noise
+/// coefficient or variance given on the command line: 1e9, far beyond any robot, and small
+/// enough that the squares and products the models form stay finite.
+pub(crate) const MAX_MAGNITUDE: f64 = 1e9;
+
+/// The largest |angle| (rad) accepted on the command line: 1e6. Up to there the reduction to
+/// (−π, π] is accurate to 1e-9 rad; beyond, f64 cannot hold the remainder mod 2π (at 1e17 the
+/// spacing of f64 values exceeds 2π).
+pub(crate) const MAX_ANGLE: f64 = 1e6;
+
+/// What a command-line number is, for its range check ([`FloatList::check`], [`check_value`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Quantity {
+    /// A length, speed, time, signature, coefficient or variance: |v| ≤ [`MAX_MAGNITUDE`].
+    Magnitude,
+    /// An angle or angular rate × time (rad): |v| ≤ [`MAX_ANGLE`].
+    Angle,
+}
+
+/// A number for a message: the shorter of the plain and the exponent form, both exact (so
+/// `1e308` is not printed with 309 digits, and `1e9` reads as a bound).
+pub(crate) fn num(v: f64) -> String {
+    let (plain, exp) = (v.to_string(), format!("{v:e}"));
+    if exp.len() < plain.len() { exp } else { plain }
+}
+
+/// Checks one value against the bound of its [`Quantity`]; `what` names it in the error, e.g.
+/// `--pose 0,0,1e17: theta`.
+pub(crate) fn check_value(what: &str, value: f64, quantity: Quantity) -> anyhow::Result<()> {
+    let (bound, unit) = match quantity {
+        Quantity::Magnitude => (MAX_MAGNITUDE, ""),
+        Quantity::Angle => (MAX_ANGLE, " rad"),
+    };
+    if value.abs() > bound {
+        anyhow::bail!(
+            "{what} = {} is out of range: its magnitude must be at most {}{unit}",
+            num(value),
+            num(bound)
+        );
+    }
+    Ok(())
 }
 
 impl FloatList {
@@ -62,6 +105,15 @@ impl FloatList {
             anyhow::bail!("{flag} takes {min} to {max} comma-separated numbers, got {n} ({self})");
         }
         Ok(&self.0)
+    }
+
+    /// Checks each value against the bound of its quantity (`items[i]`: its name and
+    /// [`Quantity`]; values beyond `items` are not checked); `flag` names the option.
+    pub(crate) fn check(&self, flag: &str, items: &[(&str, Quantity)]) -> anyhow::Result<()> {
+        for (&v, &(name, q)) in self.0.iter().zip(items) {
+            check_value(&format!("{flag} {self}: {name}"), v, q)?;
+        }
+        Ok(())
     }
 }
 
@@ -143,5 +195,39 @@ mod tests {
                 .contains("--pose takes 3")
         );
         assert_eq!(l.exactly::<2>("--pose").unwrap(), [1.0, 2.0]);
+    }
+
+    #[test]
+    fn range_checks_name_the_item_and_the_bound() {
+        use Quantity::{Angle, Magnitude};
+        let l: FloatList = "1e308,0,1e17".parse().unwrap();
+        let e = l
+            .check("--pose", &[("x", Magnitude), ("y", Magnitude)])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "--pose 1e308,0,1e17: x = 1e308 is out of range: its magnitude must be at most 1e9"
+        );
+        let l: FloatList = "1,0,1e17".parse().unwrap();
+        let e = l
+            .check(
+                "--pose",
+                &[("x", Magnitude), ("y", Magnitude), ("theta", Angle)],
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.ends_with("theta = 1e17 is out of range: its magnitude must be at most 1e6 rad"),
+            "{e}"
+        );
+        assert!(
+            l.check("--pose", &[("x", Magnitude), ("y", Magnitude)])
+                .is_ok()
+        );
+        assert_eq!(num(0.25), "0.25");
+        assert_eq!(num(1234567.0), "1234567");
+        assert_eq!(num(1e9), "1e9");
+        assert_eq!(num(-1e-300), "-1e-300");
     }
 }

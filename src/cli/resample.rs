@@ -13,7 +13,7 @@ use super::args::FloatList;
 ///
 /// Weights need not sum to 1; they must be finite, non-negative and not all zero. Each line has
 /// one count per weight, comma-separated, in index order; the counts of a line sum to --count
-/// (default: the number of weights). The generator for --seed S is
+/// (default: the number of weights, at most 100,000,000). The generator for --seed S is
 /// `mcl_resample::stream_rng(S, 0, 0)`; each trial draws one u64 from it.
 #[derive(Debug, clap::Args)]
 pub(crate) struct ResampleArgs {
@@ -29,7 +29,9 @@ pub(crate) struct ResampleArgs {
         conflicts_with = "weights_file"
     )]
     weights: Option<FloatList>,
-    /// A file of weights separated by commas, spaces or newlines; `#` starts a comment.
+    /// A file of weights separated by commas, spaces or newlines; `#` starts a comment. An
+    /// empty field (`1,,2`, or a comma at the start or end of a line) is an error, as in
+    /// --weights; errors name the file, line and field.
     #[arg(long, value_name = "F")]
     weights_file: Option<PathBuf>,
     /// How many trials (output lines).
@@ -38,7 +40,8 @@ pub(crate) struct ResampleArgs {
     /// The seed of the generator.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
-    /// Draws per trial (the new particle count); default: the number of weights.
+    /// Draws per trial (the new particle count), 1 to 100,000,000 (4 bytes of memory each);
+    /// default: the number of weights.
     #[arg(long, value_name = "M")]
     count: Option<usize>,
 }
@@ -62,25 +65,59 @@ impl From<SchemeArg> for Scheme {
     }
 }
 
+/// The largest --count: 1e8 draws take 400 MB for the ancestor indices.
+const MAX_COUNT: usize = 100_000_000;
+
 /// Reads weights from a file: numbers separated by commas or whitespace; `#` starts a comment.
+///
+/// Strict like --weights: every comma-separated field must hold a number, and each weight must
+/// be finite and ≥ 0. Errors name the file, the 1-based line and the 1-based field (the n-th
+/// number on the line); bytes that are not UTF-8 are reported with their line and column.
 fn read_weights_file(path: &Path) -> anyhow::Result<Vec<f64>> {
-    let text = std::fs::read_to_string(path)
+    let bytes = std::fs::read(path)
         .with_context(|| format!("--weights-file {}: cannot read", path.display()))?;
+    let at = |line: usize| format!("--weights-file {}: line {line}", path.display());
     let mut weights = Vec::new();
-    for (line_no, line) in text.lines().enumerate() {
+    for (line_no, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+        let line_no = line_no + 1;
+        let line = std::str::from_utf8(raw).map_err(|e| {
+            anyhow::anyhow!(
+                "{}, column {}: not valid UTF-8 text",
+                at(line_no),
+                e.valid_up_to() + 1
+            )
+        })?;
         let line = line.split('#').next().unwrap_or("");
-        for item in line
-            .split(|c: char| c == ',' || c.is_whitespace())
-            .filter(|s| !s.is_empty())
-        {
-            let v: f64 = item.parse().map_err(|_| {
-                anyhow::anyhow!(
-                    "--weights-file {}: line {}: {item:?} is not a number",
-                    path.display(),
-                    line_no + 1
-                )
-            })?;
-            weights.push(v);
+        if line.trim().is_empty() {
+            continue;
+        }
+        let mut field = 0;
+        for part in line.split(',') {
+            let mut items = part.split_whitespace().peekable();
+            if items.peek().is_none() {
+                bail!(
+                    "{}, field {}: empty field (nothing between two commas, or a comma at the \
+                     start or end of the line)",
+                    at(line_no),
+                    field + 1
+                );
+            }
+            for item in items {
+                field += 1;
+                let v: f64 = item.parse().map_err(|_| {
+                    anyhow::anyhow!("{}, field {field}: {item:?} is not a number", at(line_no))
+                })?;
+                if !v.is_finite() {
+                    bail!(
+                        "{}, field {field}: weight {item:?} is not finite",
+                        at(line_no)
+                    );
+                }
+                if v < 0.0 {
+                    bail!("{}, field {field}: weight {item} is negative", at(line_no));
+                }
+                weights.push(v);
+            }
         }
     }
     if weights.is_empty() {
@@ -103,6 +140,13 @@ pub(crate) fn run(args: ResampleArgs) -> anyhow::Result<()> {
     let m = args.count.unwrap_or(n);
     if m == 0 {
         bail!("--count must be at least 1, got 0");
+    }
+    if m > MAX_COUNT {
+        bail!(
+            "--count {m} is too large: at most {MAX_COUNT} draws per trial (each takes 4 bytes; \
+             {m} would need {} bytes)",
+            (m as u128) * 4
+        );
     }
     let resampler = Resampler::new(args.scheme.into());
     let mut rng = stream_rng(args.seed, 0, 0);

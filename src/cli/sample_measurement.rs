@@ -1,7 +1,7 @@
 //! `mcl sample measurement` and `mcl sample pose`: the landmark model's two samplers (members of
 //! the `mcl sample` group, wired in `src/cli/sample.rs`).
 
-use crate::cli::args::FloatList;
+use crate::cli::args::{FloatList, Quantity, num};
 use anyhow::{Context, bail};
 use mcl_geometry::{DVec2, Pose2};
 use mcl_likelihood::{RangeBearing, RangeBearingNoise};
@@ -10,18 +10,23 @@ use std::fmt::Write as _;
 /// Sample noisy range-bearing(-signature) measurements of one landmark from one pose.
 ///
 /// Prints CSV `range,bearing[,signature]` (m, rad wrapped to (−π, π], unitless).
+///
+/// The range is r̂ + N(0, σ_r²) as in the book's model (course notes eq. 30–31), not truncated:
+/// for a landmark within a few σ_r of the sensor some sampled ranges are negative. A landmark
+/// at the sensor's position has no bearing and is an error.
 #[derive(Debug, clap::Args)]
 pub(crate) struct MeasurementArgs {
-    /// Robot (= sensor) pose (m, m, rad).
+    /// Robot (= sensor) pose (m, m, rad); |x|, |y| ≤ 1e9, |θ| ≤ 1e6.
     #[arg(long, value_name = "X,Y,THETA", allow_hyphen_values = true)]
     pose: FloatList,
-    /// Landmark position (m), optionally with a signature.
+    /// Landmark position (m), optionally with a signature; each |v| ≤ 1e9; not at the pose.
     #[arg(long, value_name = "X,Y[,S]", allow_hyphen_values = true)]
     landmark: FloatList,
-    /// Noise STANDARD DEVIATIONS σ_r (m), σ_φ (rad)[, σ_s], each ≥ 0; σ_s only with a signature.
+    /// Noise STANDARD DEVIATIONS σ_r (m), σ_φ (rad)[, σ_s], each in [0, 1e9]; σ_s only with a
+    /// signature.
     #[arg(long, value_name = "SR,SPHI[,SS]", allow_hyphen_values = true)]
     sigmas: FloatList,
-    /// Number of samples.
+    /// Number of samples, 1 to 10,000,000.
     #[arg(short = 'n', default_value_t = 1000)]
     n: usize,
     /// RNG seed (Xoshiro256++); the same seed gives the same samples.
@@ -35,16 +40,16 @@ pub(crate) struct MeasurementArgs {
 /// Prints CSV `x,y,theta` (m, m, rad).
 #[derive(Debug, clap::Args)]
 pub(crate) struct PoseArgs {
-    /// Landmark position (m).
+    /// Landmark position (m); |x|, |y| ≤ 1e9.
     #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
     landmark: FloatList,
-    /// The measurement: range (m, > 0), bearing (rad).
+    /// The measurement: range (m, in (0, 1e9]), bearing (rad, |φ| ≤ 1e6).
     #[arg(long, value_name = "R,PHI", allow_hyphen_values = true)]
     measurement: FloatList,
-    /// Noise STANDARD DEVIATIONS σ_r (m), σ_φ (rad), each ≥ 0.
+    /// Noise STANDARD DEVIATIONS σ_r (m), σ_φ (rad), each in [0, 1e9].
     #[arg(long, value_name = "SR,SPHI", allow_hyphen_values = true)]
     sigmas: FloatList,
-    /// Number of samples.
+    /// Number of samples, 1 to 10,000,000.
     #[arg(short = 'n', default_value_t = 1000)]
     n: usize,
     /// RNG seed (Xoshiro256++); the same seed gives the same samples.
@@ -75,18 +80,47 @@ pub(crate) fn noise_from(
             .with_sigma_signature(v[2])
             .with_context(|| format!("--sigmas {sigmas}"))?;
     }
+    sigmas.check(
+        "--sigmas",
+        &[
+            ("sigma_range", Quantity::Magnitude),
+            ("sigma_bearing", Quantity::Magnitude),
+            ("sigma_signature", Quantity::Magnitude),
+        ],
+    )?;
     Ok(noise)
 }
 
-/// A pose from `--pose`.
+/// A pose from `--pose`: |x|, |y| ≤ [`crate::cli::args::MAX_MAGNITUDE`] m, |θ| ≤
+/// [`crate::cli::args::MAX_ANGLE`] rad.
 pub(crate) fn pose_from(list: &FloatList) -> anyhow::Result<Pose2> {
-    let [x, y, t] = list.exactly::<3>("--pose")?;
-    Pose2::new(x, y, t).with_context(|| format!("--pose {list}"))
+    pose_named(list, "--pose")
 }
 
-fn check_n(n: usize) -> anyhow::Result<()> {
+/// A pose from the option `flag` (`--pose`, `--odom-from`, …), range-checked as [`pose_from`].
+pub(crate) fn pose_named(list: &FloatList, flag: &str) -> anyhow::Result<Pose2> {
+    let [x, y, t] = list.exactly::<3>(flag)?;
+    list.check(
+        flag,
+        &[
+            ("x", Quantity::Magnitude),
+            ("y", Quantity::Magnitude),
+            ("theta", Quantity::Angle),
+        ],
+    )?;
+    Pose2::new(x, y, t).with_context(|| format!("{flag} {list}"))
+}
+
+/// The most samples `-n` may ask for (each takes about 50 bytes of output).
+pub(crate) const MAX_SAMPLES: usize = 10_000_000;
+
+/// Checks `-n`: 1 to [`MAX_SAMPLES`].
+pub(crate) fn check_n(n: usize) -> anyhow::Result<()> {
     if n == 0 {
         bail!("-n must be at least 1, got 0");
+    }
+    if n > MAX_SAMPLES {
+        bail!("-n {n} is too large: at most {MAX_SAMPLES} samples");
     }
     Ok(())
 }
@@ -96,9 +130,24 @@ pub(crate) fn run_measurement(a: &MeasurementArgs) -> anyhow::Result<()> {
     check_n(a.n)?;
     let pose = pose_from(&a.pose)?;
     let lm = a.landmark.between("--landmark", 2, 3)?;
+    a.landmark.check(
+        "--landmark",
+        &[
+            ("x", Quantity::Magnitude),
+            ("y", Quantity::Magnitude),
+            ("signature", Quantity::Magnitude),
+        ],
+    )?;
     let signature = lm.get(2).copied();
     let noise = noise_from(&a.sigmas, signature.is_some())?;
     let landmark = DVec2::new(lm[0], lm[1]);
+    if landmark.x == pose.x() && landmark.y == pose.y() {
+        bail!(
+            "--landmark {} is at the sensor's position (--pose {}): a landmark there has no bearing",
+            a.landmark,
+            a.pose
+        );
+    }
     let mut rng = mcl_sampling::seeded_rng(a.seed);
     let mut csv = String::with_capacity(a.n * 48);
     csv.push_str(if signature.is_some() {
@@ -108,6 +157,16 @@ pub(crate) fn run_measurement(a: &MeasurementArgs) -> anyhow::Result<()> {
     });
     for _ in 0..a.n {
         let z = noise.sample_measurement(&pose, landmark, signature, &mut rng);
+        let finite = z.range.is_finite() && z.bearing.is_finite();
+        if !finite || z.signature.is_some_and(|s| !s.is_finite()) {
+            // Unreachable within the range checks; a guard against printing a non-finite number.
+            bail!(
+                "the sampled measurement overflowed for --pose {} --landmark {} --sigmas {}",
+                a.pose,
+                a.landmark,
+                a.sigmas
+            );
+        }
         match z.signature {
             Some(s) => writeln!(csv, "{},{},{}", z.range, z.bearing, s)?,
             None => writeln!(csv, "{},{}", z.range, z.bearing)?,
@@ -121,13 +180,22 @@ pub(crate) fn run_measurement(a: &MeasurementArgs) -> anyhow::Result<()> {
 pub(crate) fn run_pose(a: &PoseArgs) -> anyhow::Result<()> {
     check_n(a.n)?;
     let [lx, ly] = a.landmark.exactly::<2>("--landmark")?;
+    a.landmark.check(
+        "--landmark",
+        &[("x", Quantity::Magnitude), ("y", Quantity::Magnitude)],
+    )?;
     let [r, phi] = a.measurement.exactly::<2>("--measurement")?;
     if r <= 0.0 {
         bail!(
-            "--measurement {}: the range must be > 0, got {r}",
-            a.measurement
+            "--measurement {}: the range must be > 0, got {}",
+            a.measurement,
+            num(r)
         );
     }
+    a.measurement.check(
+        "--measurement",
+        &[("range", Quantity::Magnitude), ("bearing", Quantity::Angle)],
+    )?;
     let noise = noise_from(&a.sigmas, false)?;
     let mut rng = mcl_sampling::seeded_rng(a.seed);
     let z = RangeBearing::new(r, phi);
@@ -137,6 +205,15 @@ pub(crate) fn run_pose(a: &PoseArgs) -> anyhow::Result<()> {
         let p = noise
             .sample_sensor_pose(DVec2::new(lx, ly), &z, &mut rng)
             .with_context(|| format!("--measurement {}", a.measurement))?;
+        if !p.is_finite() {
+            // Unreachable within the range checks; a guard against printing a non-finite number.
+            bail!(
+                "the sampled pose overflowed for --landmark {} --measurement {} --sigmas {}",
+                a.landmark,
+                a.measurement,
+                a.sigmas
+            );
+        }
         writeln!(csv, "{},{},{}", p.x(), p.y(), p.theta())?;
     }
     print!("{csv}");
