@@ -56,6 +56,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    // A closed stdout (`mcl resample … | head -1`) ends the process quietly, as it does every
+    // Unix tool, instead of the panic of a `print!` whose write failed with a broken pipe.
+    #[cfg(unix)]
+    // SAFETY: called first, before any thread is started; SIG_DFL is a valid action for
+    // SIGPIPE, and nothing in this program installs a handler of its own.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

@@ -224,3 +224,42 @@ fn common_bearing_is_fitted_reported_and_checked() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--common-bearing"), "{err}");
 }
+
+/// An absurd range in an MRCLAM file is the reader's error naming the file and line, not an
+/// unusable fitted σ_r.
+#[test]
+fn an_absurd_range_is_named_with_file_and_line() {
+    let s = common::scratch("mcl-cli-cal-bad-");
+    let h = "# a\r\n# b\r\n# c\r\n# d\r\n";
+    for (name, body) in [
+        ("Barcodes.dat", "  1 \t   5 \r\n  6 \t  63 \r\n"),
+        (
+            "Landmark_Groundtruth.dat",
+            "  6 \t 1.0 \t 2.0 \t 0.0001 \t 0.0002 \r\n",
+        ),
+        (
+            "Robot1_Odometry.dat",
+            "1000.000 \t 0.1 \t 0.0 \r\n1000.010 \t 0.1 \t 0.0 \r\n",
+        ),
+        (
+            "Robot1_Measurement.dat",
+            "1000.005 \t 63 \t 1e308 \t 0.1 \r\n",
+        ),
+        (
+            "Robot1_Groundtruth.dat",
+            "1000.000 \t 0.0 \t 0.0 \t 0.0 \r\n1000.010 \t 0.001 \t 0.0 \t 0.0 \r\n",
+        ),
+    ] {
+        std::fs::write(s.path().join(name), format!("{h}{body}")).unwrap();
+    }
+    common::fails_with(
+        &[
+            "calibrate",
+            "--mrclam",
+            s.path().to_str().unwrap(),
+            "--robot",
+            "1",
+        ],
+        "Robot1_Measurement.dat:5:3: expected range within 0 < range ≤ 1e7 m (MAX_RANGE), found 1e308",
+    );
+}

@@ -245,3 +245,47 @@ fn info_on_mrclam_dataset7_robot1() {
         );
     }
 }
+
+/// A landmark subject that is a robot (its sightings would become landmark detections) or has
+/// no barcode, a zero range and an absurd velocity: errors naming the file and line.
+#[test]
+fn bad_mrclam_values_exit_2_naming_file_and_line() {
+    let h = "# a\r\n# b\r\n# c\r\n# d\r\n";
+    for (file, body, needle) in [
+        (
+            "Landmark_Groundtruth.dat",
+            "  6 \t 1.0 \t 2.0 \t 0.0001 \t 0.0002 \r\n  2 \t 1.0 \t 2.0 \t 0.0001 \t 0.0002 \r\n",
+            "Landmark_Groundtruth.dat:6:1: expected a landmark subject id, not a robot's",
+        ),
+        (
+            "Landmark_Groundtruth.dat",
+            "  6 \t 1.0 \t 2.0 \t 0.0001 \t 0.0002 \r\n 77 \t 1.0 \t 2.0 \t 0.0001 \t 0.0002 \r\n",
+            "Landmark_Groundtruth.dat:6:1: expected a landmark subject listed in the barcode table, found 77",
+        ),
+        (
+            "Robot1_Measurement.dat",
+            "1000.005 \t 63 \t 0 \t 0.1 \r\n",
+            "Robot1_Measurement.dat:5:3: expected range within 0 < range",
+        ),
+        (
+            "Robot1_Odometry.dat",
+            "1000.000 \t 0.1 \t 0.0 \r\n1000.010 \t 1e308 \t 0.0 \r\n",
+            "Robot1_Odometry.dat:6:2: expected forward velocity v within |v| ≤ 100 m/s",
+        ),
+    ] {
+        let s = scratch("mcl-cli-data-bad-");
+        write_mrclam(s.path());
+        std::fs::write(s.path().join(file), format!("{h}{body}")).unwrap();
+        common::fails_with(
+            &[
+                "data",
+                "info",
+                "--mrclam",
+                s.path().to_str().unwrap(),
+                "--robot",
+                "1",
+            ],
+            needle,
+        );
+    }
+}

@@ -193,3 +193,163 @@ fn runs_at_one_and_two_threads_are_byte_identical() {
     }
     assert_eq!(std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
 }
+
+/// A copy of the bundled dataset in `dir` with `file`'s 1-based line `line` replaced.
+fn corrupted_copy(dir: &Path, file: &str, line: usize, text: &str) -> PathBuf {
+    let src = root().join("data/datasets/default");
+    let dst = dir.join("ds");
+    std::fs::create_dir_all(&dst).unwrap();
+    for f in [
+        "manifest.toml",
+        "landmarks.csv",
+        "controls.csv",
+        "measurements.csv",
+        "ground_truth.csv",
+    ] {
+        let mut body = std::fs::read_to_string(src.join(f)).unwrap();
+        if f == file {
+            let mut lines: Vec<&str> = body.lines().collect();
+            lines[line - 1] = text;
+            body = lines.join("\n") + "\n";
+        }
+        std::fs::write(dst.join(f), body).unwrap();
+    }
+    dst
+}
+
+/// `mcl run ARGS` in the repository exits 2 with every needle on stderr, nothing on stdout,
+/// and the message printed once.
+fn run_fails(args: &[&str], needles: &[&str]) {
+    let o = mcl(args, &root());
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: stderr lacks {n:?}: {err}");
+    }
+    assert_eq!(err.lines().count(), 1, "{args:?}: printed once: {err}");
+    assert!(o.stdout.is_empty(), "{args:?}: stdout {:?}", stderr(&o));
+}
+
+/// Finite but absurd values in the dataset used to give NaN or inf tracks with exit 0: now the
+/// reader names the file, line and column.
+#[test]
+fn absurd_dataset_values_exit_2_naming_file_and_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("t.csv");
+    let out = out.to_str().unwrap();
+    for (file, line, text, needles) in [
+        (
+            "controls.csv",
+            6,
+            "0.4,1e308,0",
+            &["controls.csv:6:2", "MAX_SPEED", "1e308"][..],
+        ),
+        (
+            "ground_truth.csv",
+            2,
+            "0.0,1e308,-6,0",
+            &["ground_truth.csv:2:2", "MAX_ABS_COORDINATE"][..],
+        ),
+        (
+            "measurements.csv",
+            3,
+            "0.5,11,-0.99,1.37,",
+            &["measurements.csv:3:3", "0 < range", "-0.99"][..],
+        ),
+        (
+            "measurements.csv",
+            3,
+            "0.5,11,0,1.37,",
+            &["measurements.csv:3:3", "0 < range"][..],
+        ),
+    ] {
+        let dir = corrupted_copy(tmp.path(), file, line, text);
+        run_fails(&["run", dir.to_str().unwrap(), "-q", "--out", out], needles);
+        assert!(!Path::new(out).exists(), "no track is written");
+    }
+}
+
+/// Config values without a natural bound are rejected up front, naming the key (they gave
+/// NaN tracks, internal errors printed twice, or allocation failures).
+#[test]
+fn absurd_config_values_exit_2_naming_the_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("c.toml");
+    let out = tmp.path().join("t.csv");
+    for (text, key) in [
+        ("[init]\npose = [1e308, -6.0, 0.0]\n", "init.pose"),
+        (
+            "[init]\nmode = \"global\"\nregion = [-1e308, 1e308, -10.0, 10.0]\n",
+            "init.region",
+        ),
+        (
+            "[motion]\nalphas = [1e308, 0.002, 0.002, 0.001]\n",
+            "motion.alphas",
+        ),
+        ("[motion]\nscale = [1e308, 1.0]\n", "motion.scale"),
+        ("[motion]\ncommand_lag = 1e308\n", "motion.command_lag"),
+        ("[measurement]\nlatency = 1e308\n", "measurement.latency"),
+        ("[filter]\nparticles = 10000000000\n", "filter.particles"),
+        (
+            "[init]\nsigma = [0.05, 0.05, 0.02, \"junk\"]\n",
+            "init.sigma",
+        ),
+        ("[init]\nsigma = [0.05, 0.05, 0.02, 0.1]\n", "init.sigma"),
+        ("[motion]\nscale = [1.0, 1.0, 1.0]\n", "motion.scale"),
+        ("threads = 100000\n", "threads"),
+    ] {
+        std::fs::write(&cfg, text).unwrap();
+        let needle = format!("config key `{key}`");
+        run_fails(
+            &[
+                "run",
+                "-q",
+                "--config",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &[&needle],
+        );
+        // --print-config refuses it too (it used to print the truncated array).
+        let o = mcl(
+            &["run", "--config", cfg.to_str().unwrap(), "--print-config"],
+            &root(),
+        );
+        assert_eq!(o.status.code(), Some(2), "{text}");
+    }
+}
+
+/// `--threads` is capped as in `mcl bench` (100000 threads hung), and `--particles` at
+/// `filter.particles`' bound.
+#[test]
+fn thread_and_particle_flags_are_capped() {
+    run_fails(
+        &["run", "-q", "--particles", "100", "--threads", "100000"],
+        &["--threads 100000", "0..=1024"],
+    );
+    run_fails(
+        &["run", "-q", "--particles", "10000000000"],
+        &["--particles 10000000000", "100000000"],
+    );
+}
+
+/// A non-finite estimate is an error naming the frame, never a NaN accuracy with exit 0.
+#[test]
+fn a_non_finite_track_is_an_error() {
+    use mcl::run::{RunConfig, check_finite, run};
+    let d = mcl::data::read_native(&root().join("data/datasets/default")).unwrap();
+    let mut c = RunConfig::default();
+    c.filter.particles = 50;
+    let mut out = run(&d, &c, &mut |_, _| {}).unwrap();
+    check_finite(&out).unwrap();
+    out.track[7].x = f64::NAN;
+    let e = check_finite(&out).unwrap_err();
+    assert!(e.contains("frame 7") && e.contains("non-finite"), "{e}");
+    out.track[7].x = 0.0;
+    if let Some(a) = &mut out.summary.accuracy {
+        a.max_position_error = f64::INFINITY;
+    }
+    let e = check_finite(&out).unwrap_err();
+    assert!(e.contains("max position error"), "{e}");
+}

@@ -131,3 +131,120 @@ fn simulate_errors_exit_2_and_write_nothing() {
     );
     assert!(!PathBuf::from("x").exists());
 }
+
+/// The 5-second base scenario of the robustness tests with `extra` appended (the last table is
+/// `[sensor]`) and the lines starting with a key in `drop` removed.
+fn small_scenario(dir: &std::path::Path, drop: &[&str], extra: &str) -> String {
+    let base = r#"name = "t"
+seed = 1
+duration = 5.0
+control_rate = 10.0
+measurement_rate = 2.0
+
+[map]
+landmarks = [ { id = 1, x = 2.0, y = 3.0 }, { id = 2, x = -1.0, y = 4.0 } ]
+
+[trajectory]
+start = [0.0, 0.0, 0.0]
+waypoints = [[5.0, 0.0], [5.0, 5.0]]
+speed = 0.5
+max_turn_rate = 0.6
+
+[motion]
+model = "velocity"
+alpha = [0.01, 0.001, 0.001, 0.01, 0.0001, 0.0001]
+
+[sensor]
+max_range = 6.0
+field_of_view = 3.14159
+sigma_range = 0.1
+sigma_bearing = 0.05
+false_detection_rate = 0.1
+"#;
+    let mut text: String = base
+        .lines()
+        .filter(|l| !drop.iter().any(|d| l.starts_with(d)))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    text.push_str(extra);
+    let path = dir.join("s.toml");
+    std::fs::write(&path, text).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+/// Values that aborted on allocation, gave NaN data, were silently ignored or truncated: each
+/// exits 2 naming the parameter, and writes nothing.
+#[test]
+fn absurd_scenarios_exit_2_naming_the_parameter() {
+    let s = scratch("mcl-cli-sim-bad-");
+    let out = s.path().join("out");
+    let out = out.to_str().unwrap();
+    for (drop, extra, needle) in [
+        (
+            &["landmarks"][..],
+            "",
+            "", // replaced below: a [map] with a random table
+        ),
+        (
+            &["false_detection_rate"][..],
+            "false_detection_rate = 1e15\n",
+            "sensor.false_detection_rate",
+        ),
+        (
+            &["sigma_bearing"][..],
+            "sigma_bearing = 1e308\n",
+            "sensor.sigma_bearing",
+        ),
+        (&[][..], "common_bearing = 1e308\n", "sensor.common_bearing"),
+        (&["speed"][..], "", "trajectory.speed"),
+        (&["start"][..], "", "trajectory.start"),
+        (&["waypoints"][..], "", "trajectory.waypoints"),
+        (
+            &[][..],
+            "[[kidnap]]\nat = -5.0\nto = [1.0, 1.0, 0.0]\n",
+            "kidnap[0].at",
+        ),
+        (
+            &[][..],
+            "[[kidnap]]\nat = 500.0\nto = [1.0, 1.0, 0.0]\n",
+            "kidnap[0].at",
+        ),
+    ] {
+        let path = small_scenario(s.path(), drop, extra);
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        let needle = match (drop, needle) {
+            (["landmarks"], _) => {
+                text = text.replace(
+                    "[map]\n",
+                    "[map]\nrandom = { count = 4294967295, x = [0.0, 1.0], y = [0.0, 1.0] }\n",
+                );
+                "map.random.count"
+            }
+            (["speed"], _) => {
+                text = text.replace("[motion]", "speed = 1e308\n[motion]");
+                "trajectory.speed"
+            }
+            (["start"], _) => {
+                text = text.replace(
+                    "[trajectory]\n",
+                    "[trajectory]\nstart = [0.0, 0.0, 0.0, 9.0]\n",
+                );
+                "trajectory.start"
+            }
+            (["waypoints"], _) => {
+                text = text.replace(
+                    "[trajectory]\n",
+                    "[trajectory]\nwaypoints = [[5.0, 0.0, 3.0, 4.0, \"x\"]]\n",
+                );
+                "trajectory.waypoints"
+            }
+            _ => needle,
+        };
+        std::fs::write(&path, &text).unwrap();
+        common::fails_with(&["simulate", &path, "--out", out], needle);
+        assert!(
+            !std::path::Path::new(out).exists(),
+            "{needle}: nothing written"
+        );
+    }
+}

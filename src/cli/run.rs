@@ -2,7 +2,7 @@
 //! draw it.
 
 use anyhow::Context;
-use mcl::run::{InitMode, MotionKind, RunConfig};
+use mcl::run::{InitMode, MAX_PARTICLES, MAX_THREADS, MotionKind, RunConfig};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -26,13 +26,13 @@ pub(crate) struct RunArgs {
     /// Print the full effective configuration as TOML and exit.
     #[arg(long)]
     print_config: bool,
-    /// Particle count (overrides filter.particles).
+    /// Particle count, 1 to 100,000,000 (overrides filter.particles).
     #[arg(long, value_name = "N")]
     particles: Option<usize>,
     /// Seed (overrides seed).
     #[arg(long, value_name = "S")]
     seed: Option<u64>,
-    /// Worker threads, 0 = one per core (overrides threads).
+    /// Worker threads, 0 = one per core, at most 1024 (overrides threads).
     #[arg(long, value_name = "T")]
     threads: Option<usize>,
     /// Resampling scheme: multinomial, stratified, systematic or residual.
@@ -62,12 +62,18 @@ pub(crate) struct RunArgs {
 fn effective_config(a: &RunArgs) -> anyhow::Result<RunConfig> {
     let mut c = super::args::load_run_config(a.config.as_deref())?;
     if let Some(n) = a.particles {
+        if n == 0 || n > MAX_PARTICLES {
+            anyhow::bail!("--particles {n}: must be in 1..={MAX_PARTICLES}");
+        }
         c.filter.particles = n;
     }
     if let Some(s) = a.seed {
         c.seed = s;
     }
     if let Some(t) = a.threads {
+        if t > MAX_THREADS {
+            anyhow::bail!("--threads {t}: must be in 0..={MAX_THREADS} (0 = one per core)");
+        }
         c.threads = t;
     }
     if let Some(r) = &a.resampler {
@@ -153,7 +159,10 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
             bar.set_position(done as u64);
         }
     };
-    let output = mcl::run::run(&dataset, &config, &mut progress).context("mcl run")?;
+    // The run's error already carries its cause in its message: flattened, so that the
+    // cause is not printed a second time from the error's source chain.
+    let output = mcl::run::run(&dataset, &config, &mut progress)
+        .map_err(|e| anyhow::anyhow!("mcl run: {e}"))?;
     bar.finish_and_clear();
     mcl_data::write_atomically(&out, mcl::run::track_csv(&output.track).as_bytes())
         .with_context(|| format!("--out {}", out.display()))?;

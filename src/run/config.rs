@@ -1,7 +1,44 @@
 //! The configuration of `mcl run`: one TOML document, every field with a default.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
+
+/// Most worker threads (`threads`, `--threads`), as `mcl bench` allows: more only cost time
+/// spawning and scheduling threads.
+pub const MAX_THREADS: usize = 1024;
+/// Most particles (`filter.particles`, `filter.kld.min_particles`, `filter.kld.max_particles`):
+/// 10⁸ particles hold some 10 GB of filter buffers.
+pub const MAX_PARTICLES: usize = 100_000_000;
+/// Largest `measurement.latency` (s): a camera's frame is not ten seconds old.
+pub const MAX_LATENCY: f64 = 10.0;
+/// Largest `motion.command_lag` (s).
+pub const MAX_COMMAND_LAG: f64 = 10.0;
+/// Largest coefficient of `motion.alphas` (a variance per squared motion: 10³ is a standard
+/// deviation of some 30 times the motion itself).
+pub const MAX_ALPHA: f64 = 1e3;
+/// Largest factor of `motion.scale` and `motion.scale_right_turn`.
+pub const MAX_SCALE: f64 = 100.0;
+/// Largest `measurement.sigma_bearing` and `measurement.common_bearing` (rad): a full turn.
+pub const MAX_SIGMA_BEARING: f64 = std::f64::consts::TAU;
+
+/// An array of exactly `N` numbers: serde's own `[f64; N]` reads the first `N` elements of a
+/// TOML array and ignores the rest, which would silently drop input.
+fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; N]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "expected an array of exactly {N} numbers, found {}",
+            v.len()
+        ))
+    })
+}
+
+/// An optional array of exactly `N` numbers (see [`exact`]).
+fn exact_opt<'de, D: Deserializer<'de>, const N: usize>(
+    d: D,
+) -> Result<Option<[f64; N]>, D::Error> {
+    exact(d).map(Some)
+}
 
 /// Which motion model drives the prediction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -37,6 +74,7 @@ pub struct MotionConfig {
     /// `[k_v, k_ω]`: the velocity commands (or the odometry increments' translation and
     /// rotations) are multiplied by these before the motion model sees them: a calibrated
     /// odometry scale (`mcl calibrate` fits it). `[1, 1]` = use the commands as given.
+    #[serde(deserialize_with = "exact")]
     pub scale: [f64; 2],
     /// `k_ω` for right turns (ω < 0) when the robot turns unequally well both ways (unequal
     /// wheels, a differential drive's classic systematic error); absent = `scale[1]` for both.
@@ -124,6 +162,7 @@ pub struct MeasurementConfig {
     /// Sensor field of view (rad, full width, ≤ 2π).
     pub field_of_view: f64,
     /// Sensor mounting pose on the robot `(x, y, θ)`.
+    #[serde(deserialize_with = "exact")]
     pub robot_from_sensor: [f64; 3],
     /// The precision of the filter's likelihood loop: `"double"` (the default) or
     /// `"single"` (each (particle, detection) pair computed in `f32`, the log-weights in
@@ -266,11 +305,14 @@ pub struct InitConfig {
     /// `"tracking"` or `"global"`.
     pub mode: InitMode,
     /// Start pose `(x, y, θ)` for tracking; the ground truth at the start time if absent.
+    #[serde(deserialize_with = "exact_opt")]
     pub pose: Option<[f64; 3]>,
     /// Standard deviations `(σx, σy, σθ)` of the tracking prior.
+    #[serde(deserialize_with = "exact")]
     pub sigma: [f64; 3],
     /// `[x_min, x_max, y_min, y_max]` for global localisation and uniform injection; the
     /// landmarks' bounding box grown by 1 m if absent.
+    #[serde(deserialize_with = "exact_opt")]
     pub region: Option<[f64; 4]>,
 }
 
@@ -368,6 +410,17 @@ fn key_at(text: &str, at: usize) -> Option<String> {
     })
 }
 
+/// What [`pose_within`] requires, for an error message.
+const POSE_BOUNDS: &str = "x and y must be finite with |value| ≤ 1e6 m \
+     (mcl_data::MAX_ABS_COORDINATE), θ with |θ| ≤ 1e6 rad (mcl_data::MAX_ABS_ANGLE)";
+
+/// Whether `(x, y, θ)` is finite and within the dataset bounds.
+fn pose_within(p: &[f64; 3]) -> bool {
+    p[0].abs() <= mcl_data::MAX_ABS_COORDINATE
+        && p[1].abs() <= mcl_data::MAX_ABS_COORDINATE
+        && p[2].abs() <= mcl_data::MAX_ABS_ANGLE
+}
+
 impl RunConfig {
     /// Parses a TOML document; unknown keys are errors, absent keys take their defaults.
     ///
@@ -395,6 +448,15 @@ impl RunConfig {
     /// # Errors
     /// The first [`ConfigError`] found.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.threads > MAX_THREADS {
+            return Err(bad(
+                "threads",
+                format!(
+                    "{}; must be at most {MAX_THREADS} (0 = one per core)",
+                    self.threads
+                ),
+            ));
+        }
         let m = &self.motion;
         let want = match m.model {
             MotionKind::Odometry => 4,
@@ -411,31 +473,43 @@ impl RunConfig {
             ));
         }
         for (i, a) in m.alphas.iter().enumerate() {
-            if !(a.is_finite() && *a >= 0.0) {
+            if !(a.is_finite() && (0.0..=MAX_ALPHA).contains(a)) {
                 return Err(bad(
                     "motion.alphas",
-                    format!("alpha{} = {a}; must be finite and ≥ 0", i + 1),
+                    format!(
+                        "alpha{} = {a:?}; must be finite, ≥ 0 and at most {MAX_ALPHA}",
+                        i + 1
+                    ),
                 ));
             }
         }
-        if m.scale.iter().any(|k| !(k.is_finite() && *k > 0.0)) {
+        if m.scale
+            .iter()
+            .any(|k| !(k.is_finite() && *k > 0.0 && *k <= MAX_SCALE))
+        {
             return Err(bad(
                 "motion.scale",
-                format!("{:?}; both factors must be finite and > 0", m.scale),
+                format!(
+                    "{:?}; both factors must be finite, > 0 and at most {MAX_SCALE}",
+                    m.scale
+                ),
             ));
         }
         if let Some(k) = m.scale_right_turn
-            && !(k.is_finite() && k > 0.0)
+            && !(k.is_finite() && k > 0.0 && k <= MAX_SCALE)
         {
             return Err(bad(
                 "motion.scale_right_turn",
-                format!("{k}; must be finite and > 0"),
+                format!("{k:?}; must be finite, > 0 and at most {MAX_SCALE}"),
             ));
         }
-        if !(m.command_lag.is_finite() && m.command_lag >= 0.0) {
+        if !(m.command_lag.is_finite() && (0.0..=MAX_COMMAND_LAG).contains(&m.command_lag)) {
             return Err(bad(
                 "motion.command_lag",
-                format!("{}; must be finite and ≥ 0 (s)", m.command_lag),
+                format!(
+                    "{:?}; must be finite, ≥ 0 and at most {MAX_COMMAND_LAG} (s)",
+                    m.command_lag
+                ),
             ));
         }
         let s = &self.measurement;
@@ -446,20 +520,48 @@ impl RunConfig {
             if !(v.is_finite() && v > 0.0) {
                 return Err(bad(
                     key,
-                    format!("{v}; a standard deviation must be finite and > 0"),
+                    format!("{v:?}; a standard deviation must be finite and > 0"),
                 ));
             }
         }
-        if !s.range_bias.is_finite() {
+        if s.sigma_range > mcl_data::MAX_RANGE {
             return Err(bad(
-                "measurement.range_bias",
-                format!("{}; must be finite", s.range_bias),
+                "measurement.sigma_range",
+                format!(
+                    "{:?}; must be at most {:e} m (mcl_data::MAX_RANGE)",
+                    s.sigma_range,
+                    mcl_data::MAX_RANGE
+                ),
             ));
         }
-        if !(s.latency.is_finite() && s.latency >= 0.0) {
+        for (key, v) in [
+            ("measurement.sigma_bearing", s.sigma_bearing),
+            ("measurement.common_bearing", s.common_bearing),
+        ] {
+            if v > MAX_SIGMA_BEARING {
+                return Err(bad(
+                    key,
+                    format!("{v:?}; must be at most 2π = {MAX_SIGMA_BEARING} rad"),
+                ));
+            }
+        }
+        if !(s.range_bias.is_finite() && s.range_bias.abs() <= mcl_data::MAX_RANGE) {
+            return Err(bad(
+                "measurement.range_bias",
+                format!(
+                    "{:?}; must be finite with |bias| ≤ {:e} m (mcl_data::MAX_RANGE)",
+                    s.range_bias,
+                    mcl_data::MAX_RANGE
+                ),
+            ));
+        }
+        if !(s.latency.is_finite() && (0.0..=MAX_LATENCY).contains(&s.latency)) {
             return Err(bad(
                 "measurement.latency",
-                format!("{}; must be finite and ≥ 0", s.latency),
+                format!(
+                    "{:?}; must be finite, ≥ 0 and at most {MAX_LATENCY} (s)",
+                    s.latency
+                ),
             ));
         }
         if !(0.0..1.0).contains(&s.robust) {
@@ -490,15 +592,21 @@ impl RunConfig {
                 "the robust option needs a finite max_range",
             ));
         }
-        if s.robot_from_sensor.iter().any(|v| !v.is_finite()) {
+        if !pose_within(&s.robot_from_sensor) {
             return Err(bad(
                 "measurement.robot_from_sensor",
-                "every coordinate must be finite",
+                format!("{:?}; {POSE_BOUNDS}", s.robot_from_sensor),
             ));
         }
         let f = &self.filter;
         if f.particles == 0 {
             return Err(bad("filter.particles", "must be ≥ 1"));
+        }
+        if f.particles > MAX_PARTICLES {
+            return Err(bad(
+                "filter.particles",
+                format!("{}; must be at most {MAX_PARTICLES}", f.particles),
+            ));
         }
         if f.resampler.parse::<mcl_resample::Scheme>().is_err() {
             return Err(bad(
@@ -516,6 +624,14 @@ impl RunConfig {
             ));
         }
         if let Some(k) = &f.kld {
+            for (key, n) in [
+                ("filter.kld.min_particles", k.min_particles),
+                ("filter.kld.max_particles", k.max_particles),
+            ] {
+                if n > MAX_PARTICLES {
+                    return Err(bad(key, format!("{n}; must be at most {MAX_PARTICLES}")));
+                }
+            }
             mcl_filter::KldConfig::new(k.epsilon, k.min_particles, k.max_particles)
                 .and_then(|c| c.with_confidence(k.confidence))
                 .map_err(|e| bad("filter.kld", e.to_string()))?;
@@ -525,16 +641,33 @@ impl RunConfig {
                 .map_err(|e| bad("filter.augmented", e.to_string()))?;
         }
         let i = &self.init;
-        if i.sigma.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+        if i.sigma.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || !pose_within(&i.sigma) {
             return Err(bad(
                 "init.sigma",
-                "standard deviations must be finite and ≥ 0",
+                format!(
+                    "{:?}; standard deviations must be finite and ≥ 0, {POSE_BOUNDS}",
+                    i.sigma
+                ),
             ));
         }
         if let Some(p) = i.pose
-            && p.iter().any(|v| !v.is_finite())
+            && !pose_within(&p)
         {
-            return Err(bad("init.pose", "every coordinate must be finite"));
+            return Err(bad("init.pose", format!("{p:?}; {POSE_BOUNDS}")));
+        }
+        if let Some(r) = i.region
+            && !r
+                .iter()
+                .all(|v| v.is_finite() && v.abs() <= mcl_data::MAX_ABS_COORDINATE)
+        {
+            return Err(bad(
+                "init.region",
+                format!(
+                    "{r:?}; every bound must be finite with |value| ≤ {:e} m \
+                     (mcl_data::MAX_ABS_COORDINATE)",
+                    mcl_data::MAX_ABS_COORDINATE
+                ),
+            ));
         }
         if let Some([x0, x1, y0, y1]) = i.region {
             mcl_filter::Region::new(x0, x1, y0, y1)
@@ -633,6 +766,119 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.key, "measurement.sigma_range");
+    }
+
+    /// Too many elements in a fixed-length array are an error naming the key and the length
+    /// (serde's arrays would ignore them).
+    #[test]
+    fn fixed_length_arrays_take_exactly_their_length() {
+        for (text, key, n) in [
+            (
+                "[init]\nsigma = [0.05, 0.05, 0.02, \"junk\"]\n",
+                "init.sigma",
+                None,
+            ),
+            (
+                "[init]\nsigma = [0.05, 0.05, 0.02, 0.1]\n",
+                "init.sigma",
+                Some(3),
+            ),
+            (
+                "[init]\npose = [0.0, 0.0, 0.0, 1.0]\n",
+                "init.pose",
+                Some(3),
+            ),
+            (
+                "[init]\nregion = [0.0, 1.0, 0.0, 1.0, 2.0]\n",
+                "init.region",
+                Some(4),
+            ),
+            (
+                "[motion]\nscale = [1.0, 1.0, 1.0]\n",
+                "motion.scale",
+                Some(2),
+            ),
+            (
+                "[measurement]\nrobot_from_sensor = [0.0, 0.0, 0.0, 0.0]\n",
+                "measurement.robot_from_sensor",
+                Some(3),
+            ),
+            ("[init]\npose = [0.0, 0.0]\n", "init.pose", Some(3)),
+        ] {
+            let e = RunConfig::from_toml(text).unwrap_err();
+            assert_eq!(e.key, key, "{e}");
+            if let Some(n) = n {
+                assert!(e.message.contains(&format!("exactly {n} numbers")), "{e}");
+            }
+        }
+        let c =
+            RunConfig::from_toml("[init]\npose = [1.0, 2.0, 0.5]\nregion = [0.0, 1.0, 0.0, 1.0]\n")
+                .unwrap();
+        assert_eq!(c.init.pose, Some([1.0, 2.0, 0.5]));
+        assert_eq!(c.init.region, Some([0.0, 1.0, 0.0, 1.0]));
+        assert_eq!(RunConfig::from_toml(&c.to_toml()).unwrap(), c);
+    }
+
+    /// Finite but absurd values are rejected up front, naming the key (they used to give NaN
+    /// tracks, internal errors or allocation failures).
+    #[test]
+    fn values_beyond_the_bounds_are_named() {
+        for (text, key) in [
+            ("threads = 100000\n", "threads"),
+            ("[filter]\nparticles = 10000000000\n", "filter.particles"),
+            (
+                "[filter.kld]\nmax_particles = 1000000000\n",
+                "filter.kld.max_particles",
+            ),
+            ("[measurement]\nlatency = 1e308\n", "measurement.latency"),
+            ("[measurement]\nlatency = 10.5\n", "measurement.latency"),
+            (
+                "[measurement]\nsigma_range = 1e308\n",
+                "measurement.sigma_range",
+            ),
+            (
+                "[measurement]\nsigma_bearing = 1e308\n",
+                "measurement.sigma_bearing",
+            ),
+            (
+                "[measurement]\ncommon_bearing = 1e308\n",
+                "measurement.common_bearing",
+            ),
+            (
+                "[measurement]\nrange_bias = 1e308\n",
+                "measurement.range_bias",
+            ),
+            (
+                "[measurement]\nrobot_from_sensor = [1e308, 0.0, 0.0]\n",
+                "measurement.robot_from_sensor",
+            ),
+            ("[motion]\ncommand_lag = 1e308\n", "motion.command_lag"),
+            (
+                "[motion]\nalphas = [1e308, 0.002, 0.002, 0.001]\n",
+                "motion.alphas",
+            ),
+            ("[motion]\nscale = [1e308, 1.0]\n", "motion.scale"),
+            (
+                "[motion]\nscale_right_turn = 1e308\n",
+                "motion.scale_right_turn",
+            ),
+            ("[init]\npose = [1e308, -6.0, 0.0]\n", "init.pose"),
+            ("[init]\npose = [0.0, -6.0, 1e300]\n", "init.pose"),
+            ("[init]\nsigma = [1e308, 0.1, 0.1]\n", "init.sigma"),
+            (
+                "[init]\nmode = \"global\"\nregion = [-1e308, 1e308, -10.0, 10.0]\n",
+                "init.region",
+            ),
+        ] {
+            let e = RunConfig::from_toml(text).unwrap_err();
+            assert_eq!(e.key, key, "{text}: {e}");
+            assert!(
+                e.message.contains("at most") || e.message.contains("≤"),
+                "{e}"
+            );
+        }
+        RunConfig::from_toml("threads = 1024\n[measurement]\nlatency = 10.0\n").unwrap();
+        RunConfig::from_toml("[filter]\nparticles = 100000000\n").unwrap();
     }
 
     /// The key of an assignment line, with its table; none for other lines.

@@ -10,9 +10,11 @@ mod plot;
 
 pub use config::{
     AugmentedSection, ConfigError, FilterSection, Growth, InitConfig, InitMode, InjectionKind,
-    KldSection, MeasurementConfig, MotionConfig, MotionKind, PrecisionKind, RangeKind, RunConfig,
+    KldSection, MAX_ALPHA, MAX_COMMAND_LAG, MAX_LATENCY, MAX_PARTICLES, MAX_SCALE,
+    MAX_SIGMA_BEARING, MAX_THREADS, MeasurementConfig, MotionConfig, MotionKind, PrecisionKind,
+    RangeKind, RunConfig,
 };
-pub use output::{TRACK_HEADER, summary_json, summary_text, track_csv};
+pub use output::{TRACK_HEADER, check_finite, summary_json, summary_text, track_csv};
 pub use pipeline::{
     Accuracy, CLOUD_POINTS, CLOUDS, Cloud, RunError, RunOutput, RunSummary, TrackRow, accuracy, run,
 };

@@ -1,7 +1,56 @@
 //! The run's outputs as text: the track CSV, the printed summary and its JSON form.
 
-use super::pipeline::{RunSummary, TrackRow};
+use super::pipeline::{RunOutput, RunSummary, TrackRow};
 use std::fmt::Write;
+
+/// Checks that every number a run reports is finite: each track row's estimate, covariance and
+/// ESS, the ground truth at its time, and the accuracy figures. `mcl run` calls it before it
+/// writes or prints anything, so a NaN or an infinity is never reported as a result.
+///
+/// # Errors
+/// A message naming the first frame (index and time) whose estimate or ground truth is not
+/// finite, or the accuracy figure that is not.
+pub fn check_finite(output: &RunOutput) -> Result<(), String> {
+    for (i, r) in output.track.iter().enumerate() {
+        let numbers = [r.x, r.y, r.theta, r.ess].into_iter().chain(r.cov);
+        if numbers.into_iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "frame {i} (t = {} s): the filter produced a non-finite estimate \
+                 (x = {}, y = {}, theta = {}, covariance {:?}, ESS {}); \
+                 check the controls and measurements up to this frame and the motion and \
+                 measurement settings",
+                r.t, r.x, r.y, r.theta, r.cov, r.ess
+            ));
+        }
+    }
+    for (i, g) in output.truth.iter().enumerate() {
+        if let Some(g) = g
+            && ![g.x(), g.y(), g.theta()].iter().all(|v| v.is_finite())
+        {
+            return Err(format!(
+                "frame {i}: the ground truth at t = {} s is not finite ({g:?})",
+                output.track.get(i).map_or(f64::NAN, |r| r.t)
+            ));
+        }
+    }
+    if let Some(a) = &output.summary.accuracy {
+        for (name, v) in [
+            ("position RMSE", a.position_rmse),
+            ("heading RMSE", a.heading_rmse),
+            ("max position error", a.max_position_error),
+            ("inside 95% ellipse", a.inside_95),
+            ("forward bias", a.forward_bias),
+        ] {
+            if !v.is_finite() {
+                return Err(format!(
+                    "the {name} against ground truth is not finite ({v}) over {} frames",
+                    a.frames
+                ));
+            }
+        }
+    }
+    Ok(())
+}
 
 /// The header line of the track CSV.
 pub const TRACK_HEADER: &str =

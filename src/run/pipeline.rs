@@ -218,6 +218,9 @@ pub enum RunError {
         /// The error.
         source: mcl_filter::EstimateError,
     },
+    /// A number the run would report is not finite ([`super::check_finite`]'s message: the
+    /// first frame whose estimate or ground truth is NaN or infinite, or the accuracy figure).
+    NonFinite(String),
 }
 
 impl fmt::Display for RunError {
@@ -227,20 +230,15 @@ impl fmt::Display for RunError {
             Self::Data(e) => write!(f, "{e}"),
             Self::Filter { frame, source } => write!(f, "frame {frame}: {source}"),
             Self::Estimate { frame, source } => write!(f, "frame {frame}: {source}"),
+            Self::NonFinite(message) => f.write_str(message),
         }
     }
 }
 
-impl std::error::Error for RunError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            Self::Data(e) => Some(e),
-            Self::Filter { source, .. } => Some(source),
-            Self::Estimate { source, .. } => Some(source),
-            Self::Config { .. } => None,
-        }
-    }
-}
+/// The message of every variant already holds its cause's text (and the cause is in the
+/// variant's fields), so `source` returns none: with both, a report that walks the chain
+/// (`anyhow`'s `{:#}`) printed the cause twice.
+impl std::error::Error for RunError {}
 
 fn config_error(key: &str, message: impl fmt::Display) -> RunError {
     RunError::Config {
@@ -364,7 +362,9 @@ pub(crate) fn held_commands(
 /// `progress(done, total)` is called after each frame.
 ///
 /// # Errors
-/// [`RunError`] naming the config key, the dataset problem, or the frame that failed.
+/// [`RunError`] naming the config key, the dataset problem, or the frame that failed; and
+/// [`RunError::NonFinite`] if a reported number (an estimate, its covariance, the ground truth
+/// at a frame, an accuracy figure) would be NaN or infinite.
 pub fn run(
     dataset: &Dataset,
     config: &RunConfig,
@@ -732,12 +732,15 @@ where
         degenerate_updates: degenerate,
         accuracy,
     };
-    Ok(RunOutput {
+    let output = RunOutput {
         track,
         summary,
         clouds,
         truth: truth_rows,
-    })
+    };
+    // Never a NaN or an infinity reported as a result.
+    super::check_finite(&output).map_err(RunError::NonFinite)?;
+    Ok(output)
 }
 
 /// Accuracy of a track against the ground truth at its rows' times.
@@ -752,7 +755,11 @@ pub fn accuracy(track: &[TrackRow], truth: &[Option<Pose2>]) -> Option<Accuracy>
         n += 1;
         se += e2;
         she += he * he;
-        max = max.max(e2.sqrt());
+        // Not `max.max(e)`, which skips a NaN: a NaN error makes the maximum NaN.
+        let e = e2.sqrt();
+        if e.is_nan() || e > max {
+            max = e;
+        }
         fwd += dx * g.theta().cos() + dy * g.theta().sin();
         let (a, b, c) = (r.cov[0], r.cov[1], r.cov[3]);
         let det = a * c - b * b;
@@ -768,4 +775,32 @@ pub fn accuracy(track: &[TrackRow], truth: &[Option<Pose2>]) -> Option<Accuracy>
         inside_95: inside as f64 / n as f64,
         forward_bias: fwd / n as f64,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track_row(x: f64) -> TrackRow {
+        TrackRow {
+            t: 0.0,
+            x,
+            y: 0.0,
+            theta: 0.0,
+            cov: [1.0, 0.0, 0.0, 1.0, 0.0, 1.0],
+            ess: 1.0,
+            particles: 1,
+        }
+    }
+
+    #[test]
+    fn the_maximum_error_does_not_skip_a_nan() {
+        let truth = vec![Some(Pose2::new_unchecked(0.0, 0.0, 0.0)); 3];
+        // Errors 3, NaN, 1: `f64::max` would report 3.
+        let track = [track_row(3.0), track_row(f64::NAN), track_row(1.0)];
+        let a = accuracy(&track, &truth).expect("ground truth at every row");
+        assert!(a.max_position_error.is_nan(), "{a:?}");
+        let track = [track_row(3.0), track_row(-4.0), track_row(1.0)];
+        assert_eq!(accuracy(&track, &truth).unwrap().max_position_error, 4.0);
+    }
 }

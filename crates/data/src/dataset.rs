@@ -3,6 +3,69 @@
 use crate::error::Error;
 use std::collections::BTreeSet;
 
+/// Largest |x| and |y| (m) of a landmark or a pose: 1000 km, beyond any arena a wheeled robot
+/// localises in, and small enough that every difference and square stays finite.
+pub const MAX_ABS_COORDINATE: f64 = 1e6;
+/// Largest |θ| of a pose and |φ| of a bearing (rad): headings may be unwrapped, so this allows
+/// some 160,000 turns.
+pub const MAX_ABS_ANGLE: f64 = 1e6;
+/// Largest |t| (s) of a time stamp relative to [`Dataset::t0`]: about 31 years.
+pub const MAX_ABS_TIME: f64 = 1e9;
+/// Largest |v| (m/s) of a velocity command: 360 km/h, far above any wheeled robot.
+pub const MAX_SPEED: f64 = 100.0;
+/// Largest |ω| (rad/s) of a velocity command: 16 turns a second.
+pub const MAX_TURN_RATE: f64 = 100.0;
+/// Largest range (m) of a detection: more than any distance between two points within
+/// [`MAX_ABS_COORDINATE`] (2√2 · 10⁶ m). Ranges must also be > 0: a landmark at the sensor has
+/// no bearing, and no sensor measures a negative distance.
+pub const MAX_RANGE: f64 = 1e7;
+
+/// A physical quantity of a dataset with its documented bounds (the `MAX_*` constants).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Quantity {
+    /// A time stamp, |t| ≤ [`MAX_ABS_TIME`].
+    Time,
+    /// An x or y, |x| ≤ [`MAX_ABS_COORDINATE`].
+    Coordinate,
+    /// A heading or bearing, |θ| ≤ [`MAX_ABS_ANGLE`].
+    Angle,
+    /// A forward velocity, |v| ≤ [`MAX_SPEED`].
+    Speed,
+    /// An angular velocity, |ω| ≤ [`MAX_TURN_RATE`].
+    TurnRate,
+    /// A range, 0 < r ≤ [`MAX_RANGE`].
+    Range,
+}
+
+impl Quantity {
+    /// `Ok` when `v` is finite and within the bound, else what was expected (for an error).
+    pub(crate) fn check(self, what: &str, v: f64) -> Result<(), String> {
+        let (ok, bound) = match self {
+            Quantity::Time => (v.abs() <= MAX_ABS_TIME, "|t| ≤ 1e9 s (MAX_ABS_TIME)"),
+            Quantity::Coordinate => (
+                v.abs() <= MAX_ABS_COORDINATE,
+                "|value| ≤ 1e6 m (MAX_ABS_COORDINATE)",
+            ),
+            Quantity::Angle => (
+                v.abs() <= MAX_ABS_ANGLE,
+                "|angle| ≤ 1e6 rad (MAX_ABS_ANGLE)",
+            ),
+            Quantity::Speed => (v.abs() <= MAX_SPEED, "|v| ≤ 100 m/s (MAX_SPEED)"),
+            Quantity::TurnRate => (
+                v.abs() <= MAX_TURN_RATE,
+                "|omega| ≤ 100 rad/s (MAX_TURN_RATE)",
+            ),
+            Quantity::Range => (v > 0.0 && v <= MAX_RANGE, "0 < range ≤ 1e7 m (MAX_RANGE)"),
+        };
+        // `ok` is false for NaN.
+        if ok && v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("{what} within {bound}"))
+        }
+    }
+}
+
 /// One landmark of the known map, in the world frame.
 ///
 /// Plain data: the likelihood crate has its own map type, and the caller converts.
@@ -92,9 +155,9 @@ pub struct Detection {
     /// Id of the landmark seen (the correspondence `c^i`), an id of [`Dataset::landmarks`];
     /// `None` when the correspondence is unknown (e.g. a simulated false detection).
     pub landmark_id: Option<u32>,
-    /// Range (m). Finite; readers of recorded data reject negative ranges, but the Gaussian
-    /// sensor model of a simulator can draw one for a landmark within a few σ_r, so the
-    /// dataset itself allows it.
+    /// Range (m), in `(0, MAX_RANGE]`: the readers reject any other range, and the simulator
+    /// does not report the non-positive ranges its Gaussian sensor model can draw for a landmark
+    /// within a few σ_r.
     pub range: f64,
     /// Bearing (rad) in the robot frame: 0 straight ahead, positive to the left.
     pub bearing: f64,
@@ -114,7 +177,9 @@ pub struct MeasurementFrame {
 /// A dataset: known map, controls, measurement frames, optional ground truth.
 ///
 /// # Invariants ([`Dataset::validate`])
-/// * every number is finite;
+/// * every number is finite, and within its documented bound: times [`MAX_ABS_TIME`], x and y
+///   [`MAX_ABS_COORDINATE`], headings and bearings [`MAX_ABS_ANGLE`], velocity commands
+///   [`MAX_SPEED`] and [`MAX_TURN_RATE`], ranges in `(0, MAX_RANGE]`;
 /// * control, frame and ground-truth times are strictly increasing within their stream;
 /// * landmark ids are unique, and every detection with an id names a landmark of the map.
 ///
@@ -142,10 +207,10 @@ pub struct Dataset {
 fn check_times(stream: &str, times: impl Iterator<Item = f64>) -> Result<(), Error> {
     let mut prev: Option<f64> = None;
     for (i, t) in times.enumerate() {
-        if !t.is_finite() {
+        if let Err(expected) = Quantity::Time.check("finite time stamps", t) {
             return Err(Error::invalid(
                 stream,
-                "finite time stamps",
+                expected,
                 format!("t = {t} at record {i}"),
             ));
         }
@@ -175,12 +240,19 @@ fn check_finite(stream: &str, what: &str, i: usize, v: f64) -> Result<(), Error>
     }
 }
 
+/// Checks `v` finite and within the bound of `q`, naming the stream, the quantity and the record.
+fn check_bound(stream: &str, what: &str, q: Quantity, i: usize, v: f64) -> Result<(), Error> {
+    check_finite(stream, what, i, v)?;
+    q.check(what, v)
+        .map_err(|expected| Error::invalid(stream, expected, format!("{v} at record {i}")))
+}
+
 fn check_poses(stream: &str, poses: &[TimedPose]) -> Result<(), Error> {
     check_times(stream, poses.iter().map(|p| p.t))?;
     for (i, p) in poses.iter().enumerate() {
-        check_finite(stream, "x", i, p.x)?;
-        check_finite(stream, "y", i, p.y)?;
-        check_finite(stream, "theta", i, p.theta)?;
+        check_bound(stream, "x", Quantity::Coordinate, i, p.x)?;
+        check_bound(stream, "y", Quantity::Coordinate, i, p.y)?;
+        check_bound(stream, "theta", Quantity::Angle, i, p.theta)?;
     }
     Ok(())
 }
@@ -208,8 +280,8 @@ impl Dataset {
                     format!("id {} again at record {i}", l.id),
                 ));
             }
-            check_finite("landmarks", "x", i, l.x)?;
-            check_finite("landmarks", "y", i, l.y)?;
+            check_bound("landmarks", "x", Quantity::Coordinate, i, l.x)?;
+            check_bound("landmarks", "y", Quantity::Coordinate, i, l.y)?;
             if let Some(s) = l.signature {
                 check_finite("landmarks", "signature", i, s)?;
             }
@@ -218,8 +290,8 @@ impl Dataset {
             Controls::Velocity(c) => {
                 check_times("controls", c.iter().map(|r| r.t))?;
                 for (i, r) in c.iter().enumerate() {
-                    check_finite("controls", "v", i, r.v)?;
-                    check_finite("controls", "omega", i, r.omega)?;
+                    check_bound("controls", "v", Quantity::Speed, i, r.v)?;
+                    check_bound("controls", "omega", Quantity::TurnRate, i, r.omega)?;
                 }
             }
             Controls::Odometry(c) => check_poses("controls", c)?,
@@ -236,8 +308,8 @@ impl Dataset {
                         format!("id {id} in frame {i}"),
                     ));
                 }
-                check_finite("measurements", "bearing", i, d.bearing)?;
-                check_finite("measurements", "range", i, d.range)?;
+                check_bound("measurements", "bearing", Quantity::Angle, i, d.bearing)?;
+                check_bound("measurements", "range", Quantity::Range, i, d.range)?;
                 if let Some(s) = d.signature {
                     check_finite("measurements", "signature", i, s)?;
                 }
@@ -392,7 +464,7 @@ pub(crate) mod tests {
                         },
                         Detection {
                             landmark_id: None,
-                            range: 0.0,
+                            range: 1e-300,
                             bearing: -0.0,
                             signature: Some(1e-300),
                         },
@@ -444,6 +516,60 @@ pub(crate) mod tests {
             c[1].v = f64::NAN;
         }
         assert!(d.validate().unwrap_err().to_string().contains("finite v"));
+    }
+
+    /// Finite but absurd values break the documented bounds, named with the stream and record.
+    #[test]
+    fn validate_rejects_values_beyond_the_bounds() {
+        let mut d = tiny();
+        if let Controls::Velocity(c) = &mut d.controls {
+            c[1].v = 1e308;
+        }
+        let e = d.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("controls") && e.contains("MAX_SPEED") && e.contains("record 1"),
+            "{e}"
+        );
+        let mut d = tiny();
+        if let Controls::Velocity(c) = &mut d.controls {
+            c[0].omega = -101.0;
+        }
+        assert!(
+            d.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_TURN_RATE")
+        );
+        let mut d = tiny();
+        d.landmarks[0].x = 2e6;
+        assert!(
+            d.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_ABS_COORDINATE")
+        );
+        for r in [0.0, -0.5, 1e8] {
+            let mut d = tiny();
+            d.frames[0].detections[0].range = r;
+            let e = d.validate().unwrap_err().to_string();
+            assert!(e.contains("MAX_RANGE") && e.contains("range"), "{e}");
+        }
+        let mut d = tiny();
+        d.ground_truth.as_mut().unwrap()[0].theta = 1e7;
+        assert!(
+            d.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_ABS_ANGLE")
+        );
+        let mut d = tiny();
+        d.frames[1].t = 2e9;
+        assert!(
+            d.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_ABS_TIME")
+        );
     }
 
     #[test]

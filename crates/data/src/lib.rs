@@ -31,7 +31,9 @@
 //! | empty file / no data rows | error | error if not even the header; a header alone is an empty stream |
 //! | missing column, extra column | error | error |
 //! | a field that is not a number, NaN, ±inf | error | error |
-//! | negative range | error | allowed (a simulator's Gaussian sensor can draw one) |
+//! | range ≤ 0 or > [`MAX_RANGE`] | error | error |
+//! | a finite value beyond its bound (`MAX_*`: time, x/y, angle, speed, turn rate) | error | error |
+//! | landmark subject that is a robot (1..=5) or has no barcode | error | — |
 //! | time stamp earlier than the previous row | error | error |
 //! | equal time stamps, measurements | one frame (the point of it) | one frame |
 //! | equal time stamps, odometry / ground truth | **counted skip**: the later row replaces the earlier | error |
@@ -76,7 +78,8 @@ pub mod native;
 mod text;
 
 pub use dataset::{
-    Controls, Dataset, Detection, Landmark, MeasurementFrame, StreamStats, Summary, TimedPose,
+    Controls, Dataset, Detection, Landmark, MAX_ABS_ANGLE, MAX_ABS_COORDINATE, MAX_ABS_TIME,
+    MAX_RANGE, MAX_SPEED, MAX_TURN_RATE, MeasurementFrame, StreamStats, Summary, TimedPose,
     VelocityCommand,
 };
 pub use error::{Error, ErrorKind};

@@ -21,7 +21,7 @@
 //! See the crate documentation for which anomalies are errors and which are counted skips.
 
 use crate::dataset::{
-    Controls, Dataset, Detection, Landmark, MeasurementFrame, TimedPose, VelocityCommand,
+    Controls, Dataset, Detection, Landmark, MeasurementFrame, Quantity, TimedPose, VelocityCommand,
 };
 use crate::error::{Error, ErrorKind, excerpt};
 use crate::text::{Row, Separator, Split, Stamp, split};
@@ -270,6 +270,9 @@ impl fmt::Display for MrclamReport {
     }
 }
 
+/// The subject ids of the robots (MRCLAM: 1..=5): never landmarks.
+const ROBOTS: std::ops::RangeInclusive<u32> = 1..=5;
+
 /// The environment variable naming the folder that holds `utias-mrclam/` (the real data is
 /// not redistributed with `mcl`; the project's real-data tests read it from there).
 pub const DATA_DIR_ENV: &str = "MCL_DATA_DIR";
@@ -451,8 +454,20 @@ pub fn parse_mrclam(
     let mut landmarks = Vec::with_capacity(s.rows.len());
     for row in &s.rows {
         let id = row.u32(f.name, 0, "landmark subject id as an unsigned integer")?;
-        let x = row.f64(f.name, 1, "landmark x [m] as a finite number")?;
-        let y = row.f64(f.name, 2, "landmark y [m] as a finite number")?;
+        let x = row.bounded(
+            f.name,
+            1,
+            "landmark x [m] as a finite number",
+            "landmark x",
+            Quantity::Coordinate,
+        )?;
+        let y = row.bounded(
+            f.name,
+            2,
+            "landmark y [m] as a finite number",
+            "landmark y",
+            Quantity::Coordinate,
+        )?;
         for (col, what) in [
             (3, "std x [m] as a finite number"),
             (4, "std y [m] as a finite number"),
@@ -463,6 +478,26 @@ pub fn parse_mrclam(
             }
         }
         row.expect_len(f.name, 5)?;
+        if ROBOTS.contains(&id) {
+            return Err(row.err(
+                f.name,
+                0,
+                ErrorKind::Invalid {
+                    expected: "a landmark subject id, not a robot's (1..=5)".into(),
+                    found: id.to_string(),
+                },
+            ));
+        }
+        if !subjects.contains_key(&id) {
+            return Err(row.err(
+                f.name,
+                0,
+                ErrorKind::UnknownId {
+                    expected: "a landmark subject listed in the barcode table",
+                    id: id.to_string(),
+                },
+            ));
+        }
         if landmarks.iter().any(|l: &Landmark| l.id == id) {
             return Err(row.err(
                 f.name,
@@ -489,8 +524,20 @@ pub fn parse_mrclam(
     let mut prev = None;
     for row in &s.rows {
         let (t, same) = stamp_in_order(f.name, "odometry", row, &mut prev)?;
-        let v = row.f64(f.name, 1, "forward velocity v [m/s] as a finite number")?;
-        let w = row.f64(f.name, 2, "angular velocity w [rad/s] as a finite number")?;
+        let v = row.bounded(
+            f.name,
+            1,
+            "forward velocity v [m/s] as a finite number",
+            "forward velocity v",
+            Quantity::Speed,
+        )?;
+        let w = row.bounded(
+            f.name,
+            2,
+            "angular velocity w [rad/s] as a finite number",
+            "angular velocity w",
+            Quantity::TurnRate,
+        )?;
         row.expect_len(f.name, 3)?;
         if same {
             report.skip(SkipReason::DuplicateOdometryTime, row.line);
@@ -509,18 +556,20 @@ pub fn parse_mrclam(
     for row in &s.rows {
         let (t, same) = stamp_in_order(f.name, "measurement", row, &mut prev)?;
         let barcode = row.u32(f.name, 1, "barcode number as an unsigned integer")?;
-        let range = row.f64(f.name, 2, "range [m] as a finite number")?;
-        if range < 0.0 {
-            return Err(row.err(
-                f.name,
-                2,
-                ErrorKind::BadValue {
-                    expected: "range [m] as a non-negative number",
-                    found: excerpt(row.fields[2]),
-                },
-            ));
-        }
-        let bearing = row.f64(f.name, 3, "bearing [rad] as a finite number")?;
+        let range = row.bounded(
+            f.name,
+            2,
+            "range [m] as a finite number",
+            "range",
+            Quantity::Range,
+        )?;
+        let bearing = row.bounded(
+            f.name,
+            3,
+            "bearing [rad] as a finite number",
+            "bearing",
+            Quantity::Angle,
+        )?;
         row.expect_len(f.name, 4)?;
         if !same {
             frames.push((t, Vec::new()));
@@ -540,7 +589,7 @@ pub fn parse_mrclam(
                     signature: None,
                 });
             }
-            Some(&subject) if (1..=5).contains(&subject) => {
+            Some(&subject) if ROBOTS.contains(&subject) => {
                 report.skip(SkipReason::RobotSighting { subject }, row.line)
             }
             Some(&subject) => report.skip(SkipReason::SubjectNotInMap { subject }, row.line),
@@ -559,9 +608,27 @@ pub fn parse_mrclam(
         let mut prev = None;
         for row in &s.rows {
             let (t, same) = stamp_in_order(f.name, "ground-truth", row, &mut prev)?;
-            let x = row.f64(f.name, 1, "x [m] as a finite number")?;
-            let y = row.f64(f.name, 2, "y [m] as a finite number")?;
-            let th = row.f64(f.name, 3, "orientation theta [rad] as a finite number")?;
+            let x = row.bounded(
+                f.name,
+                1,
+                "x [m] as a finite number",
+                "x",
+                Quantity::Coordinate,
+            )?;
+            let y = row.bounded(
+                f.name,
+                2,
+                "y [m] as a finite number",
+                "y",
+                Quantity::Coordinate,
+            )?;
+            let th = row.bounded(
+                f.name,
+                3,
+                "orientation theta [rad] as a finite number",
+                "orientation theta",
+                Quantity::Angle,
+            )?;
             row.expect_len(f.name, 4)?;
             if same {
                 report.skip(SkipReason::DuplicateGroundTruthTime, row.line);
@@ -810,7 +877,7 @@ mod tests {
             "t",
         )
         .unwrap_err();
-        assert!(e.to_string().contains("non-negative"), "{e}");
+        assert!(e.to_string().contains("0 < range"), "{e}");
         let extra = "1248446189.249 63 1.0 0.0 7\n";
         let e = parse_mrclam(
             &source([BARCODES, LANDMARKS, ODOMETRY, extra, GROUND_TRUTH]),
@@ -819,6 +886,76 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.column(), Some(5));
+    }
+
+    /// Finite but absurd values, a zero range and landmark subjects that cannot be landmarks
+    /// are errors at their file, line and column.
+    #[test]
+    fn values_beyond_the_bounds_and_bad_landmark_subjects_are_errors() {
+        let fast = "# h\r\n1248446188.323 \t 0.086 \t -0.398 \r\n1248446188.882 \t 1e308 \t 0 \r\n";
+        let e = parse_mrclam(
+            &source([BARCODES, LANDMARKS, fast, MEASUREMENTS, GROUND_TRUTH]),
+            1,
+            "t",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "Robot1_Odometry.dat:3:2: expected forward velocity v within |v| ≤ 100 m/s \
+             (MAX_SPEED), found 1e308"
+        );
+        for range in ["0", "0.000", "1e308"] {
+            let m =
+                format!("# h\r\n1248446189.249 63 1.0 0.0\r\n1248446189.479 63 {range} 0.0\r\n");
+            let e = parse_mrclam(
+                &source([BARCODES, LANDMARKS, ODOMETRY, &m, GROUND_TRUTH]),
+                1,
+                "t",
+            )
+            .unwrap_err();
+            assert_eq!(
+                (e.file(), e.line(), e.column()),
+                (Some("Robot1_Measurement.dat"), Some(3), Some(3))
+            );
+            assert!(
+                e.to_string().contains("0 < range ≤ 1e7 m (MAX_RANGE)"),
+                "{e}"
+            );
+        }
+        let gt = "1248446182.116 1e300 4.2 0.0\n";
+        let e = parse_mrclam(
+            &source([BARCODES, LANDMARKS, ODOMETRY, MEASUREMENTS, gt]),
+            1,
+            "t",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("MAX_ABS_COORDINATE"), "{e}");
+        // Subject 2 is a robot: its sightings must not become landmark detections.
+        let robot = format!("{LANDMARKS}  2 \t 1.0 \t 2.0 \t 0.0001 \t 0.0001 \r\n");
+        let e = parse_mrclam(
+            &source([BARCODES, &robot, ODOMETRY, MEASUREMENTS, GROUND_TRUTH]),
+            1,
+            "t",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "Landmark_Groundtruth.dat:4:1: expected a landmark subject id, not a robot's \
+             (1..=5), found 2"
+        );
+        // Subject 77 has no barcode: it could never be seen.
+        let orphan = format!("{LANDMARKS}  77 \t 1.0 \t 2.0 \t 0.0001 \t 0.0001 \r\n");
+        let e = parse_mrclam(
+            &source([BARCODES, &orphan, ODOMETRY, MEASUREMENTS, GROUND_TRUTH]),
+            1,
+            "t",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "Landmark_Groundtruth.dat:4:1: expected a landmark subject listed in the barcode \
+             table, found 77"
+        );
     }
 
     #[test]

@@ -28,6 +28,8 @@
 //! * Rows of `measurements.csv` with the same `t` (consecutive) form one frame, in row order. A
 //!   frame with no detections is one row with only `t` filled: `12.5,,,,`.
 //! * Times strictly increase in `controls.csv` and `ground_truth.csv`, and from frame to frame.
+//! * Every number is within its documented bound (`mcl_data::MAX_*`): times, x and y, headings
+//!   and bearings, velocities, and ranges, which must be > 0 (as in the MRCLAM reader).
 //! * This is our own format, so every anomaly is an error (see the crate documentation).
 //!
 //! # Writing
@@ -36,7 +38,7 @@
 //! manifest only once the data files it describes are complete.
 
 use crate::dataset::{
-    Controls, Dataset, Detection, Landmark, MeasurementFrame, TimedPose, VelocityCommand,
+    Controls, Dataset, Detection, Landmark, MeasurementFrame, Quantity, TimedPose, VelocityCommand,
 };
 use crate::error::{Error, ErrorKind, excerpt};
 use serde::{Deserialize, Serialize};
@@ -427,6 +429,30 @@ impl Record {
         }
     }
 
+    /// Field `col` as a finite `f64` within the documented bound of `q` (named `what` in the
+    /// error).
+    fn bounded(
+        &self,
+        file: &'static str,
+        col: usize,
+        expected: &'static str,
+        what: &str,
+        q: Quantity,
+    ) -> Result<f64, Error> {
+        let v = self.f64(file, col, expected)?;
+        q.check(what, v).map_err(|expected| {
+            self.err(
+                file,
+                col,
+                ErrorKind::Invalid {
+                    expected,
+                    found: excerpt(&self.fields[col]),
+                },
+            )
+        })?;
+        Ok(v)
+    }
+
     fn opt_f64(
         &self,
         file: &'static str,
@@ -485,13 +511,31 @@ fn poses(file: &'static str, bytes: &[u8], stream: &'static str) -> Result<Vec<T
     let mut out: Vec<TimedPose> = Vec::with_capacity(recs.len());
     for r in &recs {
         r.check_len(file, 4, &H_POSES)?;
-        let t = r.f64(file, 0, "t [s] as a finite number")?;
+        let t = r.bounded(file, 0, "t [s] as a finite number", "t", Quantity::Time)?;
         in_order(file, stream, r, out.last().map(|p| p.t), t, true)?;
         out.push(TimedPose {
             t,
-            x: r.f64(file, 1, "x [m] as a finite number")?,
-            y: r.f64(file, 2, "y [m] as a finite number")?,
-            theta: r.f64(file, 3, "theta [rad] as a finite number")?,
+            x: r.bounded(
+                file,
+                1,
+                "x [m] as a finite number",
+                "x",
+                Quantity::Coordinate,
+            )?,
+            y: r.bounded(
+                file,
+                2,
+                "y [m] as a finite number",
+                "y",
+                Quantity::Coordinate,
+            )?,
+            theta: r.bounded(
+                file,
+                3,
+                "theta [rad] as a finite number",
+                "theta",
+                Quantity::Angle,
+            )?,
         });
     }
     Ok(out)
@@ -522,8 +566,20 @@ pub fn parse_native(files: &NativeFiles<'_>) -> Result<Dataset, Error> {
         }
         landmarks.push(Landmark {
             id,
-            x: r.f64(LANDMARKS, 1, "x [m] as a finite number")?,
-            y: r.f64(LANDMARKS, 2, "y [m] as a finite number")?,
+            x: r.bounded(
+                LANDMARKS,
+                1,
+                "x [m] as a finite number",
+                "x",
+                Quantity::Coordinate,
+            )?,
+            y: r.bounded(
+                LANDMARKS,
+                2,
+                "y [m] as a finite number",
+                "y",
+                Quantity::Coordinate,
+            )?,
             signature: r.opt_f64(LANDMARKS, 3, "signature as a finite number or empty")?,
         });
     }
@@ -533,12 +589,24 @@ pub fn parse_native(files: &NativeFiles<'_>) -> Result<Dataset, Error> {
         let mut out: Vec<VelocityCommand> = Vec::with_capacity(recs.len());
         for r in &recs {
             r.check_len(CONTROLS, 3, &H_VELOCITY)?;
-            let t = r.f64(CONTROLS, 0, "t [s] as a finite number")?;
+            let t = r.bounded(CONTROLS, 0, "t [s] as a finite number", "t", Quantity::Time)?;
             in_order(CONTROLS, "control", r, out.last().map(|c| c.t), t, true)?;
             out.push(VelocityCommand {
                 t,
-                v: r.f64(CONTROLS, 1, "v [m/s] as a finite number")?,
-                omega: r.f64(CONTROLS, 2, "omega [rad/s] as a finite number")?,
+                v: r.bounded(
+                    CONTROLS,
+                    1,
+                    "v [m/s] as a finite number",
+                    "v",
+                    Quantity::Speed,
+                )?,
+                omega: r.bounded(
+                    CONTROLS,
+                    2,
+                    "omega [rad/s] as a finite number",
+                    "omega",
+                    Quantity::TurnRate,
+                )?,
             });
         }
         Controls::Velocity(out)
@@ -552,7 +620,13 @@ pub fn parse_native(files: &NativeFiles<'_>) -> Result<Dataset, Error> {
     let mut last_declared_empty = false;
     for r in &recs {
         r.check_len(MEASUREMENTS, 5, &H_MEASUREMENTS)?;
-        let t = r.f64(MEASUREMENTS, 0, "t [s] as a finite number")?;
+        let t = r.bounded(
+            MEASUREMENTS,
+            0,
+            "t [s] as a finite number",
+            "t",
+            Quantity::Time,
+        )?;
         let prev = frames.last().map(|f| f.t);
         in_order(MEASUREMENTS, "measurement", r, prev, t, false)?;
         let same = prev == Some(t);
@@ -607,8 +681,20 @@ pub fn parse_native(files: &NativeFiles<'_>) -> Result<Dataset, Error> {
                 },
             ));
         }
-        let range = r.f64(MEASUREMENTS, 2, "range [m] as a finite number")?;
-        let bearing = r.f64(MEASUREMENTS, 3, "bearing [rad] as a finite number")?;
+        let range = r.bounded(
+            MEASUREMENTS,
+            2,
+            "range [m] as a finite number",
+            "range",
+            Quantity::Range,
+        )?;
+        let bearing = r.bounded(
+            MEASUREMENTS,
+            3,
+            "bearing [rad] as a finite number",
+            "bearing",
+            Quantity::Angle,
+        )?;
         let signature = r.opt_f64(MEASUREMENTS, 4, "signature as a finite number or empty")?;
         if let Some(f) = frames.last_mut() {
             f.detections.push(Detection {
@@ -671,7 +757,7 @@ mod tests {
         let text = |n| String::from_utf8(get(&files, n).unwrap().to_vec()).unwrap();
         assert_eq!(
             text(MEASUREMENTS),
-            "t,landmark_id,range,bearing,signature\n0.1,6,1.682,0.032,\n0.1,,0.0,-0.0,1e-300\n0.2,,,,\n"
+            "t,landmark_id,range,bearing,signature\n0.1,6,1.682,0.032,\n0.1,,1e-300,-0.0,1e-300\n0.2,,,,\n"
         );
         assert_eq!(
             text(LANDMARKS),
@@ -794,6 +880,76 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("version = 1")
+        );
+    }
+
+    /// Finite but absurd values are errors at their file, line and column, naming the bound; a
+    /// range must be > 0 (as in the MRCLAM reader).
+    #[test]
+    fn values_beyond_the_bounds_name_file_line_column() {
+        let mut files = files_of(&tiny());
+        let set = |files: &mut Vec<(&'static str, Vec<u8>)>, name: &str, text: &str| {
+            files.iter_mut().find(|f| f.0 == name).unwrap().1 = text.as_bytes().to_vec();
+        };
+        for (range, col) in [("-0.99", 3), ("0", 3), ("0.0", 3), ("1e308", 3)] {
+            set(
+                &mut files,
+                MEASUREMENTS,
+                &format!(
+                    "t,landmark_id,range,bearing,signature\n0.1,6,1.0,0.0,\n0.2,6,{range},0.0,\n"
+                ),
+            );
+            let e = parse_files(&files).unwrap_err();
+            assert_eq!((e.line(), e.column()), (Some(3), Some(col)), "{e}");
+            assert!(e.to_string().contains("0 < range ≤ 1e7 m"), "{e}");
+            assert!(e.to_string().starts_with("measurements.csv:3:3:"), "{e}");
+        }
+        set(
+            &mut files,
+            MEASUREMENTS,
+            "t,landmark_id,range,bearing,signature\n",
+        );
+        set(&mut files, CONTROLS, "t,v,omega\n0,0.1,0\n0.1,1e308,0\n");
+        let e = parse_files(&files).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "controls.csv:3:2: expected v within |v| ≤ 100 m/s (MAX_SPEED), found 1e308"
+        );
+        set(&mut files, CONTROLS, "t,v,omega\n0,0.1,-1e5\n");
+        assert!(
+            parse_files(&files)
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_TURN_RATE")
+        );
+        set(&mut files, CONTROLS, "t,v,omega\n1e300,0.1,0\n");
+        assert!(
+            parse_files(&files)
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_ABS_TIME")
+        );
+        set(&mut files, CONTROLS, "t,v,omega\n0,0.1,0\n");
+        set(&mut files, GROUND_TRUTH, "t,x,y,theta\n0.0,1e308,-6,0\n");
+        let e = parse_files(&files).unwrap_err();
+        assert_eq!(
+            (e.file(), e.line(), e.column()),
+            (Some(GROUND_TRUTH), Some(2), Some(2))
+        );
+        assert!(e.to_string().contains("MAX_ABS_COORDINATE"), "{e}");
+        set(&mut files, GROUND_TRUTH, "t,x,y,theta\n0.0,1,-6,-1e9\n");
+        assert!(
+            parse_files(&files)
+                .unwrap_err()
+                .to_string()
+                .contains("MAX_ABS_ANGLE")
+        );
+        set(&mut files, GROUND_TRUTH, "t,x,y,theta\n0.0,1,-6,0\n");
+        set(&mut files, LANDMARKS, "id,x,y,signature\n6,0,-2e6,\n");
+        let e = parse_files(&files).unwrap_err();
+        assert_eq!(
+            (e.file(), e.line(), e.column()),
+            (Some(LANDMARKS), Some(2), Some(3))
         );
     }
 

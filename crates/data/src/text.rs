@@ -151,6 +151,30 @@ impl<'a> Row<'a> {
         }
     }
 
+    /// Field `col` as a finite `f64` within the documented bound of `q` (named `what` in the
+    /// error).
+    pub(crate) fn bounded(
+        &self,
+        file: &str,
+        col: usize,
+        expected: &'static str,
+        what: &str,
+        q: crate::dataset::Quantity,
+    ) -> Result<f64, Error> {
+        let v = self.f64(file, col, expected)?;
+        q.check(what, v).map_err(|expected| {
+            self.err(
+                file,
+                col,
+                ErrorKind::Invalid {
+                    expected,
+                    found: excerpt(self.fields[col]),
+                },
+            )
+        })?;
+        Ok(v)
+    }
+
     /// Field `col` as a `u32` id.
     pub(crate) fn u32(&self, file: &str, col: usize, expected: &'static str) -> Result<u32, Error> {
         let s = self.field(file, col, expected)?;

@@ -205,29 +205,47 @@ fn to_csv(bytes: &[u8]) -> Vec<u8> {
 
 /// A valid dataset with awkward but legal values (signed zeros, tiny and huge magnitudes).
 fn dataset() -> impl Strategy<Value = Dataset> {
+    // Every value within the documented bounds (mcl_data::MAX_*), at their edges too.
     let num = prop_oneof![
         -1e6f64..1e6,
         Just(0.0),
         Just(-0.0),
         Just(1e-300),
         Just(-5e-324),
-        Just(1.7976931348623157e308),
+        Just(mcl_data::MAX_ABS_COORDINATE),
+        Just(-mcl_data::MAX_ABS_COORDINATE),
+        Just(0.1 + 0.2),
+    ];
+    let rate = prop_oneof![
+        -100.0f64..100.0,
+        Just(0.0),
+        Just(-0.0),
+        Just(5e-324),
+        Just(mcl_data::MAX_SPEED),
+        Just(-mcl_data::MAX_TURN_RATE),
         Just(0.1 + 0.2),
     ];
     let nonneg = prop_oneof![
-        0.0f64..100.0,
-        Just(0.0),
+        1e-3f64..100.0,
         Just(5e-324),
-        Just(1e300),
-        Just(-0.25)
+        Just(1e-300),
+        Just(mcl_data::MAX_RANGE),
     ];
+    let t0 = prop_oneof![num.clone(), Just(1.7976931348623157e308)];
     let sig = prop::option::of(num.clone());
     (
         prop::collection::btree_set(0u32..1000, 1..6),
         prop::collection::vec((num.clone(), num.clone(), sig.clone()), 6),
         prop::bool::ANY,
         prop::collection::vec(
-            (0.001f64..10.0, num.clone(), num.clone(), num.clone()),
+            (
+                0.001f64..10.0,
+                num.clone(),
+                num.clone(),
+                num.clone(),
+                rate.clone(),
+                rate,
+            ),
             0..12,
         ),
         prop::collection::vec(
@@ -241,7 +259,7 @@ fn dataset() -> impl Strategy<Value = Dataset> {
             (0.001f64..10.0, num.clone(), num.clone(), num.clone()),
             0..8,
         )),
-        num.clone(),
+        t0,
         "[ -~]{0,20}",
     )
         .prop_map(|(ids, lm, velocity, ctl, frames, gt, t0, name)| {
@@ -264,7 +282,7 @@ fn dataset() -> impl Strategy<Value = Dataset> {
             let controls = if velocity {
                 Controls::Velocity(
                     ctl.iter()
-                        .map(|&(dt, v, omega, _)| VelocityCommand {
+                        .map(|&(dt, _, _, _, v, omega)| VelocityCommand {
                             t: times(dt),
                             v,
                             omega,
@@ -274,7 +292,7 @@ fn dataset() -> impl Strategy<Value = Dataset> {
             } else {
                 Controls::Odometry(
                     ctl.iter()
-                        .map(|&(dt, x, y, theta)| TimedPose {
+                        .map(|&(dt, x, y, theta, _, _)| TimedPose {
                             t: times(dt),
                             x,
                             y,

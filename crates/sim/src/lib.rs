@@ -44,7 +44,9 @@ mod scenario;
 mod simulate;
 
 pub use scenario::{
-    DEFAULT_TOLERANCE, Kidnap, LandmarkSpec, MAX_STEPS, MapSpec, MotionSpec, RandomMap, Scenario,
-    ScenarioError, ScriptStep, SensorParams, TrajectorySpec,
+    DEFAULT_TOLERANCE, Kidnap, LandmarkSpec, MAX_ALPHA, MAX_FALSE_DETECTION_RATE,
+    MAX_FALSE_DETECTIONS, MAX_LANDMARKS, MAX_SIGMA_BEARING, MAX_SIGMA_RANGE, MAX_SIGNATURE,
+    MAX_STEPS, MapSpec, MotionSpec, RandomMap, Scenario, ScenarioError, ScriptStep, SensorParams,
+    TrajectorySpec,
 };
 pub use simulate::{STEERING_GAIN, simulate};

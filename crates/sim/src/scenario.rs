@@ -1,7 +1,35 @@
 //! The scenario file: a TOML description of a world, a trajectory, noise and rates.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::fmt;
+
+/// An array of exactly `N` numbers: serde's own `[f64; N]` reads the first `N` elements of a
+/// TOML array and ignores the rest, which would silently drop input.
+fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; N]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "expected an array of exactly {N} numbers, found {}",
+            v.len()
+        ))
+    })
+}
+
+/// A list of arrays of exactly `N` numbers each (see [`exact`]).
+fn exact_list<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<Vec<[f64; N]>, D::Error> {
+    let v = Vec::<Vec<f64>>::deserialize(d)?;
+    v.iter()
+        .enumerate()
+        .map(|(i, a)| {
+            <[f64; N]>::try_from(a.as_slice()).map_err(|_| {
+                serde::de::Error::custom(format!(
+                    "element {i}: expected an array of exactly {N} numbers, found {}",
+                    a.len()
+                ))
+            })
+        })
+        .collect()
+}
 
 /// A simulation scenario, read from TOML with [`Scenario::from_toml_str`].
 ///
@@ -43,9 +71,18 @@ use std::fmt;
 /// # common_bearing = 0.02       # optional, rad: a bearing error shared by a frame's detections
 ///
 /// [[kidnap]]                    # optional, any number: the robot is carried away at time `at`
-/// at = 60.0
+/// at = 60.0                     # s, in (0, duration]
 /// to = [3.0, -4.0, 1.0]
 /// ```
+///
+/// # Bounds
+/// Every fixed-length array must have exactly its length. Positions (landmarks, start,
+/// waypoints, kidnappings, the random map's rectangle) lie within `mcl_data::MAX_ABS_COORDINATE`,
+/// speeds and turn rates within `mcl_data::MAX_SPEED` and `mcl_data::MAX_TURN_RATE`, the
+/// duration within `mcl_data::MAX_ABS_TIME`; the noise and sizes within [`MAX_ALPHA`],
+/// [`MAX_SIGMA_RANGE`], [`MAX_SIGMA_BEARING`], [`MAX_SIGNATURE`], [`MAX_LANDMARKS`],
+/// [`MAX_FALSE_DETECTION_RATE`], [`MAX_FALSE_DETECTIONS`] and [`MAX_STEPS`]: the dataset a
+/// scenario gives is then within the bounds every reader checks.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
@@ -106,8 +143,10 @@ pub struct RandomMap {
     /// How many.
     pub count: u32,
     /// `[x0, x1]` (m).
+    #[serde(deserialize_with = "exact")]
     pub x: [f64; 2],
     /// `[y0, y1]` (m).
+    #[serde(deserialize_with = "exact")]
     pub y: [f64; 2],
     /// The first id (default 1).
     #[serde(default = "one")]
@@ -123,9 +162,14 @@ fn one() -> u32 {
 #[serde(deny_unknown_fields)]
 pub struct TrajectorySpec {
     /// Start pose `[x, y, θ]`.
+    #[serde(deserialize_with = "exact")]
     pub start: [f64; 3],
     /// Waypoints `[x, y]` to visit in order.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "exact_list"
+    )]
     pub waypoints: Vec<[f64; 2]>,
     /// Cruise speed (m/s) (waypoints).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -163,12 +207,14 @@ pub struct ScriptStep {
 pub enum MotionSpec {
     /// `VelocityModel` with α1..α6; the dataset's controls are the velocity commands.
     Velocity {
-        /// α1..α6 (coefficients of variances, spec §1).
+        /// α1..α6 (coefficients of variances, spec §1), each at most [`MAX_ALPHA`].
+        #[serde(deserialize_with = "exact")]
         alpha: [f64; 6],
     },
     /// `OdometryModel` with α1..α4; the dataset's controls are noise-free odometry poses.
     Odometry {
-        /// α1..α4 (coefficients of variances, spec §3).
+        /// α1..α4 (coefficients of variances, spec §3), each at most [`MAX_ALPHA`].
+        #[serde(deserialize_with = "exact")]
         alpha: [f64; 4],
     },
 }
@@ -206,9 +252,10 @@ fn is_zero(v: &f64) -> bool {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Kidnap {
-    /// Time (s).
+    /// Time (s), in `(0, duration]` (a kidnapping at 0 would be the start pose).
     pub at: f64,
     /// New pose `[x, y, θ]`.
+    #[serde(deserialize_with = "exact")]
     pub to: [f64; 3],
 }
 
@@ -242,6 +289,14 @@ pub enum ScenarioError {
     Map(mcl_likelihood::MapError),
     /// The simulated dataset failed validation (a bug if it ever happens).
     Data(mcl_data::Error),
+    /// The true pose left the dataset bounds (`mcl_data::MAX_ABS_COORDINATE`,
+    /// `mcl_data::MAX_ABS_ANGLE`): the motion noise is too large for the duration.
+    Diverged {
+        /// Time (s) of the first pose out of bounds.
+        t: f64,
+        /// That pose `[x, y, θ]`.
+        pose: [f64; 3],
+    },
 }
 
 impl fmt::Display for ScenarioError {
@@ -270,6 +325,11 @@ impl fmt::Display for ScenarioError {
             Self::Sensor(e) => write!(f, "sensor: {e}"),
             Self::Map(e) => write!(f, "map: {e}"),
             Self::Data(e) => write!(f, "simulated dataset: {e}"),
+            Self::Diverged { t, pose } => write!(
+                f,
+                "the true pose {pose:?} at t = {t} s leaves the dataset bounds (|x|, |y| ≤ 1e6 m, \
+                 |θ| ≤ 1e6 rad): motion.alpha is too large for this trajectory"
+            ),
         }
     }
 }
@@ -296,16 +356,94 @@ fn positive(name: &str, v: f64) -> Result<(), ScenarioError> {
     }
 }
 
-fn finite(name: &str, v: &[f64]) -> Result<(), ScenarioError> {
-    if v.iter().all(|x| x.is_finite()) {
+/// Most control steps a scenario may ask for (10⁸: about 10 GB of output).
+pub const MAX_STEPS: f64 = 1e8;
+
+/// Most landmarks a scenario may list or draw (`map.random.count`): 10⁶, some 50 MB of map.
+pub const MAX_LANDMARKS: u32 = 1_000_000;
+
+/// Largest `sensor.false_detection_rate` (expected false detections per frame).
+pub const MAX_FALSE_DETECTION_RATE: f64 = 1e4;
+
+/// Most false detections a scenario may expect in all (frames × `false_detection_rate`):
+/// 10⁸, about 5 GB of measurements.
+pub const MAX_FALSE_DETECTIONS: f64 = 1e8;
+
+/// Largest `sensor.sigma_range` (m): with the map within `mcl_data::MAX_ABS_COORDINATE`, every
+/// drawn range stays below `mcl_data::MAX_RANGE`.
+pub const MAX_SIGMA_RANGE: f64 = 1e5;
+
+/// Largest `sensor.sigma_bearing` and `sensor.common_bearing` (rad): a full turn, beyond which
+/// a bearing carries no information.
+pub const MAX_SIGMA_BEARING: f64 = std::f64::consts::TAU;
+
+/// Largest signature, and `sensor.sigma_signature` (unitless).
+pub const MAX_SIGNATURE: f64 = 1e6;
+
+/// Largest coefficient `motion.alpha` (a variance per squared motion: α = 10³ is a standard
+/// deviation of some 30 times the motion itself).
+pub const MAX_ALPHA: f64 = 1e3;
+
+/// Checks `v` finite with |v| ≤ `max`.
+fn within(name: &str, v: &[f64], max: f64, expected: &'static str) -> Result<(), ScenarioError> {
+    if v.iter().all(|x| x.is_finite() && x.abs() <= max) {
         Ok(())
+    } else if let [one] = v {
+        Err(invalid(name, one, expected))
     } else {
-        Err(invalid(name, v, "finite"))
+        Err(invalid(name, v, expected))
     }
 }
 
-/// Most control steps a scenario may ask for (10⁸: about 10 GB of output).
-pub const MAX_STEPS: f64 = 1e8;
+/// Checks a pose `[x, y, θ]` within the dataset bounds.
+fn pose_within(name: &str, p: &[f64; 3]) -> Result<(), ScenarioError> {
+    within(name, &p[..2], mcl_data::MAX_ABS_COORDINATE, XY_BOUND)?;
+    within(
+        name,
+        &p[2..],
+        mcl_data::MAX_ABS_ANGLE,
+        "a heading with |θ| ≤ 1e6 rad",
+    )
+}
+
+const XY_BOUND: &str = "finite, with |x|, |y| ≤ 1e6 m (mcl_data::MAX_ABS_COORDINATE)";
+
+/// The dotted key (`table.name`) of the `name = value` line that holds byte `at` of a TOML
+/// document, or the table of a `[table]` header line (an error in a tagged table such as
+/// `[motion]` points there), for an error message; `None` for other lines.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let before = text.get(..at)?;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text.get(at..)?.find('\n').map_or(text.len(), |i| at + i);
+    let line = text.get(line_start..line_end)?.trim();
+    if line.starts_with('[') {
+        let table = line.trim_matches(|c| c == '[' || c == ']').trim();
+        return (!table.is_empty()).then(|| table.to_string());
+    }
+    let (name, _) = line.split_once('=')?;
+    let name = name.trim();
+    if name.is_empty() || name.starts_with('#') || name.starts_with('[') {
+        return None;
+    }
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| {
+            l.trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+        })
+        .unwrap_or("");
+    Some(if table.is_empty() {
+        name.to_string()
+    } else {
+        format!("{table}.{name}")
+    })
+}
 
 impl Scenario {
     /// Parses and checks a scenario.
@@ -332,10 +470,14 @@ impl Scenario {
                 }
                 None => (None, None),
             };
+            let key = e.span().and_then(|span| key_at(text, span.start));
             ScenarioError::Toml {
                 line,
                 column,
-                message: e.message().to_owned(),
+                message: match key {
+                    Some(k) => format!("`{k}`: {}", e.message()),
+                    None => e.message().to_owned(),
+                },
             }
         })?;
         s.validate()?;
@@ -369,6 +511,12 @@ impl Scenario {
         positive("duration", self.duration)?;
         positive("control_rate", self.control_rate)?;
         positive("measurement_rate", self.measurement_rate)?;
+        within(
+            "duration",
+            &[self.duration],
+            mcl_data::MAX_ABS_TIME,
+            "at most 1e9 s (mcl_data::MAX_ABS_TIME)",
+        )?;
         if self.duration * self.control_rate > MAX_STEPS {
             return Err(invalid(
                 "duration * control_rate",
@@ -401,13 +549,37 @@ impl Scenario {
             }
             _ => {}
         }
+        if self.map.landmarks.len() > MAX_LANDMARKS as usize {
+            return Err(invalid(
+                "map.landmarks",
+                self.map.landmarks.len(),
+                "at most 1e6 landmarks (MAX_LANDMARKS)",
+            ));
+        }
         for (i, l) in self.map.landmarks.iter().enumerate() {
-            finite(
+            within(
                 &format!("map.landmarks[{i}]"),
-                &[l.x, l.y, l.signature.unwrap_or(0.0)],
+                &[l.x, l.y],
+                mcl_data::MAX_ABS_COORDINATE,
+                XY_BOUND,
+            )?;
+            within(
+                &format!("map.landmarks[{i}].signature"),
+                &[l.signature.unwrap_or(0.0)],
+                MAX_SIGNATURE,
+                "finite, with |signature| ≤ 1e6 (MAX_SIGNATURE)",
             )?;
         }
         if let Some(r) = &self.map.random {
+            if r.count > MAX_LANDMARKS {
+                return Err(invalid(
+                    "map.random.count",
+                    r.count,
+                    "at most 1e6 landmarks (MAX_LANDMARKS)",
+                ));
+            }
+            within("map.random.x", &r.x, mcl_data::MAX_ABS_COORDINATE, XY_BOUND)?;
+            within("map.random.y", &r.y, mcl_data::MAX_ABS_COORDINATE, XY_BOUND)?;
             if !(r.x[0].is_finite() && r.x[1].is_finite() && r.x[0] <= r.x[1]) {
                 return Err(invalid(
                     "map.random.x",
@@ -431,7 +603,7 @@ impl Scenario {
             }
         }
         let t = &self.trajectory;
-        finite("trajectory.start", &t.start)?;
+        pose_within("trajectory.start", &t.start)?;
         match (t.waypoints.is_empty(), t.script.is_empty()) {
             (false, false) => {
                 return Err(invalid(
@@ -449,12 +621,23 @@ impl Scenario {
             }
             (false, true) => {
                 for (i, w) in t.waypoints.iter().enumerate() {
-                    finite(&format!("trajectory.waypoints[{i}]"), w)?;
+                    within(
+                        &format!("trajectory.waypoints[{i}]"),
+                        w,
+                        mcl_data::MAX_ABS_COORDINATE,
+                        XY_BOUND,
+                    )?;
                 }
                 let speed = t.speed.ok_or_else(|| {
                     invalid("trajectory.speed", "missing", "given (m/s) with waypoints")
                 })?;
                 positive("trajectory.speed", speed)?;
+                within(
+                    "trajectory.speed",
+                    &[speed],
+                    mcl_data::MAX_SPEED,
+                    "at most 100 m/s (mcl_data::MAX_SPEED)",
+                )?;
                 let w = t.max_turn_rate.ok_or_else(|| {
                     invalid(
                         "trajectory.max_turn_rate",
@@ -463,6 +646,12 @@ impl Scenario {
                     )
                 })?;
                 positive("trajectory.max_turn_rate", w)?;
+                within(
+                    "trajectory.max_turn_rate",
+                    &[w],
+                    mcl_data::MAX_TURN_RATE,
+                    "at most 100 rad/s (mcl_data::MAX_TURN_RATE)",
+                )?;
                 positive(
                     "trajectory.tolerance",
                     t.tolerance.unwrap_or(DEFAULT_TOLERANCE),
@@ -471,13 +660,99 @@ impl Scenario {
             (true, false) => {
                 for (i, s) in t.script.iter().enumerate() {
                     positive(&format!("trajectory.script[{i}].duration"), s.duration)?;
-                    finite(&format!("trajectory.script[{i}]"), &[s.v, s.omega])?;
+                    within(
+                        &format!("trajectory.script[{i}].duration"),
+                        &[s.duration],
+                        mcl_data::MAX_ABS_TIME,
+                        "at most 1e9 s (mcl_data::MAX_ABS_TIME)",
+                    )?;
+                    within(
+                        &format!("trajectory.script[{i}].v"),
+                        &[s.v],
+                        mcl_data::MAX_SPEED,
+                        "finite, with |v| ≤ 100 m/s (mcl_data::MAX_SPEED)",
+                    )?;
+                    within(
+                        &format!("trajectory.script[{i}].omega"),
+                        &[s.omega],
+                        mcl_data::MAX_TURN_RATE,
+                        "finite, with |omega| ≤ 100 rad/s (mcl_data::MAX_TURN_RATE)",
+                    )?;
                 }
             }
         }
+        // The last step ends at round(duration · control_rate) / control_rate.
+        let end = (self.duration * self.control_rate).round() / self.control_rate;
         for (i, k) in self.kidnap.iter().enumerate() {
-            finite(&format!("kidnap[{i}].at"), &[k.at])?;
-            finite(&format!("kidnap[{i}].to"), &k.to)?;
+            if !(k.at.is_finite() && k.at > 0.0 && k.at <= end) {
+                return Err(ScenarioError::Invalid {
+                    parameter: format!("kidnap[{i}].at"),
+                    value: format!("{:?}", k.at),
+                    expected: if k.at.is_finite() && k.at > 0.0 {
+                        "at most the scenario's duration (a kidnapping after the end would never happen)"
+                    } else {
+                        "> 0 (a kidnapping at 0 is the start pose: set trajectory.start)"
+                    },
+                });
+            }
+            pose_within(&format!("kidnap[{i}].to"), &k.to)?;
+        }
+        let m = match &self.motion {
+            MotionSpec::Velocity { alpha } => &alpha[..],
+            MotionSpec::Odometry { alpha } => &alpha[..],
+        };
+        within(
+            "motion.alpha",
+            m,
+            MAX_ALPHA,
+            "finite, each at most 1e3 (MAX_ALPHA)",
+        )?;
+        let s = &self.sensor;
+        if s.max_range.is_finite() && s.max_range > mcl_data::MAX_RANGE {
+            return Err(invalid(
+                "sensor.max_range",
+                s.max_range,
+                "at most 1e7 m (mcl_data::MAX_RANGE), or inf",
+            ));
+        }
+        within(
+            "sensor.sigma_range",
+            &[s.sigma_range],
+            MAX_SIGMA_RANGE,
+            "finite and at most 1e5 m (MAX_SIGMA_RANGE)",
+        )?;
+        for (key, v) in [
+            ("sensor.sigma_bearing", s.sigma_bearing),
+            ("sensor.common_bearing", s.common_bearing),
+        ] {
+            within(
+                key,
+                &[v],
+                MAX_SIGMA_BEARING,
+                "finite and at most 2π rad (MAX_SIGMA_BEARING)",
+            )?;
+        }
+        if let Some(sig) = s.sigma_signature {
+            within(
+                "sensor.sigma_signature",
+                &[sig],
+                MAX_SIGNATURE,
+                "finite and at most 1e6 (MAX_SIGNATURE)",
+            )?;
+        }
+        within(
+            "sensor.false_detection_rate",
+            &[s.false_detection_rate],
+            MAX_FALSE_DETECTION_RATE,
+            "finite and at most 1e4 per frame (MAX_FALSE_DETECTION_RATE)",
+        )?;
+        let frames = (self.duration * self.measurement_rate).round();
+        if frames * s.false_detection_rate > MAX_FALSE_DETECTIONS {
+            return Err(invalid(
+                "sensor.false_detection_rate",
+                s.false_detection_rate,
+                "at most 1e8 expected false detections over all frames (MAX_FALSE_DETECTIONS)",
+            ));
         }
         Ok(())
     }
@@ -485,3 +760,163 @@ impl Scenario {
 
 /// Default waypoint tolerance (m).
 pub const DEFAULT_TOLERANCE: f64 = 0.25;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"name = "t"
+seed = 1
+duration = 5.0
+control_rate = 10.0
+measurement_rate = 2.0
+
+[map]
+landmarks = [ { id = 1, x = 2.0, y = 3.0 }, { id = 2, x = -1.0, y = 4.0 } ]
+
+[trajectory]
+start = [0.0, 0.0, 0.0]
+waypoints = [[5.0, 0.0], [5.0, 5.0]]
+speed = 0.5
+max_turn_rate = 0.6
+
+[motion]
+model = "velocity"
+alpha = [0.01, 0.001, 0.001, 0.01, 0.0001, 0.0001]
+
+[sensor]
+max_range = 6.0
+field_of_view = 3.14159
+sigma_range = 0.1
+sigma_bearing = 0.05
+false_detection_rate = 0.1
+"#;
+
+    /// `BASE` with the line starting `from` replaced by `to`.
+    fn with(from: &str, to: &str) -> String {
+        BASE.lines()
+            .map(|l| if l.starts_with(from) { to } else { l })
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    fn invalid_parameter(text: &str) -> (String, String) {
+        match Scenario::from_toml_str(text).unwrap_err() {
+            ScenarioError::Invalid {
+                parameter, value, ..
+            } => (parameter, value),
+            other => panic!("{other}"),
+        }
+    }
+
+    #[test]
+    fn the_base_scenario_is_valid() {
+        Scenario::from_toml_str(BASE).unwrap();
+    }
+
+    /// Values without a natural bound that used to abort on allocation or give NaN data.
+    #[test]
+    fn unbounded_values_are_rejected_naming_the_parameter() {
+        let text = with(
+            "landmarks",
+            "random = { count = 4294967295, x = [0.0, 1.0], y = [0.0, 1.0] }",
+        );
+        assert_eq!(invalid_parameter(&text).0, "map.random.count");
+        for (line, key) in [
+            ("false_detection_rate", "sensor.false_detection_rate"),
+            ("sigma_bearing", "sensor.sigma_bearing"),
+            ("sigma_range", "sensor.sigma_range"),
+            ("speed", "trajectory.speed"),
+            ("max_turn_rate", "trajectory.max_turn_rate"),
+            ("start", "trajectory.start"),
+            ("waypoints", "trajectory.waypoints[0]"),
+            ("alpha", "motion.alpha"),
+        ] {
+            let value = match line {
+                "start" => "start = [1e308, 0.0, 0.0]".to_string(),
+                "waypoints" => "waypoints = [[1e308, 0.0]]".to_string(),
+                "alpha" => "alpha = [1e308, 0.001, 0.001, 0.01, 0.0001, 0.0001]".to_string(),
+                _ => format!("{line} = 1e15"),
+            };
+            let (p, v) = invalid_parameter(&with(line, &value));
+            assert_eq!(p, key, "{value}");
+            assert!(v.contains("1000000000000000") || v.contains("e308"), "{v}");
+        }
+        let text = format!("{BASE}common_bearing = 1e308\n");
+        assert_eq!(invalid_parameter(&text).0, "sensor.common_bearing");
+        // 10 frames × 1e8 > 1e8 false detections in all.
+        let text = with("false_detection_rate", "false_detection_rate = 1e4");
+        Scenario::from_toml_str(&text).unwrap();
+        let text = with("duration", "duration = 1e5")
+            .replace("false_detection_rate = 0.1", "false_detection_rate = 1e4");
+        let e = Scenario::from_toml_str(&text).unwrap_err().to_string();
+        assert!(
+            e.contains("sensor.false_detection_rate") && e.contains("1e8"),
+            "{e}"
+        );
+    }
+
+    /// A kidnapping outside (0, duration] would never happen: an error, not ignored.
+    #[test]
+    fn kidnap_times_outside_the_run_are_rejected() {
+        for at in ["-5.0", "0.0", "500.0", "5.05"] {
+            let text = format!("{BASE}[[kidnap]]\nat = {at}\nto = [1.0, 1.0, 0.0]\n");
+            let e = Scenario::from_toml_str(&text).unwrap_err();
+            let (p, v) = invalid_parameter(&text);
+            assert_eq!(p, "kidnap[0].at", "{e}");
+            assert_eq!(v.parse::<f64>().unwrap(), at.parse::<f64>().unwrap());
+        }
+        let text = format!("{BASE}[[kidnap]]\nat = 5.0\nto = [1.0, 1.0, 0.0]\n");
+        Scenario::from_toml_str(&text).unwrap();
+    }
+
+    /// Too many elements in a fixed-length array are an error naming the key and the length.
+    #[test]
+    fn fixed_length_arrays_take_exactly_their_length() {
+        for (line, value, key, n) in [
+            (
+                "start",
+                "start = [0.0, 0.0, 0.0, 9.0]",
+                "trajectory.start",
+                "3",
+            ),
+            (
+                "waypoints",
+                "waypoints = [[5.0, 0.0, 3.0]]",
+                "trajectory.waypoints",
+                "2",
+            ),
+            (
+                "alpha",
+                "alpha = [0.01, 0.001, 0.001, 0.01, 0.0001, 0.0001, 0.1]",
+                "`motion`",
+                "6",
+            ),
+        ] {
+            let e = Scenario::from_toml_str(&with(line, value)).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                matches!(e, ScenarioError::Toml { line: Some(_), .. }),
+                "{msg}"
+            );
+            assert!(
+                msg.contains(key) && msg.contains(&format!("exactly {n}")),
+                "{msg}"
+            );
+        }
+        let e =
+            Scenario::from_toml_str(&with("waypoints", r#"waypoints = [[5.0,0.0,3.0,4.0,"x"]]"#))
+                .unwrap_err()
+                .to_string();
+        assert!(e.contains("trajectory.waypoints"), "{e}");
+        let text = format!("{BASE}[[kidnap]]\nat = 1.0\nto = [1.0, 1.0, 0.0, 2.0]\n");
+        let e = Scenario::from_toml_str(&text).unwrap_err().to_string();
+        assert!(e.contains("kidnap.to") && e.contains("exactly 3"), "{e}");
+        let text = with(
+            "landmarks",
+            "random = { count = 4, x = [0.0, 1.0, 2.0], y = [0.0, 1.0] }",
+        );
+        let e = Scenario::from_toml_str(&text).unwrap_err().to_string();
+        assert!(e.contains("map.random") && e.contains("exactly 2"), "{e}");
+    }
+}

@@ -112,13 +112,18 @@ enum Motion {
 /// 3. a kidnapping with `at` in `(t_k, t_{k+1}]` replaces the true pose;
 /// 4. the ground truth records the pose at `t_{k+1}`, and every `control_rate /
 ///    measurement_rate`-th step a frame at `t_{k+1}`: `LandmarkModel::sample_frame` (a noisy
-///    detection of every landmark in view, then Poisson false detections with no id).
+///    detection of every landmark in view, then Poisson false detections with no id). A
+///    detection whose drawn range is ≤ 0 (the Gaussian range noise of a landmark within a few
+///    σ_r of the sensor) is not reported: no sensor measures a negative distance, and the
+///    readers reject one.
 ///
 /// Randomness: one `Xoshiro256PlusPlus` from `seed`, with jump-separated streams for the map,
 /// the motion and the sensor. The same scenario and seed give the same bits.
 ///
 /// # Errors
-/// [`ScenarioError`]: an invalid parameter (named), or a model rejecting its noise.
+/// [`ScenarioError`]: an invalid parameter (named), a model rejecting its noise, or
+/// [`ScenarioError::Diverged`] when the true pose leaves the dataset bounds (huge motion
+/// noise).
 pub fn simulate(scenario: &Scenario) -> Result<Dataset, ScenarioError> {
     scenario.validate()?;
     let mut rng = Streams::new(scenario.seed);
@@ -232,6 +237,15 @@ pub fn simulate(scenario: &Scenario) -> Result<Dataset, ScenarioError> {
                 truth = Pose2::new_unchecked(kid.to[0], kid.to[1], kid.to[2]);
             }
         }
+        if !(truth.x().abs() <= mcl_data::MAX_ABS_COORDINATE
+            && truth.y().abs() <= mcl_data::MAX_ABS_COORDINATE
+            && truth.theta().abs() <= mcl_data::MAX_ABS_ANGLE)
+        {
+            return Err(ScenarioError::Diverged {
+                t: t_next,
+                pose: [truth.x(), truth.y(), truth.theta()],
+            });
+        }
         ground_truth.push(pose_at(t_next, &truth));
         if (k + 1) % every == 0 {
             scratch.clear();
@@ -240,6 +254,7 @@ pub fn simulate(scenario: &Scenario) -> Result<Dataset, ScenarioError> {
                 t: t_next,
                 detections: scratch
                     .iter()
+                    .filter(|d| d.measurement.range > 0.0)
                     .map(|d| Detection {
                         landmark_id: d.id.map(|id| id.0),
                         range: d.measurement.range,
