@@ -159,7 +159,7 @@ fn bad_flags_exit_2_with_a_message() {
             "--sigmas",
             "0,0.1",
         ],
-        "sigma_range is 0",
+        "sigma_range = 0 is out of range",
     );
     fails_with(
         &[

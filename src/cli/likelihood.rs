@@ -68,13 +68,6 @@ pub(crate) fn run(a: &LikelihoodArgs) -> anyhow::Result<()> {
         ],
     )?;
     let s = a.sigmas.between("--sigmas", 2, 3)?;
-    let mut model =
-        LandmarkModel::new(s[0], s[1]).with_context(|| format!("--sigmas {}", a.sigmas))?;
-    if let Some(&ss) = s.get(2) {
-        model = model
-            .with_sigma_signature(ss)
-            .with_context(|| format!("--sigmas {}", a.sigmas))?;
-    }
     for (&v, name) in s
         .iter()
         .zip(["sigma_range", "sigma_bearing", "sigma_signature"])
@@ -89,6 +82,13 @@ pub(crate) fn run(a: &LikelihoodArgs) -> anyhow::Result<()> {
                 num(MAX_MAGNITUDE)
             );
         }
+    }
+    let mut model =
+        LandmarkModel::new(s[0], s[1]).with_context(|| format!("--sigmas {}", a.sigmas))?;
+    if let Some(&ss) = s.get(2) {
+        model = model
+            .with_sigma_signature(ss)
+            .with_context(|| format!("--sigmas {}", a.sigmas))?;
     }
     if a.robust.is_none() {
         for (given, flag) in [

@@ -46,7 +46,7 @@ pub use measurement::{
     Detection, RangeBearing, RangeMeasure, SINGLE_BEARING_ERROR, measurement_jacobian, predict,
 };
 pub use model::{Association, LandmarkModel, LikelihoodError};
-pub use noise::{RangeBearingNoise, SamplePoseError};
+pub use noise::{RangeBearingNoise, SIGMA_MAX, SIGMA_MIN, SamplePoseError};
 pub use sensor::{ModelError, SensorSpec};
 
 use mcl_geometry::Pose2;

@@ -1052,6 +1052,10 @@ mod tests {
             (f64::NAN, 0.1, "sigma_range"),
             (0.1, 0.0, "sigma_bearing"),
             (0.1, f64::INFINITY, "sigma_bearing"),
+            // Finite but beyond the density's range: 1/(2σ²) or σ² would overflow.
+            (1e-320, 0.1, "sigma_range"),
+            (0.1, 1e-151, "sigma_bearing"),
+            (2e150, 0.1, "sigma_range"),
         ] {
             let e = LandmarkModel::new(r, b).unwrap_err();
             assert!(
@@ -1060,8 +1064,11 @@ mod tests {
             );
             assert!(e.to_string().starts_with(name), "{e}");
         }
+        // The bounds themselves are accepted.
+        assert!(LandmarkModel::new(1e-150, 1e150).is_ok());
         let m = LandmarkModel::new(0.1, 0.1).unwrap();
         assert!(m.clone().with_sigma_signature(0.0).is_err());
+        assert!(m.clone().with_sigma_signature(1e-200).is_err());
         assert_eq!(
             m.clone().with_robust(0.1).unwrap_err(),
             ModelError::UnboundedSensor
@@ -1173,7 +1180,7 @@ mod tests {
     /// seed a pose.
     #[test]
     fn depth_sampling_round_trips() {
-        let m = LandmarkModel::new(1e-300, 1e-300)
+        let m = LandmarkModel::new(1e-150, 1e-150)
             .unwrap()
             .with_range_measure(RangeMeasure::Depth)
             .with_robot_from_sensor(Pose2::new(0.1, -0.05, 0.2).unwrap())
@@ -1297,7 +1304,7 @@ mod tests {
             "{z:?}"
         );
         // sample_pose_from at zero noise inverts it.
-        let exact = LandmarkModel::new(1e-300, 1e-300)
+        let exact = LandmarkModel::new(1e-150, 1e-150)
             .unwrap()
             .with_robot_from_sensor(mount)
             .unwrap();
@@ -1447,7 +1454,7 @@ mod tests {
 
     #[test]
     fn sample_pose_picks_a_usable_detection() {
-        let m = LandmarkModel::new(1e-300, 1e-300).unwrap();
+        let m = LandmarkModel::new(1e-150, 1e-150).unwrap();
         let map = map2();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(8);
         assert_eq!(m.sample_pose(&[], &map, &mut rng), None);

@@ -75,13 +75,25 @@ pub(crate) fn check_sigma(
     value: f64,
     allow_zero: bool,
 ) -> Result<f64, ModelError> {
-    let ok = value.is_finite() && (value > 0.0 || (allow_zero && value == 0.0));
+    let ok = if allow_zero {
+        value.is_finite() && value >= 0.0
+    } else {
+        // The density's 1/(2σ²) and ln σ² must be finite normal numbers: a σ of 1e-320 made
+        // 1/(2σ²) infinite and an exact match's term ∞·0 = NaN (found by an adversarial run).
+        (SIGMA_MIN..=SIGMA_MAX).contains(&value)
+    };
     if ok {
         Ok(value)
     } else {
         Err(ModelError::InvalidSigma { name, value })
     }
 }
+
+/// The smallest standard deviation the likelihood accepts: 1e-150, so that 1/(2σ²) ≤ 5e299 is
+/// finite (the samplers of [`RangeBearingNoise`] accept any σ ≥ 0).
+pub const SIGMA_MIN: f64 = 1e-150;
+/// The largest standard deviation the likelihood accepts: 1e150, so that σ² is finite.
+pub const SIGMA_MAX: f64 = 1e150;
 
 impl RangeBearingNoise {
     /// Noise on range and bearing only; σ ≥ 0 and finite.

@@ -44,8 +44,9 @@ pub struct SensorSpec {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum ModelError {
-    /// A standard deviation is NaN, infinite, or out of range (the model needs σ > 0; the
-    /// samplers of [`crate::RangeBearingNoise`] accept σ = 0).
+    /// A standard deviation is NaN, infinite, or out of range (the model needs σ in
+    /// [[`crate::SIGMA_MIN`], [`crate::SIGMA_MAX`]]; the samplers of [`crate::RangeBearingNoise`]
+    /// accept any finite σ ≥ 0).
     InvalidSigma {
         /// `"sigma_range"`, `"sigma_bearing"` or `"sigma_signature"`.
         name: &'static str,
@@ -79,12 +80,20 @@ pub enum ModelError {
     CommonBearingWithRobust,
 }
 
+/// A number for a message: the shorter of Rust's plain and exponent forms, both exact (`1e-320`,
+/// not 320 digits).
+fn short(v: f64) -> String {
+    let (plain, exp) = (v.to_string(), format!("{v:e}"));
+    if exp.len() < plain.len() { exp } else { plain }
+}
+
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::InvalidSigma { name, value } => write!(
                 f,
-                "{name} is {value}; it must be a finite standard deviation > 0 (>= 0 for sampling only)"
+                "{name} is {}; it must be a standard deviation in [1e-150, 1e150] (any finite value >= 0 for sampling only)",
+                short(*value)
             ),
             Self::InvalidSensor { name, value } => match *name {
                 "max_range" => write!(f, "max_range is {value}; it must be > 0 (may be infinite)"),
