@@ -1,13 +1,13 @@
 //! The configuration of `mcl run`: one TOML document, every field with a default.
 
-use serde::{Deserialize, Deserializer, Serialize};
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Most worker threads (`threads`, `--threads`), as `mcl bench` allows: more only cost time
 /// spawning and scheduling threads.
 pub const MAX_THREADS: usize = 1024;
 /// Most particles (`filter.particles`, `filter.kld.min_particles`, `filter.kld.max_particles`):
-/// 10⁸ particles hold some 10 GB of filter buffers.
+/// 10⁸ particles hold 6 GB of filter buffers (60 bytes each; 84 with KLD-sampling).
 pub const MAX_PARTICLES: usize = 100_000_000;
 /// Largest `measurement.latency` (s): a camera's frame is not ten seconds old.
 pub const MAX_LATENCY: f64 = 10.0;
@@ -20,25 +20,6 @@ pub const MAX_ALPHA: f64 = 1e3;
 pub const MAX_SCALE: f64 = 100.0;
 /// Largest `measurement.sigma_bearing` and `measurement.common_bearing` (rad): a full turn.
 pub const MAX_SIGMA_BEARING: f64 = std::f64::consts::TAU;
-
-/// An array of exactly `N` numbers: serde's own `[f64; N]` reads the first `N` elements of a
-/// TOML array and ignores the rest, which would silently drop input.
-fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
-    let v = Vec::<f64>::deserialize(d)?;
-    <[f64; N]>::try_from(v.as_slice()).map_err(|_| {
-        serde::de::Error::custom(format!(
-            "expected an array of exactly {N} numbers, found {}",
-            v.len()
-        ))
-    })
-}
-
-/// An optional array of exactly `N` numbers (see [`exact`]).
-fn exact_opt<'de, D: Deserializer<'de>, const N: usize>(
-    d: D,
-) -> Result<Option<[f64; N]>, D::Error> {
-    exact(d).map(Some)
-}
 
 /// Which motion model drives the prediction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -74,7 +55,7 @@ pub struct MotionConfig {
     /// `[k_v, k_ω]`: the velocity commands (or the odometry increments' translation and
     /// rotations) are multiplied by these before the motion model sees them: a calibrated
     /// odometry scale (`mcl calibrate` fits it). `[1, 1]` = use the commands as given.
-    #[serde(deserialize_with = "exact")]
+    #[serde(deserialize_with = "mcl_data::exact::array")]
     pub scale: [f64; 2],
     /// `k_ω` for right turns (ω < 0) when the robot turns unequally well both ways (unequal
     /// wheels, a differential drive's classic systematic error); absent = `scale[1]` for both.
@@ -162,7 +143,7 @@ pub struct MeasurementConfig {
     /// Sensor field of view (rad, full width, ≤ 2π).
     pub field_of_view: f64,
     /// Sensor mounting pose on the robot `(x, y, θ)`.
-    #[serde(deserialize_with = "exact")]
+    #[serde(deserialize_with = "mcl_data::exact::array")]
     pub robot_from_sensor: [f64; 3],
     /// The precision of the filter's likelihood loop: `"double"` (the default) or
     /// `"single"` (each (particle, detection) pair computed in `f32`, the log-weights in
@@ -305,14 +286,14 @@ pub struct InitConfig {
     /// `"tracking"` or `"global"`.
     pub mode: InitMode,
     /// Start pose `(x, y, θ)` for tracking; the ground truth at the start time if absent.
-    #[serde(deserialize_with = "exact_opt")]
+    #[serde(deserialize_with = "mcl_data::exact::optional")]
     pub pose: Option<[f64; 3]>,
     /// Standard deviations `(σx, σy, σθ)` of the tracking prior.
-    #[serde(deserialize_with = "exact")]
+    #[serde(deserialize_with = "mcl_data::exact::array")]
     pub sigma: [f64; 3],
     /// `[x_min, x_max, y_min, y_max]` for global localisation and uniform injection; the
     /// landmarks' bounding box grown by 1 m if absent.
-    #[serde(deserialize_with = "exact_opt")]
+    #[serde(deserialize_with = "mcl_data::exact::optional")]
     pub region: Option<[f64; 4]>,
 }
 

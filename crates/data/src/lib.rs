@@ -71,6 +71,7 @@
 
 mod dataset;
 mod error;
+pub mod exact;
 mod ground_truth;
 mod integrate;
 pub mod mrclam;

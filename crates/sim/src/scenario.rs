@@ -1,35 +1,7 @@
 //! The scenario file: a TOML description of a world, a trajectory, noise and rates.
 
-use serde::{Deserialize, Deserializer, Serialize};
+use serde::{Deserialize, Serialize};
 use std::fmt;
-
-/// An array of exactly `N` numbers: serde's own `[f64; N]` reads the first `N` elements of a
-/// TOML array and ignores the rest, which would silently drop input.
-fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
-    let v = Vec::<f64>::deserialize(d)?;
-    <[f64; N]>::try_from(v.as_slice()).map_err(|_| {
-        serde::de::Error::custom(format!(
-            "expected an array of exactly {N} numbers, found {}",
-            v.len()
-        ))
-    })
-}
-
-/// A list of arrays of exactly `N` numbers each (see [`exact`]).
-fn exact_list<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<Vec<[f64; N]>, D::Error> {
-    let v = Vec::<Vec<f64>>::deserialize(d)?;
-    v.iter()
-        .enumerate()
-        .map(|(i, a)| {
-            <[f64; N]>::try_from(a.as_slice()).map_err(|_| {
-                serde::de::Error::custom(format!(
-                    "element {i}: expected an array of exactly {N} numbers, found {}",
-                    a.len()
-                ))
-            })
-        })
-        .collect()
-}
 
 /// A simulation scenario, read from TOML with [`Scenario::from_toml_str`].
 ///
@@ -143,10 +115,10 @@ pub struct RandomMap {
     /// How many.
     pub count: u32,
     /// `[x0, x1]` (m).
-    #[serde(deserialize_with = "exact")]
+    #[serde(deserialize_with = "mcl_data::exact::array")]
     pub x: [f64; 2],
     /// `[y0, y1]` (m).
-    #[serde(deserialize_with = "exact")]
+    #[serde(deserialize_with = "mcl_data::exact::array")]
     pub y: [f64; 2],
     /// The first id (default 1).
     #[serde(default = "one")]
@@ -162,13 +134,13 @@ fn one() -> u32 {
 #[serde(deny_unknown_fields)]
 pub struct TrajectorySpec {
     /// Start pose `[x, y, θ]`.
-    #[serde(deserialize_with = "exact")]
+    #[serde(deserialize_with = "mcl_data::exact::array")]
     pub start: [f64; 3],
     /// Waypoints `[x, y]` to visit in order.
     #[serde(
         default,
         skip_serializing_if = "Vec::is_empty",
-        deserialize_with = "exact_list"
+        deserialize_with = "mcl_data::exact::list"
     )]
     pub waypoints: Vec<[f64; 2]>,
     /// Cruise speed (m/s) (waypoints).
@@ -208,13 +180,13 @@ pub enum MotionSpec {
     /// `VelocityModel` with α1..α6; the dataset's controls are the velocity commands.
     Velocity {
         /// α1..α6 (coefficients of variances, spec §1), each at most [`MAX_ALPHA`].
-        #[serde(deserialize_with = "exact")]
+        #[serde(deserialize_with = "mcl_data::exact::array")]
         alpha: [f64; 6],
     },
     /// `OdometryModel` with α1..α4; the dataset's controls are noise-free odometry poses.
     Odometry {
         /// α1..α4 (coefficients of variances, spec §3), each at most [`MAX_ALPHA`].
-        #[serde(deserialize_with = "exact")]
+        #[serde(deserialize_with = "mcl_data::exact::array")]
         alpha: [f64; 4],
     },
 }
@@ -255,7 +227,7 @@ pub struct Kidnap {
     /// Time (s), in `(0, duration]` (a kidnapping at 0 would be the start pose).
     pub at: f64,
     /// New pose `[x, y, θ]`.
-    #[serde(deserialize_with = "exact")]
+    #[serde(deserialize_with = "mcl_data::exact::array")]
     pub to: [f64; 3],
 }
 
