@@ -289,3 +289,23 @@ fn bad_mrclam_values_exit_2_naming_file_and_line() {
         );
     }
 }
+
+/// `--robot` with a native folder was silently ignored (`mcl data info DIR --robot 3`, and
+/// `mcl run DATASET --robot 3`): an error naming both, exit 2.
+#[test]
+fn robot_applies_only_to_mrclam() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/data/datasets/default");
+    for args in [
+        ["data", "info", dir, "--robot", "3"].as_slice(),
+        ["run", dir, "-q", "--robot", "3"].as_slice(),
+    ] {
+        let o = mcl(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--robot 3 applies only with --mrclam DIR"),
+            "{args:?}: {err}"
+        );
+        assert!(o.stdout.is_empty(), "{args:?}");
+    }
+}

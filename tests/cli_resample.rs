@@ -200,6 +200,21 @@ fn count_has_a_documented_upper_bound() {
             &format!("--count {count} is too large: at most 100000000 draws per trial"),
         );
     }
+    // --trials 1.8e19 ran until it was killed: at most 1e9.
+    for trials in ["18446744073709551615", "1000000001"] {
+        fails_with(
+            &[
+                "resample",
+                "--scheme",
+                "systematic",
+                "--weights",
+                "1",
+                "--trials",
+                trials,
+            ],
+            &format!("--trials {trials} is too large: at most 1000000000 trials"),
+        );
+    }
 }
 
 #[test]

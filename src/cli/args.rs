@@ -145,6 +145,13 @@ impl DatasetArgs {
                 Ok(Some((d, format!("--mrclam DIR --robot {robot}"))))
             }
             (None, Some(dir)) => {
+                if let Some(r) = self.robot {
+                    anyhow::bail!(
+                        "--robot {r} applies only with --mrclam DIR; DATASET {} is a native \
+                         folder, which holds one robot",
+                        dir.display()
+                    );
+                }
                 let d = mcl_data::read_native(dir).with_context(|| {
                     format!("DATASET {}: cannot read the dataset", dir.display())
                 })?;

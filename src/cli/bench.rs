@@ -521,9 +521,9 @@ pub(crate) fn run(args: BenchArgs) -> anyhow::Result<()> {
             rounds: many.then_some(args.rounds),
             speedups: many.then_some(&speedups[..]),
         };
-        println!("{}", serde_json::to_string(&report)?);
+        outln!("{}", serde_json::to_string(&report)?);
     } else {
-        print!(
+        out!(
             "{}",
             table(
                 &runs,

@@ -217,7 +217,7 @@ pub(crate) fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     match &a.out {
         Some(p) => mcl_data::write_atomically(p, text.as_bytes())
             .with_context(|| format!("--out {}", p.display()))?,
-        None => print!("{text}"),
+        None => out!("{text}"),
     }
     Ok(())
 }

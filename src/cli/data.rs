@@ -55,13 +55,20 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
             describe(&d, Some(&report))
         }
         (None, Some(dir)) => {
+            if let Some(r) = a.robot {
+                anyhow::bail!(
+                    "--robot {r} applies only with --mrclam DIR; DIR {} is a native folder, \
+                     which holds one robot",
+                    dir.display()
+                );
+            }
             let d = mcl_data::read_native(&dir)
                 .with_context(|| format!("DIR {}: cannot read the dataset", dir.display()))?;
             describe(&d, None)
         }
         (None, None) => anyhow::bail!("give a dataset folder DIR, or --mrclam DIR --robot R"),
     };
-    print!("{text}");
+    out!("{text}");
     Ok(())
 }
 

@@ -146,7 +146,7 @@ pub(crate) fn run(a: &LikelihoodArgs) -> anyhow::Result<()> {
             opt(" --fov", a.fov)
         );
     }
-    println!("{ll}");
+    outln!("{ll}");
     Ok(())
 }
 

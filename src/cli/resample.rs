@@ -34,7 +34,7 @@ pub(crate) struct ResampleArgs {
     /// --weights; errors name the file, line and field.
     #[arg(long, value_name = "F")]
     weights_file: Option<PathBuf>,
-    /// How many trials (output lines).
+    /// How many trials (output lines), at most 1e9.
     #[arg(long, value_name = "T", default_value_t = 1)]
     trials: u64,
     /// The seed of the generator.
@@ -67,6 +67,10 @@ impl From<SchemeArg> for Scheme {
 
 /// The largest --count: 1e8 draws take 400 MB for the ancestor indices.
 const MAX_COUNT: usize = 100_000_000;
+
+/// The largest --trials: 1e9 lines (of at least two bytes each: some gigabytes of output, hours
+/// of work; 1.8e19 ran until it was killed).
+const MAX_TRIALS: u64 = 1_000_000_000;
 
 /// Reads weights from a file: numbers separated by commas or whitespace; `#` starts a comment.
 ///
@@ -146,6 +150,12 @@ pub(crate) fn run(args: ResampleArgs) -> anyhow::Result<()> {
             "--count {m} is too large: at most {MAX_COUNT} draws per trial (each takes 4 bytes; \
              {m} would need {} bytes)",
             (m as u128) * 4
+        );
+    }
+    if args.trials > MAX_TRIALS {
+        bail!(
+            "--trials {} is too large: at most {MAX_TRIALS} trials (one output line each)",
+            args.trials
         );
     }
     let resampler = Resampler::new(args.scheme.into());

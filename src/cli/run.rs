@@ -108,7 +108,7 @@ fn default_dataset() -> PathBuf {
 pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
     let config = effective_config(&a)?;
     if a.print_config {
-        print!("{}", config.to_toml());
+        out!("{}", config.to_toml());
         return Ok(());
     }
     for (flag, path) in [
@@ -175,8 +175,8 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
             .with_context(|| format!("--plot {}", p.display()))?;
         mcl_data::write_atomically(p, &bytes).with_context(|| format!("--plot {}", p.display()))?;
     }
-    print!("{}", mcl::run::summary_text(&output.summary));
-    println!("track             {}", out.display());
+    out!("{}", mcl::run::summary_text(&output.summary));
+    outln!("track             {}", out.display());
     Ok(())
 }
 

@@ -401,7 +401,7 @@ fn emit<M: MotionModel>(
                 inputs(a)
             );
         }
-        println!("{}", gaussian_json(&out));
+        outln!("{}", gaussian_json(&out));
         return Ok(());
     }
     let (mut x, mut y, mut t) = (
@@ -425,7 +425,7 @@ fn emit<M: MotionModel>(
     for i in 0..a.n {
         let _ = writeln!(csv, "{},{},{}", x[i], y[i], t[i]);
     }
-    print!("{csv}");
+    out!("{csv}");
     if let Some(path) = &a.plot {
         std::fs::write(path, cloud_svg(&x, &y, &start))
             .with_context(|| format!("--plot {}: cannot write the file", path.display()))?;

@@ -172,7 +172,7 @@ pub(crate) fn run_measurement(a: &MeasurementArgs) -> anyhow::Result<()> {
             None => writeln!(csv, "{},{}", z.range, z.bearing)?,
         }
     }
-    print!("{csv}");
+    out!("{csv}");
     Ok(())
 }
 
@@ -216,6 +216,6 @@ pub(crate) fn run_pose(a: &PoseArgs) -> anyhow::Result<()> {
         }
         writeln!(csv, "{},{},{}", p.x(), p.y(), p.theta())?;
     }
-    print!("{csv}");
+    out!("{csv}");
     Ok(())
 }

@@ -32,7 +32,7 @@ pub(crate) fn run(args: SimulateArgs) -> anyhow::Result<()> {
     mcl_data::write_native(&dataset, &args.out)
         .with_context(|| format!("--out {}: cannot write the dataset", args.out.display()))?;
     let s = dataset.summary();
-    println!(
+    outln!(
         "wrote {} (seed {}): {} landmarks, {} {} controls, {} frames with {} detections, {} ground-truth poses, {:.1} s",
         args.out.display(),
         scenario.seed,

@@ -9,8 +9,10 @@ pub const MAX_ABS_COORDINATE: f64 = 1e6;
 /// Largest |θ| of a pose and |φ| of a bearing (rad): headings may be unwrapped, so this allows
 /// some 160,000 turns.
 pub const MAX_ABS_ANGLE: f64 = 1e6;
-/// Largest |t| (s) of a time stamp relative to [`Dataset::t0`]: about 31 years.
-pub const MAX_ABS_TIME: f64 = 1e9;
+/// Largest |t| (s) of a time stamp relative to [`Dataset::t0`]: about 3,200 years, so a file
+/// stamped in Unix time (about 1.7e9 s today) with `t0 = 0` is read; f64 still resolves
+/// 1e-5 s there.
+pub const MAX_ABS_TIME: f64 = 1e11;
 /// Largest |v| (m/s) of a velocity command: 360 km/h, far above any wheeled robot.
 pub const MAX_SPEED: f64 = 100.0;
 /// Largest |ω| (rad/s) of a velocity command: 16 turns a second.
@@ -41,7 +43,7 @@ impl Quantity {
     /// `Ok` when `v` is finite and within the bound, else what was expected (for an error).
     pub(crate) fn check(self, what: &str, v: f64) -> Result<(), String> {
         let (ok, bound) = match self {
-            Quantity::Time => (v.abs() <= MAX_ABS_TIME, "|t| ≤ 1e9 s (MAX_ABS_TIME)"),
+            Quantity::Time => (v.abs() <= MAX_ABS_TIME, "|t| ≤ 1e11 s (MAX_ABS_TIME)"),
             Quantity::Coordinate => (
                 v.abs() <= MAX_ABS_COORDINATE,
                 "|value| ≤ 1e6 m (MAX_ABS_COORDINATE)",
@@ -563,7 +565,7 @@ pub(crate) mod tests {
                 .contains("MAX_ABS_ANGLE")
         );
         let mut d = tiny();
-        d.frames[1].t = 2e9;
+        d.frames[1].t = 2e11;
         assert!(
             d.validate()
                 .unwrap_err()

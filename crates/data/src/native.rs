@@ -929,6 +929,14 @@ mod tests {
                 .to_string()
                 .contains("MAX_ABS_TIME")
         );
+        // Unix time stamps (t0 = 0) are within the bound.
+        set(
+            &mut files,
+            CONTROLS,
+            "t,v,omega\n1700000000,0.1,0\n1700000000.5,0.1,0\n",
+        );
+        let ok = parse_files(&files);
+        assert!(ok.is_ok(), "{:?}", ok.err());
         set(&mut files, CONTROLS, "t,v,omega\n0,0.1,0\n");
         set(&mut files, GROUND_TRUTH, "t,x,y,theta\n0.0,1e308,-6,0\n");
         let e = parse_files(&files).unwrap_err();

@@ -487,7 +487,7 @@ impl Scenario {
             "duration",
             &[self.duration],
             mcl_data::MAX_ABS_TIME,
-            "at most 1e9 s (mcl_data::MAX_ABS_TIME)",
+            "at most 1e11 s (mcl_data::MAX_ABS_TIME)",
         )?;
         if self.duration * self.control_rate > MAX_STEPS {
             return Err(invalid(
@@ -636,7 +636,7 @@ impl Scenario {
                         &format!("trajectory.script[{i}].duration"),
                         &[s.duration],
                         mcl_data::MAX_ABS_TIME,
-                        "at most 1e9 s (mcl_data::MAX_ABS_TIME)",
+                        "at most 1e11 s (mcl_data::MAX_ABS_TIME)",
                     )?;
                     within(
                         &format!("trajectory.script[{i}].v"),
