@@ -513,3 +513,29 @@ fn sample_pose_range_checks_name_the_flag() {
         "--sigmas 1e308,0.1: sigma_range = 1e308",
     );
 }
+
+/// Signatures without σ_s were dropped without a word (the result was the range-bearing term
+/// alone): an error, exit 2.
+#[test]
+fn signatures_without_a_signature_sigma_are_an_error() {
+    for (lm, z) in [
+        ("3,4,1", "5,0.93,1"),
+        ("3,4,1", "5,0.93"),
+        ("3,4", "5,0.93,1"),
+    ] {
+        fails_with(
+            &[
+                "likelihood",
+                "--pose",
+                "0,0,0",
+                "--landmark",
+                lm,
+                "--measurement",
+                z,
+                "--sigmas",
+                "0.1,0.05",
+            ],
+            "--sigmas has no σ_s",
+        );
+    }
+}

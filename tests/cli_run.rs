@@ -353,3 +353,16 @@ fn a_non_finite_track_is_an_error() {
     let e = check_finite(&out).unwrap_err();
     assert!(e.contains("max position error"), "{e}");
 }
+
+/// Two outputs at one path: the later write replaced the earlier without a word.
+#[test]
+fn two_outputs_at_one_path_are_an_error() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let p = tmp.path().join("o.csv");
+    let p = p.to_str().expect("utf-8 path");
+    run_fails(
+        &["run", "-q", "--out", p, "--summary-json", p],
+        &["--out and --summary-json name the same file"],
+    );
+    assert!(!Path::new(p).exists(), "nothing written");
+}

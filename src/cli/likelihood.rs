@@ -131,6 +131,12 @@ pub(crate) fn run(a: &LikelihoodArgs) -> anyhow::Result<()> {
             "--sigmas gives σ_s but the signature term needs a signature in both --landmark and --measurement"
         );
     }
+    if s.len() == 2 && (lm.len() == 3 || z.len() == 3) {
+        bail!(
+            "--landmark or --measurement gives a signature but --sigmas has no σ_s (a third \
+             value): the signature would be ignored"
+        );
+    }
     let ll = model.log_likelihood_known(&pose, &m, &landmark);
     if !ll.is_finite() {
         // The range checks above keep every term finite; this guards the sensor terms.

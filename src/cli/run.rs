@@ -121,6 +121,21 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
     }
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_OUT));
     check_parent("--out", &out)?;
+    // Two outputs at one path: the later write replaced the earlier one without a word.
+    let outputs = [
+        ("--out", Some(&out)),
+        ("--summary-json", a.summary_json.as_ref()),
+        ("--plot", a.plot.as_ref()),
+    ];
+    for (i, (f1, p1)) in outputs.iter().enumerate() {
+        for (f2, p2) in &outputs[i + 1..] {
+            if let (Some(p1), Some(p2)) = (p1, p2)
+                && p1 == p2
+            {
+                anyhow::bail!("{f1} and {f2} name the same file {}", p1.display());
+            }
+        }
+    }
     let plot_format = match &a.plot {
         Some(p) => Some(mcl::run::PlotFormat::from_path(p).context("--plot")?),
         None => None,
