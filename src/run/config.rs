@@ -138,9 +138,12 @@ pub struct MeasurementConfig {
     pub latency: f64,
     /// Robust mixture weight `z_rand` of a uniform outlier density, 0 = off.
     pub robust: f64,
-    /// Sensor maximum range (m); needed for the robust option. `inf` = unbounded.
+    /// Sensor maximum range (m); needed for the robust option, the support of its uniform
+    /// outlier density, and without `robust > 0` it has no effect (the likelihood does not gate
+    /// detections). `inf` = unbounded.
     pub max_range: f64,
-    /// Sensor field of view (rad, full width, ≤ 2π).
+    /// Sensor field of view (rad, full width, ≤ 2π): like `max_range`, it bounds the robust
+    /// mixture's uniform density and has no effect without `robust > 0`.
     pub field_of_view: f64,
     /// Sensor mounting pose on the robot `(x, y, θ)`.
     #[serde(deserialize_with = "mcl_data::exact::array")]
