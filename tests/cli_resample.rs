@@ -251,3 +251,30 @@ fn weights_file_is_strict_and_names_the_file_line_and_field() {
     fails_with(&args, &format!("{p}: line 2, column 5: not valid UTF-8"));
     let _ = std::fs::remove_file(&path);
 }
+
+/// A leading byte-order mark (as some editors write) is skipped, as the TOML and CSV readers
+/// skip it; it was "\u{feff}0.2 is not a number".
+#[test]
+fn weights_file_may_start_with_a_byte_order_mark() {
+    let path =
+        std::env::temp_dir().join(format!("mcl-cli-resample-bom-{}.txt", std::process::id()));
+    std::fs::write(&path, "\u{feff}0.2,0.8\n").expect("temp file");
+    let p = path.to_str().expect("utf-8 path");
+    let o = mcl(&[
+        "resample",
+        "--scheme",
+        "systematic",
+        "--weights-file",
+        p,
+        "--trials",
+        "2",
+    ]);
+    std::fs::remove_file(&path).ok();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 2);
+}

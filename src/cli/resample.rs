@@ -91,6 +91,12 @@ fn read_weights_file(path: &Path) -> anyhow::Result<Vec<f64>> {
                 e.valid_up_to() + 1
             )
         })?;
+        // A byte-order mark (as some editors write) is not part of the first number.
+        let line = if line_no == 1 {
+            line.strip_prefix('\u{feff}').unwrap_or(line)
+        } else {
+            line
+        };
         let line = line.split('#').next().unwrap_or("");
         if line.trim().is_empty() {
             continue;

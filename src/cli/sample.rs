@@ -131,11 +131,11 @@ struct MotionArgs {
     /// Time step (s), in (0, 1e9]; default 1. Not for the odometry model (an error there).
     #[arg(long, allow_hyphen_values = true)]
     dt: Option<f64>,
-    /// Number of samples, 1 to 10,000,000.
-    #[arg(short = 'n', default_value_t = 1000)]
+    /// Number of samples, 1 to 10,000,000 (not with --linearized, which draws none).
+    #[arg(short = 'n', default_value_t = 1000, conflicts_with = "linearized")]
     n: usize,
-    /// RNG seed (Xoshiro256++); the same seed gives the same samples.
-    #[arg(long, default_value_t = 0)]
+    /// RNG seed (Xoshiro256++); the same seed gives the same samples (not with --linearized).
+    #[arg(long, default_value_t = 0, conflicts_with = "linearized")]
     seed: u64,
     /// Where the noise enters (point, omni, euler; default action).
     #[arg(long, value_enum)]
