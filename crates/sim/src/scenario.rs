@@ -489,6 +489,14 @@ impl Scenario {
             mcl_data::MAX_ABS_TIME,
             "at most 1e11 s (mcl_data::MAX_ABS_TIME)",
         )?;
+        if self.duration * self.control_rate < 1.0 {
+            return Err(invalid(
+                "duration",
+                self.duration,
+                "at least one control step (1 / control_rate s): a shorter run was written as one \
+                 whole step",
+            ));
+        }
         if self.duration * self.control_rate > MAX_STEPS {
             return Err(invalid(
                 "duration * control_rate",
@@ -668,6 +676,17 @@ impl Scenario {
                 });
             }
             pose_within(&format!("kidnap[{i}].to"), &k.to)?;
+            if let Some(j) = self.kidnap[..i].iter().position(|e| e.at == k.at) {
+                return Err(ScenarioError::Invalid {
+                    parameter: format!("kidnap[{i}].at"),
+                    value: format!("{:?}", k.at),
+                    expected: if j + 1 == i {
+                        "a time no other kidnapping has (the one before it has the same)"
+                    } else {
+                        "a time no other kidnapping has (an earlier one has the same)"
+                    },
+                });
+            }
         }
         let m = match &self.motion {
             MotionSpec::Velocity { alpha } => &alpha[..],
@@ -711,6 +730,15 @@ impl Scenario {
                 MAX_SIGNATURE,
                 "finite and at most 1e6 (MAX_SIGNATURE)",
             )?;
+            // Random landmarks have no signatures: the noise would apply to nothing.
+            if !self.map.landmarks.iter().any(|l| l.signature.is_some()) {
+                return Err(invalid(
+                    "sensor.sigma_signature",
+                    sig,
+                    "given only with a listed landmark that has a signature (no landmark of this \
+                     map has one, so it would be ignored)",
+                ));
+            }
         }
         within(
             "sensor.false_detection_rate",
@@ -826,6 +854,30 @@ false_detection_rate = 0.1
             e.contains("sensor.false_detection_rate") && e.contains("1e8"),
             "{e}"
         );
+    }
+
+    /// Inputs that were accepted and then quietly changed or ignored (the second adversarial
+    /// pass): a run shorter than one control step (written as one whole step), two kidnappings
+    /// at one time, and a signature noise with no signature in the map.
+    #[test]
+    fn inputs_that_would_be_changed_or_ignored_are_errors() {
+        let (p, v) = invalid_parameter(&with("duration", "duration = 0.05"));
+        assert_eq!((p.as_str(), v.as_str()), ("duration", "0.05"));
+        // One step exactly is fine.
+        Scenario::from_toml_str(&with("duration", "duration = 0.1")).unwrap();
+        let text = format!(
+            "{BASE}\n[[kidnap]]\nat = 2.0\nto = [1.0, 1.0, 0.0]\n\n[[kidnap]]\nat = 2.0\nto = [2.0, 1.0, 0.0]\n"
+        );
+        let (p, v) = invalid_parameter(&text);
+        assert_eq!((p.as_str(), v.as_str()), ("kidnap[1].at", "2.0"));
+        let text = format!("{BASE}sigma_signature = 0.1\n");
+        assert_eq!(invalid_parameter(&text).0, "sensor.sigma_signature");
+        // With a landmark that has a signature it is accepted.
+        let text = text.replace(
+            "{ id = 1, x = 2.0, y = 3.0 }",
+            "{ id = 1, x = 2.0, y = 3.0, signature = 0.5 }",
+        );
+        Scenario::from_toml_str(&text).unwrap();
     }
 
     /// A kidnapping outside (0, duration] would never happen: an error, not ignored.
