@@ -544,28 +544,17 @@ fn plot_refuses_a_name_it_would_not_write() {
 /// refuses the pair now (exit 2, naming both).
 #[test]
 fn linearized_takes_neither_a_count_nor_a_seed() {
-    let base = [
-        "sample",
-        "motion",
-        "--model",
-        "odometry",
-        "--alphas",
-        "0.01,0.01,0.01,0.01",
-        "--odom-from",
-        "0,0,0",
-        "--odom-to",
-        "0.3,0.1,0.4",
-        "--linearized",
-    ];
-    for extra in [["-n", "5"], ["--seed", "3"]] {
-        let args: Vec<&str> = base.iter().copied().chain(extra).collect();
-        let o = mcl(&args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains("'--linearized' cannot be used with") && err.contains(extra[0]),
-            "{args:?}: {err}"
-        );
-    }
-    assert_eq!(mcl(&base).status.code(), Some(0));
+    let lin = with(&ODO, &["--linearized"]);
+    motion_fails_with(
+        &with(&lin, &["-n", "5"]),
+        "'--linearized' cannot be used with '-n <N>'",
+    );
+    motion_fails_with(
+        &with(&lin, &["--seed", "3"]),
+        "'--linearized' cannot be used with '--seed <SEED>'",
+    );
+    assert_eq!(
+        mcl(&with(&["sample", "motion"], &lin)).status.code(),
+        Some(0)
+    );
 }

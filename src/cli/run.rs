@@ -174,10 +174,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<()> {
             bar.set_position(done as u64);
         }
     };
-    // The run's error already carries its cause in its message: flattened, so that the
-    // cause is not printed a second time from the error's source chain.
-    let output = mcl::run::run(&dataset, &config, &mut progress)
-        .map_err(|e| anyhow::anyhow!("mcl run: {e}"))?;
+    let output = mcl::run::run(&dataset, &config, &mut progress).context("mcl run")?;
     bar.finish_and_clear();
     mcl_data::write_atomically(&out, mcl::run::track_csv(&output.track).as_bytes())
         .with_context(|| format!("--out {}", out.display()))?;

@@ -411,7 +411,9 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         // and the KLD set: 24 bytes each, a log-weight 8, an ancestor 4, the gather's spare
         // columns 24: `buffer_bytes` of the result once all are in use (an upper bound of it
         // with KLD-sampling).
-        let per_particle = 24 + 8 + 4 + 24 + if config.kld.is_some() { 24 } else { 0 };
+        let column = size_of::<f64>();
+        let kld_set = if config.kld.is_some() { 3 * column } else { 0 };
+        let per_particle = 3 * column + column + size_of::<u32>() + 3 * column + kld_set;
         let bytes = capacity.saturating_mul(per_particle);
         if Vec::<u8>::new().try_reserve_exact(bytes).is_err() {
             return Err(FilterError::OutOfMemory {

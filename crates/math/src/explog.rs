@@ -215,7 +215,7 @@ pub fn exp_single(x: f64) -> f64 {
     let r = k.mul_add(-LN2_HI, xc);
     let r = k.mul_add(-LN2_LO, r);
     let r2 = r * r;
-    let p01 = r.mul_add(1.0, 1.0); // 1 + r, one rounding (as an add)
+    let p01 = 1.0 + r;
     let p23 = r.mul_add(E3, E2);
     let p45 = r.mul_add(E5, E4);
     let p67 = r.mul_add(E7, E6);

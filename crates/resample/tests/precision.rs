@@ -105,9 +105,11 @@ fn single_precision_counts_are_unbiased() {
 
 #[test]
 fn weights_flushed_to_zero_are_never_drawn() {
-    // Index 1 lies 800 below the largest log-weight: exp_single gives exactly 0 there (the
-    // double-precision exp gives 2.7e-348 → 0 too, but through the subnormals), so no scheme
-    // may draw it, fused or not.
+    // Index 1 lies 800 below the largest log-weight: exp_single gives exactly +0 there (that
+    // value is asserted in mcl-math's tests/accuracy.rs, `exp_single_special_values`). This
+    // checks the resample path around a flushed weight: it succeeds and never draws it. What it
+    // can catch is a flush that made a NaN or a negative weight (an error or a drawn index);
+    // a tiny positive weight instead of 0 would pass, being drawn with probability ~1e-308.
     let logs = vec![0.0, -800.0, -1.0, -2.0];
     for scheme in Scheme::ALL {
         let r = Resampler::new(scheme);
