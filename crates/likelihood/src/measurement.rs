@@ -52,7 +52,7 @@ pub enum RangeMeasure {
 
 /// The part of the single-precision bearing error bound that does not scale with the angles
 /// ([`crate::LandmarkModel::with_precision`]), in radians: `mcl_math::atan2_f32`'s absolute
-/// error (measured at most 2.15e-7 rad over 2.7e7 inputs, see its docs; 2.4e-7 taken here)
+/// error (measured at most 2.14e-7 rad over 2.7e7 inputs, see its docs; 2.4e-7 taken here)
 /// plus the effect of rounding `Δx`, `Δy` to `f32` (each a relative 2⁻²⁴, which moves the
 /// angle by at most 2⁻²⁴ ≈ 6e-8 rad).
 pub const SINGLE_BEARING_ERROR: f64 = 3.0e-7;

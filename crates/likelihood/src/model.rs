@@ -335,7 +335,8 @@ impl LandmarkModel {
     /// # Error bound (per pair; tested against the scalar `f64` path in `tests/batch.rs`)
     /// With `u = 2⁻²⁴`, the exact predicted range `r̂`, residuals `e_r`, `e_φ`, measured bearing
     /// `φ` and sensor heading `θ`, the computed residuals are within `ε_r = 16u·(r̂ + |e_r|)` and
-    /// `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)` (with |φ|, |θ| ≤ π about 3.6e-6 rad),
+    /// `ε_φ = SINGLE_BEARING_ERROR + 8u·(|φ| + |θ| + 2π)` (3.3e-6 rad at φ = θ = 0, at most
+    /// 6.3e-6 rad with |φ|, |θ| ≤ π),
     /// and the log-term within `k_r·ε_r·(2|e_r| + ε_r) + k_φ·ε_φ·(2|e_φ| + ε_φ) + 4u·(k_r·e_r² +
     /// k_φ·e_φ²)`, `k = 1/(2σ²)`; the `f32` sum of a frame's K plain Gaussian terms `q_k` adds
     /// at most `(K − 1)·u·Σ|q_k|`. For a particle 10 m from the landmark with σ_r = 0.1 m,

@@ -45,7 +45,7 @@
 //! | [`sin_cos`] | \|x\| ≤ [`SIN_COS_MAX`] = 2²⁰ (NaN outside; the slice form uses std there) | 1 ulp | 1.1e-16 |
 //! | [`sin_cos_turns`] (2πt) | \|t\| < 2⁵⁰ | 1 ulp at the reduced angle | 1.1e-16 + 5.6e-17 |
 //! | [`atan2`] | all of `f64 × f64` | 2 ulp | 4.4e-16 |
-//! | [`atan2_f32`] | all of `f32 × f32` | 2 ulp of `f32` (vs std `f64` atan2 rounded to `f32`; 1.8 ulp vs exact) | 2.15e-7 |
+//! | [`atan2_f32`] | all of `f32 × f32` | 2 ulp of `f32` (vs std `f64` atan2 rounded to `f32`; 1.73 ulp vs exact) | 2.14e-7 |
 //! | [`ln`] | all of `f64`, subnormals included | 1 ulp | 1.1e-13 (at ln ≈ 709) |
 //! | [`ln_f32`] | all of `f32`, subnormals included | 1 ulp of `f32` (vs std `f64` ln rounded to `f32`) | ≤ 1.5 ulp of `f32` vs exact (from the 1-ulp maximum) |
 //! | [`sin_cos_turns_f32`] (2πt) | \|t\| < 2²² | 1 ulp of `f32` (vs std `f64` at the exactly reduced angle) | 4.61e-8 |

@@ -364,7 +364,7 @@ mod tests {
 
     /// `reduce_angle(a)` against the exact `a − n·τ` (n = round(a/τ), τ = 2π in `f64`, the
     /// product's rounding error recovered by an FMA, `a − n·τ` then exact by Sterbenz): within
-    /// one rounding (half an ulp of π, ≤ 2.3e-16), within one ulp of [−π, π], the input itself
+    /// one rounding (half an ulp of π, ≤ 2.3e-16), within two ulp of [−π, π] (π + 4ε), the input itself
     /// well inside (−π, π), and ±π to one of ±π. A wrong rounding constant, or the product `n·τ` rounded before the
     /// subtraction (an error of up to ulp(a)/2, 7e-12 at |a| = 7e4), fails it.
     #[test]

@@ -37,10 +37,10 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 ///
 /// # Accuracy
 /// Over all of `f32 × f32`, subnormals included: within **2 ulp** (of the `f32` result) of
-/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.8 ulp of the exact value
+/// `(y as f64).atan2(x as f64)` rounded to `f32`, and within 1.73 ulp of the exact value
 /// (measured maxima over 2.7e7 inputs: random bit patterns, subnormal and huge pairs, circles
 /// of every radius, ulp-by-ulp sweeps around the diagonal and the axes; `NOTES.md`,
-/// `tests/accuracy_f32.rs`). Absolute error: at most 2.15e-7 rad (measured; asserted ≤ 2.4e-7 for
+/// `tests/accuracy_f32.rs`). Absolute error: at most 2.14e-7 rad (measured; asserted ≤ 2.4e-7 for
 /// |x|, |y| ≤ 1e6). The worst case is near the diagonal (t → 1, result ≈ π/4), where the
 /// polynomial's correction is largest.
 ///

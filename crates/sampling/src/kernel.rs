@@ -147,7 +147,8 @@ pub(crate) const CHUNK32: usize = NORMAL_BLOCK_F32;
 ///
 /// 1. the headings reduced to [−π, π] in `f64` and rounded to `f32`;
 /// 2. `r1 = rot1 − σ1 z1`, `t = trans − σ2 z2`, `r2 = rot2 − σ3 z3` and `sin_cos(θ + r1)`, in
-///    `f32`;
+///    `f32` (r1 reduced to [−π, π] for the sine when |rot1| + 6.76·σ1 could carry the argument
+///    past `sin_cos_f32`'s 10⁴ rad, where it returns NaN: an unwrapped rotation);
 /// 3. `x += t cos`, `y += t sin`, `θ = wrap(θ + r1 + r2)` in `f64` (the `f32` values converted
 ///    exactly).
 ///
@@ -176,8 +177,11 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
     rng: &mut R,
 ) {
     let (c32, s32) = (c.map(|v| v as f32), s.map(|v| v as f32));
+    // |θ + r1| ≤ π + |rot1| + Z_F32_MAX·σ1: reduce r1 for the sine only when that may pass
+    // sin_cos_f32's domain (`reduce_f32`).
+    let wide = PI + c[0].abs() + Z_F32_MAX * s[0] >= SIN_COS_F32_SAFE;
     #[inline(always)]
-    fn lanes(
+    fn lanes<const REDUCE: bool>(
         c: [f32; 3],
         s: [f32; 3],
         z: &[[f32; CHUNK32]; 3],
@@ -192,7 +196,8 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
             r1[j] = (-s[0]).mul_add(z[0][j], c[0]);
             tr[j] = (-s[1]).mul_add(z[1][j], c[1]);
             r2[j] = (-s[2]).mul_add(z[2][j], c[2]);
-            (sn[j], cs[j]) = mcl_math::sin_cos_f32(h[j] + r1[j]);
+            let a = if REDUCE { reduce_f32(r1[j]) } else { r1[j] };
+            (sn[j], cs[j]) = mcl_math::sin_cos_f32(h[j] + a);
         }
         displace(x, y, &tr, &sn, &cs);
         let t = &mut t[..n];
@@ -200,21 +205,52 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
             t[j] = wrap_fast(t[j] + f64::from(r1[j]) + f64::from(r2[j]));
         }
     }
-    chunked_single_at(
-        level,
-        x,
-        y,
-        theta,
-        rng,
-        #[inline(always)]
-        |z, x, y, t| lanes(c32, s32, z, x, y, t),
-    );
+    if wide {
+        chunked_single_at(
+            level,
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<true>(c32, s32, z, x, y, t),
+        );
+    } else {
+        chunked_single_at(
+            level,
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<false>(c32, s32, z, x, y, t),
+        );
+    }
+}
+
+/// The largest |z| of [`LaneRng::normal_block_f32`]: `box_muller_f32`'s radius bound
+/// `sqrt(66 ln 2)` = 6.76370…, rounded up.
+const Z_F32_MAX: f64 = 6.7638;
+
+/// Half of [`mcl_math::SIN_COS_F32_MAX`] (10⁴ rad, past which `sin_cos_f32` returns NaN):
+/// the single-precision kernels reduce their `sin_cos` arguments when a bound on them
+/// reaches it (the margin covers the `f32` rounding of the bound's terms many times over).
+const SIN_COS_F32_SAFE: f64 = 5_000.0;
+
+/// `a` reduced to [−π, π] for `sin_cos_f32`: by [`reduce_angle`] in `f64` (exact input,
+/// one rounding), clamped to [−π, π] for |a| ≥ 2⁵¹ where `reduce_angle` does not apply (the
+/// sine of such an `f32`, whose ulp exceeds 2π by far, is not defined by its value anyway).
+/// For |a| ≤ π it returns `a` unchanged.
+#[inline(always)]
+fn reduce_f32(a: f32) -> f32 {
+    reduce_angle(f64::from(a)).clamp(-PI, PI) as f32
 }
 
 /// [`velocity_batch`] in single precision (`Precision::Single`), in the three loops of
 /// [`odometry_batch_single`]: the noisy `v̂, ω̂, γ̂`, the chord `d = v̂Δt·sinc(h)` with
 /// `h = ω̂Δt/2`, `sin_cos(θ + h)` and the heading increment `(ω̂ + γ̂)Δt` in `f32`; the pose
-/// update in `f64`.
+/// update in `f64`. The sines take h reduced to [−π, π] when Δt/2·(|ω| + 6.76·σ_ω) could
+/// carry it past `sin_cos_f32`'s 10⁴ rad (a long step); the sinc divides by h itself.
 pub(crate) fn velocity_batch_single<R: rand::Rng + ?Sized>(
     u: [f64; 3],
     s: [f64; 3],
@@ -237,8 +273,11 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
     rng: &mut R,
 ) {
     let (u32s, s32) = (u.map(|v| v as f32), s.map(|v| v as f32));
+    // |h| ≤ Δt/2·(|ω| + Z_F32_MAX·σ_ω) and |θ + h| ≤ π + |h|: reduce h for the sines only when
+    // that may pass sin_cos_f32's domain (`reduce_f32`); the sinc divides by h itself.
+    let wide = PI + 0.5 * u[2] * (u[1].abs() + Z_F32_MAX * s[1]) >= SIN_COS_F32_SAFE;
     #[inline(always)]
-    fn lanes(
+    fn lanes<const REDUCE: bool>(
         u: [f32; 3],
         s: [f32; 3],
         z: &[[f32; CHUNK32]; 3],
@@ -255,14 +294,15 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
             let w = s[1].mul_add(z[1][j], u[1]);
             let g = s[2] * z[2][j];
             let h = 0.5 * w * dt;
-            let (sh, _) = mcl_math::sin_cos_f32(h);
+            let hr = if REDUCE { reduce_f32(h) } else { h };
+            let (sh, _) = mcl_math::sin_cos_f32(hr);
             let sinc = if h.abs() < 1e-4 {
                 1.0 - h * h / 6.0
             } else {
                 sh / h
             };
             d[j] = v * dt * sinc;
-            (sn[j], cs[j]) = mcl_math::sin_cos_f32(a[j] + h);
+            (sn[j], cs[j]) = mcl_math::sin_cos_f32(a[j] + hr);
             dth[j] = w * dt + g * dt;
         }
         displace(x, y, &d, &sn, &cs);
@@ -271,15 +311,27 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
             t[j] = wrap_fast(t[j] + f64::from(dth[j]));
         }
     }
-    chunked_single_at(
-        level,
-        x,
-        y,
-        theta,
-        rng,
-        #[inline(always)]
-        |z, x, y, t| lanes(u32s, s32, z, x, y, t),
-    );
+    if wide {
+        chunked_single_at(
+            level,
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<true>(u32s, s32, z, x, y, t),
+        );
+    } else {
+        chunked_single_at(
+            level,
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<false>(u32s, s32, z, x, y, t),
+        );
+    }
 }
 
 /// Loop 1 of the single-precision kernels: a chunk's headings reduced to [−π, π] in `f64`
@@ -537,6 +589,12 @@ mod tests {
             odometry_batch_single_at(level, c, s, &mut x, &mut y, &mut t, &mut rng);
             let (u, s) = ([1.0, 0.6, 0.1], [0.05, 0.02, 0.04]);
             velocity_batch_single_at(level, u, s, &mut x, &mut y, &mut t, &mut rng);
+            // And the paths that reduce the sines' arguments (`reduce_f32`): an unwrapped
+            // rotation of 2e4 rad, a velocity step with ωΔt/2 = 3e4 rad.
+            let (c, s) = ([2e4, 0.5, -0.1], [0.05, 0.02, 0.04]);
+            odometry_batch_single_at(level, c, s, &mut x, &mut y, &mut t, &mut rng);
+            let (u, s) = ([1.0, 6.0, 1e4], [0.05, 0.02, 0.04]);
+            velocity_batch_single_at(level, u, s, &mut x, &mut y, &mut t, &mut rng);
             let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
             (bits(&x), bits(&y), bits(&t))
         };
@@ -548,6 +606,25 @@ mod tests {
                 eprintln!("skipped: {level:?} not supported by this CPU");
             }
         }
+    }
+
+    #[test]
+    fn reduce_f32_bounds() {
+        // Z_F32_MAX covers box_muller_f32's largest |z|, sqrt(66 ln 2).
+        assert!(Z_F32_MAX >= (66.0 * std::f64::consts::LN_2).sqrt());
+        assert!(Z_F32_MAX - (66.0 * std::f64::consts::LN_2).sqrt() < 1e-4);
+        assert!(SIN_COS_F32_SAFE <= f64::from(mcl_math::SIN_COS_F32_MAX) / 2.0);
+        // Inside [−π, π] unchanged; outside into it, finite for every finite f32.
+        for a in [0.0f32, -0.0, 1.0, -3.1, 3.1] {
+            assert_eq!(reduce_f32(a).to_bits(), a.to_bits(), "{a}");
+        }
+        for a in [7.0f32, -2e4, 1e7, 3e15, -1e30, f32::MAX, f32::MIN] {
+            let r = reduce_f32(a);
+            assert!(r.abs() <= std::f32::consts::PI, "{a} → {r}");
+        }
+        let r = reduce_f32(2e4);
+        let want = (2e4f64 - (2e4f64 / TAU).round() * TAU) as f32;
+        assert!((r - want).abs() < 1e-6, "{r} vs {want}");
     }
 
     #[test]
@@ -575,7 +652,8 @@ mod tests {
 
     #[test]
     fn wrap_fast_agrees_with_wrap_angle() {
-        // In range: bit for bit. Out of range: within 1 ulp of 2π·n (4e-15 for |a| < 20).
+        // In range: bit for bit. Out of range: off 2π·n by n·(2π − τ) and one rounding,
+        // about 4e-15 rad for |a| < 20; asserted below 1e-14 rad.
         for &a in &[0.0, -0.0, PI, -PI, 3.0, 1e-300] {
             let w = wrap_fast(a);
             assert!(w > -PI && w <= PI, "{a} → {w}");
