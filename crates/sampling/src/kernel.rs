@@ -107,8 +107,11 @@ pub(crate) fn odometry_batch<R: rand::Rng + ?Sized>(
     theta: &mut [f64],
     rng: &mut R,
 ) {
+    // |θ + r1| and |θ + r1 + r2| ≤ π + |rot1| + |rot2| + Z_F64_MAX·(σ1 + σ3): past
+    // REDUCE_ANGLE_SAFE the angles take the exact reduction (`WIDE`).
+    let wide = PI + c[0].abs() + c[2].abs() + Z_F64_MAX * (s[0] + s[2]) >= REDUCE_ANGLE_SAFE;
     #[inline(always)]
-    fn lanes(
+    fn lanes<const WIDE: bool>(
         c: [f64; 3],
         s: [f64; 3],
         z: &[[f64; CHUNK]; 3],
@@ -120,20 +123,61 @@ pub(crate) fn odometry_batch<R: rand::Rng + ?Sized>(
             let r1 = c[0] - s[0] * z[0][j];
             let tr = c[1] - s[1] * z[1][j];
             let r2 = c[2] - s[2] * z[2][j];
-            let (sn, cs) = sin_cos_small(reduce_angle(t[j] + r1));
+            let (sn, cs) = sin_cos_small(reduce::<WIDE>(t[j] + r1));
             x[j] += tr * cs;
             y[j] += tr * sn;
-            t[j] = wrap_fast(t[j] + r1 + r2);
+            t[j] = wrap::<WIDE>(t[j] + r1 + r2);
         }
     }
-    chunked(
-        x,
-        y,
-        theta,
-        rng,
-        #[inline(always)]
-        |z, x, y, t| lanes(c, s, z, x, y, t),
-    );
+    if wide {
+        chunked(
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<true>(c, s, z, x, y, t),
+        );
+    } else {
+        chunked(
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<false>(c, s, z, x, y, t),
+        );
+    }
+}
+
+/// The largest |z| of the `f64` normal blocks (`mcl_math::box_muller`: |z| ≤ 8.58 for every
+/// input).
+const Z_F64_MAX: f64 = 8.58;
+
+/// Below this bound on an angle the kernels reduce it by [`reduce_angle`] (exact
+/// round-to-nearest of a/2π for |a| < 2⁵¹); from it on by [`wrap_exact`]: 2⁵⁰ rad.
+const REDUCE_ANGLE_SAFE: f64 = 1_125_899_906_842_624.0;
+
+/// `a` wrapped to (−π, π] by the exact remainder of a / τ (τ = 2π rounded; `f64::rem_euclid`,
+/// a libm `fmod`, exact for every finite `a`): the slow path of the kernels for angles past
+/// [`REDUCE_ANGLE_SAFE`], where [`reduce_angle`]'s rounding trick no longer holds.
+#[inline(always)]
+fn wrap_exact(a: f64) -> f64 {
+    let r = a.rem_euclid(TAU);
+    if r > PI { r - TAU } else { r }
+}
+
+/// The kernels' reduction of a `sin_cos_small` argument: [`reduce_angle`], or with `WIDE`
+/// [`wrap_exact`].
+#[inline(always)]
+fn reduce<const WIDE: bool>(a: f64) -> f64 {
+    if WIDE { wrap_exact(a) } else { reduce_angle(a) }
+}
+
+/// The kernels' heading wrap to (−π, π]: [`wrap_fast`], or with `WIDE` [`wrap_exact`].
+#[inline(always)]
+fn wrap<const WIDE: bool>(a: f64) -> f64 {
+    if WIDE { wrap_exact(a) } else { wrap_fast(a) }
 }
 
 /// Particles per chunk of the single-precision kernels (one [`NORMAL_BLOCK_F32`] of normals
@@ -147,14 +191,15 @@ pub(crate) const CHUNK32: usize = NORMAL_BLOCK_F32;
 ///
 /// 1. the headings reduced to [−π, π] in `f64` and rounded to `f32`;
 /// 2. `r1 = rot1 − σ1 z1`, `t = trans − σ2 z2`, `r2 = rot2 − σ3 z3` and `sin_cos(θ + r1)`, in
-///    `f32` (r1 reduced to [−π, π] for the sine when |rot1| + 6.76·σ1 could carry the argument
-///    past `sin_cos_f32`'s 10⁴ rad, where it returns NaN: an unwrapped rotation);
+///    `f32`;
 /// 3. `x += t cos`, `y += t sin`, `θ = wrap(θ + r1 + r2)` in `f64` (the `f32` values converted
 ///    exactly).
 ///
 /// So θ keeps its `f64` precision across steps; the displacement's direction carries the
 /// `f32` error of the rounded heading and of `sin_cos_f32` (a few 1e-7 rad), its length the
-/// `f32` rounding of `t` (relative 6e-8).
+/// `f32` rounding of `t` (relative 6e-8). A call whose |rot1| + 6.76·σ1 could carry the sine's
+/// argument past `sin_cos_f32`'s 10⁴ rad (where it returns NaN: an unwrapped rotation) runs
+/// [`odometry_batch`] instead.
 pub(crate) fn odometry_batch_single<R: rand::Rng + ?Sized>(
     c: [f64; 3],
     s: [f64; 3],
@@ -176,12 +221,14 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
     theta: &mut [f64],
     rng: &mut R,
 ) {
+    // |θ + r1| ≤ π + |rot1| + Z_F32_MAX·σ1: where that may pass sin_cos_f32's domain (10⁴ rad,
+    // NaN beyond), the call runs the double-precision kernel instead.
+    if PI + c[0].abs() + Z_F32_MAX * s[0] >= SIN_COS_F32_SAFE {
+        return odometry_batch(c, s, x, y, theta, rng);
+    }
     let (c32, s32) = (c.map(|v| v as f32), s.map(|v| v as f32));
-    // |θ + r1| ≤ π + |rot1| + Z_F32_MAX·σ1: reduce r1 for the sine only when that may pass
-    // sin_cos_f32's domain (`reduce_f32`).
-    let wide = PI + c[0].abs() + Z_F32_MAX * s[0] >= SIN_COS_F32_SAFE;
     #[inline(always)]
-    fn lanes<const REDUCE: bool>(
+    fn lanes(
         c: [f32; 3],
         s: [f32; 3],
         z: &[[f32; CHUNK32]; 3],
@@ -196,8 +243,7 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
             r1[j] = (-s[0]).mul_add(z[0][j], c[0]);
             tr[j] = (-s[1]).mul_add(z[1][j], c[1]);
             r2[j] = (-s[2]).mul_add(z[2][j], c[2]);
-            let a = if REDUCE { reduce_f32(r1[j]) } else { r1[j] };
-            (sn[j], cs[j]) = mcl_math::sin_cos_f32(h[j] + a);
+            (sn[j], cs[j]) = mcl_math::sin_cos_f32(h[j] + r1[j]);
         }
         displace(x, y, &tr, &sn, &cs);
         let t = &mut t[..n];
@@ -205,52 +251,37 @@ fn odometry_batch_single_at<R: rand::Rng + ?Sized>(
             t[j] = wrap_fast(t[j] + f64::from(r1[j]) + f64::from(r2[j]));
         }
     }
-    if wide {
-        chunked_single_at(
-            level,
-            x,
-            y,
-            theta,
-            rng,
-            #[inline(always)]
-            |z, x, y, t| lanes::<true>(c32, s32, z, x, y, t),
-        );
-    } else {
-        chunked_single_at(
-            level,
-            x,
-            y,
-            theta,
-            rng,
-            #[inline(always)]
-            |z, x, y, t| lanes::<false>(c32, s32, z, x, y, t),
-        );
-    }
+    chunked_single_at(
+        level,
+        x,
+        y,
+        theta,
+        rng,
+        #[inline(always)]
+        |z, x, y, t| lanes(c32, s32, z, x, y, t),
+    );
 }
 
 /// The largest |z| of [`LaneRng::normal_block_f32`]: `box_muller_f32`'s radius bound
 /// `sqrt(66 ln 2)` = 6.76370…, rounded up.
 const Z_F32_MAX: f64 = 6.7638;
 
-/// Half of [`mcl_math::SIN_COS_F32_MAX`] (10⁴ rad, past which `sin_cos_f32` returns NaN):
-/// the single-precision kernels reduce their `sin_cos` arguments when a bound on them
-/// reaches it (the margin covers the `f32` rounding of the bound's terms many times over).
-const SIN_COS_F32_SAFE: f64 = 5_000.0;
+/// A bound on the `f32` products of the velocity kernel (v̂Δt, γ̂Δt) past which the call runs
+/// the double-precision kernel: 1e30, well inside `f32::MAX` (3.4e38).
+const F32_SAFE: f64 = 1e30;
 
-/// `a` reduced to [−π, π] for `sin_cos_f32`: by [`reduce_angle`] in `f64` (exact input,
-/// one rounding), clamped to [−π, π] for |a| ≥ 2⁵¹ where `reduce_angle` does not apply (the
-/// sine of such an `f32`, whose ulp exceeds 2π by far, is not defined by its value anyway).
-/// For |a| ≤ π it returns `a` unchanged.
-#[inline(always)]
-fn reduce_f32(a: f32) -> f32 {
-    reduce_angle(f64::from(a)).clamp(-PI, PI) as f32
-}
+/// Half of [`mcl_math::SIN_COS_F32_MAX`] (10⁴ rad, past which `sin_cos_f32` returns NaN):
+/// where a bound on a single-precision kernel's `sin_cos` arguments reaches it, the call runs
+/// the double-precision kernel (the margin covers the `f32` rounding of the bound's terms many
+/// times over).
+const SIN_COS_F32_SAFE: f64 = 5_000.0;
 
 /// [`velocity_batch`] in single precision (`Precision::Single`), in the three loops of
 /// [`odometry_batch_single`]: the noisy `v̂, ω̂, γ̂`, the chord `d = v̂Δt·sinc(h)` with
 /// `h = ω̂Δt/2`, `sin_cos(θ + h)` and the heading increment `(ω̂ + γ̂)Δt` in `f32`; the pose
-/// update in `f64`. The sines take h reduced to [−π, π] when Δt/2·(|ω| + 6.76·σ_ω) could
-/// carry it past `sin_cos_f32`'s 10⁴ rad (a long step); the sinc divides by h itself.
+/// update in `f64`. A call whose Δt/2·(|ω| + 6.76·σ_ω) could carry the sines' arguments past
+/// `sin_cos_f32`'s 10⁴ rad (a long step), or whose v̂Δt, γ̂Δt could pass 1e30, runs
+/// [`velocity_batch`] instead.
 pub(crate) fn velocity_batch_single<R: rand::Rng + ?Sized>(
     u: [f64; 3],
     s: [f64; 3],
@@ -272,12 +303,18 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
     theta: &mut [f64],
     rng: &mut R,
 ) {
+    // |h| ≤ Δt/2·(|ω| + Z_F32_MAX·σ_ω) and |θ + h| ≤ π + |h|: where that may pass
+    // sin_cos_f32's domain (10⁴ rad, NaN beyond), or v̂Δt or γ̂Δt may not fit f32, the call
+    // runs the double-precision kernel instead.
+    let dt = u[2];
+    if PI + 0.5 * dt * (u[1].abs() + Z_F32_MAX * s[1]) >= SIN_COS_F32_SAFE
+        || dt * (u[0].abs() + Z_F32_MAX * (s[0] + s[2])) >= F32_SAFE
+    {
+        return velocity_batch(u, s, x, y, theta, rng);
+    }
     let (u32s, s32) = (u.map(|v| v as f32), s.map(|v| v as f32));
-    // |h| ≤ Δt/2·(|ω| + Z_F32_MAX·σ_ω) and |θ + h| ≤ π + |h|: reduce h for the sines only when
-    // that may pass sin_cos_f32's domain (`reduce_f32`); the sinc divides by h itself.
-    let wide = PI + 0.5 * u[2] * (u[1].abs() + Z_F32_MAX * s[1]) >= SIN_COS_F32_SAFE;
     #[inline(always)]
-    fn lanes<const REDUCE: bool>(
+    fn lanes(
         u: [f32; 3],
         s: [f32; 3],
         z: &[[f32; CHUNK32]; 3],
@@ -294,15 +331,14 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
             let w = s[1].mul_add(z[1][j], u[1]);
             let g = s[2] * z[2][j];
             let h = 0.5 * w * dt;
-            let hr = if REDUCE { reduce_f32(h) } else { h };
-            let (sh, _) = mcl_math::sin_cos_f32(hr);
+            let (sh, _) = mcl_math::sin_cos_f32(h);
             let sinc = if h.abs() < 1e-4 {
                 1.0 - h * h / 6.0
             } else {
                 sh / h
             };
             d[j] = v * dt * sinc;
-            (sn[j], cs[j]) = mcl_math::sin_cos_f32(a[j] + hr);
+            (sn[j], cs[j]) = mcl_math::sin_cos_f32(a[j] + h);
             dth[j] = w * dt + g * dt;
         }
         displace(x, y, &d, &sn, &cs);
@@ -311,27 +347,15 @@ fn velocity_batch_single_at<R: rand::Rng + ?Sized>(
             t[j] = wrap_fast(t[j] + f64::from(dth[j]));
         }
     }
-    if wide {
-        chunked_single_at(
-            level,
-            x,
-            y,
-            theta,
-            rng,
-            #[inline(always)]
-            |z, x, y, t| lanes::<true>(u32s, s32, z, x, y, t),
-        );
-    } else {
-        chunked_single_at(
-            level,
-            x,
-            y,
-            theta,
-            rng,
-            #[inline(always)]
-            |z, x, y, t| lanes::<false>(u32s, s32, z, x, y, t),
-        );
-    }
+    chunked_single_at(
+        level,
+        x,
+        y,
+        theta,
+        rng,
+        #[inline(always)]
+        |z, x, y, t| lanes(u32s, s32, z, x, y, t),
+    );
 }
 
 /// Loop 1 of the single-precision kernels: a chunk's headings reduced to [−π, π] in `f64`
@@ -430,7 +454,7 @@ pub(crate) fn velocity_batch<R: rand::Rng + ?Sized>(
     rng: &mut R,
 ) {
     #[inline(always)]
-    fn lanes(
+    fn lanes<const WIDE: bool>(
         u: [f64; 3],
         s: [f64; 3],
         z: &[[f64; CHUNK]; 3],
@@ -445,27 +469,41 @@ pub(crate) fn velocity_batch<R: rand::Rng + ?Sized>(
             let g = s[2] * z[2][j];
             let h = 0.5 * w * dt;
             // sin h = sin(reduce h); the reduction keeps any finite h inside sin_cos_small's domain.
-            let (sh, _) = sin_cos_small(reduce_angle(h));
+            let (sh, _) = sin_cos_small(reduce::<WIDE>(h));
             let sinc = if h.abs() < 1e-4 {
                 1.0 - h * h / 6.0
             } else {
                 sh / h
             };
             let d = v * dt * sinc;
-            let (sn, cs) = sin_cos_small(reduce_angle(t[j] + h));
+            let (sn, cs) = sin_cos_small(reduce::<WIDE>(t[j] + h));
             x[j] += d * cs;
             y[j] += d * sn;
-            t[j] = wrap_fast(t[j] + w * dt + g * dt);
+            t[j] = wrap::<WIDE>(t[j] + w * dt + g * dt);
         }
     }
-    chunked(
-        x,
-        y,
-        theta,
-        rng,
-        #[inline(always)]
-        |z, x, y, t| lanes(u, s, z, x, y, t),
-    );
+    // |h|, |θ + h| and |θ + (ω̂ + γ̂)Δt| ≤ π + Δt·(|ω| + Z_F64_MAX·(σ_ω + σ_γ)): past
+    // REDUCE_ANGLE_SAFE the angles take the exact reduction (`WIDE`).
+    let wide = PI + u[2] * (u[1].abs() + Z_F64_MAX * (s[1] + s[2])) >= REDUCE_ANGLE_SAFE;
+    if wide {
+        chunked(
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<true>(u, s, z, x, y, t),
+        );
+    } else {
+        chunked(
+            x,
+            y,
+            theta,
+            rng,
+            #[inline(always)]
+            |z, x, y, t| lanes::<false>(u, s, z, x, y, t),
+        );
+    }
 }
 
 /// Runs `lanes` over chunks of [`CHUNK`] particles with three fresh normal buffers each, all of
@@ -589,12 +627,15 @@ mod tests {
             odometry_batch_single_at(level, c, s, &mut x, &mut y, &mut t, &mut rng);
             let (u, s) = ([1.0, 0.6, 0.1], [0.05, 0.02, 0.04]);
             velocity_batch_single_at(level, u, s, &mut x, &mut y, &mut t, &mut rng);
-            // And the paths that reduce the sines' arguments (`reduce_f32`): an unwrapped
-            // rotation of 2e4 rad, a velocity step with ωΔt/2 = 3e4 rad.
+            // And the calls that run the double-precision kernel (an unwrapped rotation of
+            // 2e4 rad, a velocity step with ωΔt/2 = 3e4 rad), the latter's exact-wrap path
+            // among them (a rotation of 1e16 rad).
             let (c, s) = ([2e4, 0.5, -0.1], [0.05, 0.02, 0.04]);
             odometry_batch_single_at(level, c, s, &mut x, &mut y, &mut t, &mut rng);
             let (u, s) = ([1.0, 6.0, 1e4], [0.05, 0.02, 0.04]);
             velocity_batch_single_at(level, u, s, &mut x, &mut y, &mut t, &mut rng);
+            let (c, s) = ([1e16, 0.5, -0.1], [0.05, 0.02, 0.04]);
+            odometry_batch_single_at(level, c, s, &mut x, &mut y, &mut t, &mut rng);
             let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
             (bits(&x), bits(&y), bits(&t))
         };
@@ -609,22 +650,43 @@ mod tests {
     }
 
     #[test]
-    fn reduce_f32_bounds() {
-        // Z_F32_MAX covers box_muller_f32's largest |z|, sqrt(66 ln 2).
-        assert!(Z_F32_MAX >= (66.0 * std::f64::consts::LN_2).sqrt());
-        assert!(Z_F32_MAX - (66.0 * std::f64::consts::LN_2).sqrt() < 1e-4);
+    fn wide_path_bounds_and_wrap_exact() {
+        // Z_F32_MAX covers box_muller_f32's largest |z|, sqrt(66 ln 2); Z_F64_MAX box_muller's.
+        let r32 = (66.0 * std::f64::consts::LN_2).sqrt();
+        assert!(Z_F32_MAX >= r32 && Z_F32_MAX - r32 < 1e-4);
+        let r64 = (106.0 * std::f64::consts::LN_2).sqrt(); // U ≥ 2⁻⁵³
+        assert!(Z_F64_MAX >= r64 && Z_F64_MAX - r64 < 1e-2, "{r64}");
         assert!(SIN_COS_F32_SAFE <= f64::from(mcl_math::SIN_COS_F32_MAX) / 2.0);
-        // Inside [−π, π] unchanged; outside into it, finite for every finite f32.
-        for a in [0.0f32, -0.0, 1.0, -3.1, 3.1] {
-            assert_eq!(reduce_f32(a).to_bits(), a.to_bits(), "{a}");
+        assert_eq!(REDUCE_ANGLE_SAFE, 2f64.powi(50));
+        // wrap_exact: into (−π, π] for every finite angle, the exact remainder.
+        for a in [
+            0.0,
+            1.0,
+            -3.0,
+            PI,
+            7.0,
+            -2e4,
+            1e15,
+            3e16,
+            -1e30,
+            1e300,
+            f64::MAX,
+            f64::MIN,
+        ] {
+            let r = wrap_exact(a);
+            assert!(r > -PI && r <= PI, "{a} → {r}");
         }
-        for a in [7.0f32, -2e4, 1e7, 3e15, -1e30, f32::MAX, f32::MIN] {
-            let r = reduce_f32(a);
-            assert!(r.abs() <= std::f32::consts::PI, "{a} → {r}");
+        assert!((wrap_exact(7.0) - (7.0 - TAU)).abs() < 1e-15);
+        assert_eq!(
+            wrap_exact(1e17),
+            (1e17f64 % TAU) - if 1e17f64 % TAU > PI { TAU } else { 0.0 }
+        );
+        // The fast reduction agrees with it below REDUCE_ANGLE_SAFE (up to the rounding of
+        // n·τ, n·ulp(τ) rad).
+        for a in [3.5, -100.25, 12345.678, 1e9 + 0.5, -1e14 - 0.25] {
+            let (f, e) = (wrap_fast(a), wrap_exact(a));
+            assert!((f - e).abs() <= 1e-15 * a.abs().max(1.0), "{a}: {f} vs {e}");
         }
-        let r = reduce_f32(2e4);
-        let want = (2e4f64 - (2e4f64 / TAU).round() * TAU) as f32;
-        assert!((r - want).abs() < 1e-6, "{r} vs {want}");
     }
 
     #[test]

@@ -49,7 +49,7 @@ mod omni;
 mod point;
 mod velocity;
 
-pub use error::ParameterError;
+pub use error::{MAX_CONTROL, MAX_NOISE, ParameterError};
 pub use euler::UnicycleEuler;
 pub use mcl_math::Precision;
 pub use odometry::{

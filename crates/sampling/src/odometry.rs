@@ -88,7 +88,9 @@ impl OdometryControl {
     /// δrot2  = angle_diff(θ̄' − θ̄, δrot1)
     /// ```
     /// A negative `min_trans_for_bearing` acts as 0; a non-finite pose (impossible for a
-    /// [`Pose2`] built with `new`) gives a non-finite control.
+    /// [`Pose2`] built with `new`) gives a non-finite control, and poses more than
+    /// [`crate::MAX_CONTROL`] (1e15 m) apart a control that [`OdometryControl::from_increments`]
+    /// would refuse, for which the samplers' results are not guaranteed finite.
     pub fn from_poses_with(prev: &Pose2, now: &Pose2, rules: &OdometryRules) -> Self {
         let (dx, dy) = (now.x() - prev.x(), now.y() - prev.y());
         let trans = dx.hypot(dy);
@@ -109,7 +111,9 @@ impl OdometryControl {
     /// A control from already decomposed increments (rad, m, rad), with the reverse fold.
     ///
     /// # Errors
-    /// [`ParameterError::NonFiniteControl`] for a non-finite increment.
+    /// [`ParameterError::NonFiniteControl`] for a non-finite increment,
+    /// [`ParameterError::ControlTooLarge`] for one above [`crate::MAX_CONTROL`] (1e15) in
+    /// magnitude.
     pub fn from_increments(rot1: f64, trans: f64, rot2: f64) -> Result<Self, ParameterError> {
         crate::error::check_control(["rot1", "trans", "rot2"], [rot1, trans, rot2])?;
         Ok(Self::from_increments_with(rot1, trans, rot2, true))
@@ -234,7 +238,8 @@ impl OdometryModel {
     /// A model with `[α1, α2, α3, α4]` and the book's [`VarianceGrowth::Quadratic`].
     ///
     /// # Errors
-    /// [`ParameterError::InvalidNoise`] naming the first α that is negative or non-finite.
+    /// [`ParameterError::InvalidNoise`] naming the first α that is negative, non-finite or above
+    /// [`crate::MAX_NOISE`] (1e30).
     pub fn new(alpha: [f64; 4]) -> Result<Self, ParameterError> {
         Self::with_growth(alpha, VarianceGrowth::Quadratic)
     }
@@ -269,7 +274,8 @@ impl OdometryModel {
     /// A model with `[α1, α2, α3, α4]` and the chosen variance growth law.
     ///
     /// # Errors
-    /// [`ParameterError::InvalidNoise`] naming the first α that is negative or non-finite.
+    /// [`ParameterError::InvalidNoise`] naming the first α that is negative, non-finite or above
+    /// [`crate::MAX_NOISE`] (1e30).
     pub fn with_growth(alpha: [f64; 4], growth: VarianceGrowth) -> Result<Self, ParameterError> {
         let alpha = check_noise(["alpha1", "alpha2", "alpha3", "alpha4"], alpha)?;
         Ok(Self {

@@ -21,7 +21,8 @@ impl OmniControl {
     /// A control `(vx, vy, omega)` held for `dt`.
     ///
     /// # Errors
-    /// [`ParameterError::NonFiniteControl`] or [`ParameterError::InvalidDt`].
+    /// [`ParameterError::NonFiniteControl`], [`ParameterError::ControlTooLarge`] (above
+    /// [`crate::MAX_CONTROL`] = 1e15 in magnitude) or [`ParameterError::InvalidDt`].
     pub fn new(vx: f64, vy: f64, omega: f64, dt: f64) -> Result<Self, ParameterError> {
         check_control(["vx", "vy", "omega"], [vx, vy, omega])?;
         Ok(Self {

@@ -20,7 +20,8 @@ impl PointControl {
     /// A control `(vx, vy)` in m/s held for `dt` s.
     ///
     /// # Errors
-    /// [`ParameterError::NonFiniteControl`] or [`ParameterError::InvalidDt`].
+    /// [`ParameterError::NonFiniteControl`], [`ParameterError::ControlTooLarge`] (above
+    /// [`crate::MAX_CONTROL`] = 1e15 in magnitude) or [`ParameterError::InvalidDt`].
     pub fn new(vx: f64, vy: f64, dt: f64) -> Result<Self, ParameterError> {
         check_control(["vx", "vy"], [vx, vy])?;
         Ok(Self {

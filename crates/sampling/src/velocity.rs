@@ -24,8 +24,9 @@ impl VelocityControl {
     /// (rad/s, counter-clockwise positive) held for `dt` (s).
     ///
     /// # Errors
-    /// [`ParameterError::NonFiniteControl`] for a non-finite `v` or `omega`;
-    /// [`ParameterError::InvalidDt`] unless `dt` is finite and > 0.
+    /// [`ParameterError::NonFiniteControl`] for a non-finite `v` or `omega`,
+    /// [`ParameterError::ControlTooLarge`] for one above [`crate::MAX_CONTROL`] (1e15) in
+    /// magnitude; [`ParameterError::InvalidDt`] unless `dt` is finite, > 0 and ≤ 1e15 s.
     pub fn new(v: f64, omega: f64, dt: f64) -> Result<Self, ParameterError> {
         check_control(["v", "omega"], [v, omega])?;
         let dt = check_dt(dt)?;
@@ -125,7 +126,8 @@ impl VelocityModel {
     /// A model with noise coefficients `[α1, …, α6]` (variance coefficients).
     ///
     /// # Errors
-    /// [`ParameterError::InvalidNoise`] naming the first α that is negative or non-finite.
+    /// [`ParameterError::InvalidNoise`] naming the first α that is negative, non-finite or above
+    /// [`crate::MAX_NOISE`] (1e30).
     pub fn new(alpha: [f64; 6]) -> Result<Self, ParameterError> {
         let alpha = check_noise(
             ["alpha1", "alpha2", "alpha3", "alpha4", "alpha5", "alpha6"],
@@ -236,7 +238,9 @@ impl VelocityModel {
             let rate = angle_diff(to.theta(), from.theta()) / dt;
             let p = log_normal(control.v, var_v) + log_normal(rate - control.omega, var_w + var_g);
             return match variant {
-                DensityVariant::PoseSpace => p - (1e-12 * dt.powi(4) / 2.0).ln(),
+                DensityVariant::PoseSpace => {
+                    p - ln_dt4_times(1e-12 / 2.0, 1e-12 * dt.powi(4) / 2.0, dt)
+                }
                 _ => p,
             };
         }
@@ -252,7 +256,8 @@ impl VelocityModel {
                 let s = sinc(0.5 * noise.omega_hat * dt);
                 let det =
                     (noise.v_hat.abs() * dt.powi(4) * s * s / 2.0).max(1e-12 * dt.powi(4) / 2.0);
-                p - det.ln()
+                let c = (noise.v_hat.abs() * s * s / 2.0).max(1e-12 / 2.0);
+                p - ln_dt4_times(c, det, dt)
             }
             _ => p,
         }
@@ -395,6 +400,17 @@ fn draw<R: rand::Rng + ?Sized>(
         sigma[2] * zg,
         u.dt,
     )
+}
+
+/// `ln(v)` for `v = c·dt⁴` (`c > 0`) as the density computes it: `v.ln()` where `v` is a
+/// normal number (ordinary steps keep their bits), else `ln c + 4 ln dt`, for the steps where
+/// `dt⁴` underflows (below about 1e-77 s; the density came out +∞) or `v` overflows.
+fn ln_dt4_times(c: f64, v: f64, dt: f64) -> f64 {
+    if v.is_normal() {
+        v.ln()
+    } else {
+        c.ln() + 4.0 * dt.ln()
+    }
 }
 
 #[cfg(test)]
