@@ -105,6 +105,8 @@ pub trait MotionModel: Send + Sync {
     /// [`MotionModel::sample`] on each particle; for the simple models it is that call, bit for
     /// bit, while [`VelocityModel`] and [`OdometryModel`] use a vectorised kernel (normals drawn
     /// per chunk, a reduced-range `sin_cos`) that draws its normals in a different order.
+    /// Their headings may be any angle with |θ| < 2⁵⁰ rad (a [`Pose2`]'s are in (−π, π]); the
+    /// results' are in (−π, π].
     ///
     /// # Panics
     /// If the three slices differ in length (a programming error, not a data error).
