@@ -411,8 +411,14 @@ fn likelihood_sensor_flags_need_robust_and_take_negative_numbers() {
         &["--robust", "0.1", "--max-range", "1e308"],
         "--max-range = 1e308 is out of range",
     );
-    // A sensor so small that the uniform density overflows: refused, not printed as inf.
-    run(
+    // A sensor so small that max_range·fov underflows to 0 (1e-320 m × 1e-320 rad): the
+    // outlier density is still finite, ln z_rand − ln max_range − ln fov (it was +inf, which
+    // the CLI refused); the Gaussian term (ln 31.8) is far below it and drops out.
+    let o = mcl(&likelihood_args(
+        base.0,
+        base.1,
+        base.2,
+        base.3,
         &[
             "--robust",
             "0.5",
@@ -421,8 +427,11 @@ fn likelihood_sensor_flags_need_robust_and_take_negative_numbers() {
             "--fov",
             "1e-320",
         ],
-        "the log-likelihood overflowed (inf) for --pose 0,0,0",
-    );
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ll: f64 = stdout(&o).trim().parse().expect("a number");
+    let want = 0.5f64.ln() - 2.0 * 1e-320f64.ln();
+    assert!((ll - want).abs() <= 1e-12 * want, "{ll} vs {want}");
     let o = mcl(&likelihood_args(
         base.0,
         base.1,

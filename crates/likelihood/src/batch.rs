@@ -47,10 +47,11 @@
 #[path = "batch32.rs"]
 mod single;
 
+use crate::MeasurementModel;
 use crate::map::LandmarkMap;
 use crate::measurement::{Detection, RangeMeasure};
-use crate::model::{LandmarkModel, LikelihoodError};
-use mcl_geometry::DVec2;
+use crate::model::{CommonBearing, LandmarkModel, LikelihoodError};
+use mcl_geometry::{DVec2, Pose2};
 use mcl_math::Precision;
 
 /// Particles per block: 4 slices × 256 × 8 bytes = 8 KiB of the block's data, plus 6 KiB of
@@ -78,15 +79,23 @@ pub(crate) fn accumulate(
     let offset = mount.translation() != DVec2::ZERO;
     let dtheta = mount.theta();
     let depth = model.range_measure() == RangeMeasure::Depth;
-    // The common bearing error's sums (robust is off with it, by construction).
-    let common = (model.common_bearing() > 0.0).then(|| Common {
-        s2: model.sigma_bearing() * model.sigma_bearing(),
-        t2: model.common_bearing() * model.common_bearing(),
+    let dom = Domain::new(model, frame, map);
+    // The common bearing error's sums (robust is off with it, by construction), and whether
+    // its correction as written is exact for this frame (else the safe form).
+    let common = (model.common_bearing() > 0.0).then(|| {
+        let c = Common {
+            s2: model.sigma_bearing() * model.sigma_bearing(),
+            t2: model.common_bearing() * model.common_bearing(),
+        };
+        let cb = model.common_constants();
+        (c, cb, cb.plain(dom.known))
     });
     // Block buffers only for what the model uses (sensor poses for a mounted sensor, heading
     // cosines and sines for depth, the common bearing error's sums): zeroing all seven on every
     // call was 5 % of the single-precision likelihood's samples at N = 1e3 (perf, tenth
-    // session), where a call is one block. `None` costs no zeroing.
+    // session), where a call is one block. `None` costs no zeroing. `saved` (the block's
+    // log-weights before its frame) only for a block with a particle outside the kernels'
+    // domain, which is rescored by the scalar path.
     let mut poses = if offset || dtheta != 0.0 {
         Some([[0.0f64; BLOCK]; 3])
     } else {
@@ -102,14 +111,37 @@ pub(crate) fn accumulate(
     } else {
         None
     };
+    let mut saved: Option<[f64; BLOCK]> = None;
     let alone = model.alone();
-    let single = model.precision() == Precision::Single;
+    // Single precision only where the model's constants fit f32 (`Domain::xy32`).
+    let single = model.precision() == Precision::Single && dom.xy32.is_some();
     let mut sc = single.then(single::Scratch32::new);
+    // The one bound the block check tests the coordinates against (xy32 ≤ xy64).
+    let xy_check = if single {
+        dom.xy32.unwrap_or(dom.xy64)
+    } else {
+        dom.xy64
+    };
     let mut start = 0;
     while start < n {
         let end = (start + BLOCK).min(n);
         let len = end - start;
         let (bx, by, bt) = (&x[start..end], &y[start..end], &theta[start..end]);
+        // Particles outside the kernels' domain (rare: never for ordinary inputs): the block
+        // runs as usual (their values are discarded), in double precision if its coordinates
+        // do not fit single precision, and the scalar path rescores the particles beyond the
+        // double-precision kernels' domain.
+        let (rescore, block_single) = if outside(bx, by, bt, xy_check, dom.theta) {
+            (
+                outside(bx, by, bt, dom.xy64, dom.theta),
+                single && !outside(bx, by, &[], dom.xy32.unwrap_or(0.0), f64::INFINITY),
+            )
+        } else {
+            (false, single)
+        };
+        if rescore {
+            saved.get_or_insert([0.0; BLOCK])[..len].copy_from_slice(&log_weights[start..end]);
+        }
         let (px, py, pt): (&[f64], &[f64], &[f64]) = match poses.as_mut() {
             Some([sx, sy, st]) if offset => {
                 let m = [mount.x(), mount.y(), dtheta];
@@ -147,6 +179,7 @@ pub(crate) fn accumulate(
             c: hc,
             s: hs,
         };
+        let mut sc = sc.as_mut().filter(|_| block_single);
         if let Some(sc) = sc.as_mut() {
             sc.load_block(&b, depth);
         }
@@ -230,12 +263,101 @@ pub(crate) fn accumulate(
         if let Some(sc) = sc.as_mut() {
             sc.flush(lw);
         }
-        if let Some(c) = common {
-            common_correction(c, s1, k, lw);
+        if let Some((c, cb, plain)) = &common {
+            if *plain {
+                common_correction(*c, s1, k, lw);
+            } else {
+                common_correction_safe(cb, s1, k, lw);
+            }
+        }
+        if let Some(before) = saved.as_ref().filter(|_| rescore) {
+            for i in 0..len {
+                if outside(&bx[i..=i], &by[i..=i], &bt[i..=i], dom.xy64, dom.theta) {
+                    let pose = Pose2::new_unchecked(bx[i], by[i], bt[i]);
+                    lw[i] = before[i] + model.log_likelihood(&pose, frame, map)?;
+                }
+            }
         }
         start = end;
     }
     Ok(())
+}
+
+/// Where the pair kernels' results hold, for one call (a model and a frame): the robot
+/// coordinates and headings beyond which a particle is rescored by the scalar path, and the
+/// coordinates within which single precision cannot overflow.
+struct Domain {
+    /// |θ| beyond it: `mcl_math::sin_cos` (sensor mounts, depth) is NaN there, and the
+    /// bearing residual's branch-free wrap loses its meaning further out: 2²⁰ rad.
+    theta: f64,
+    /// |x| or |y| beyond it: the differences to the frame's known landmarks may exceed 2⁵¹⁰
+    /// (plus the mount's lever arm), whose squares may overflow.
+    xy64: f64,
+    /// Single precision: |x| and |y| within which no `f32` value of the pair terms can
+    /// overflow (the differences, their squares, the residuals, the weighted squares and
+    /// their sum over the frame); `None` where the model's constants do not fit `f32` at all
+    /// (k = 1/(2σ²) beyond `f32`'s normal range, a measured range too large, …), or the
+    /// bound is negative.
+    xy32: Option<f64>,
+    /// The number of known detections (the common bearing error's largest count).
+    known: f64,
+}
+
+impl Domain {
+    fn new(model: &LandmarkModel, frame: &[Detection], map: &LandmarkMap) -> Self {
+        let mount = model.robot_from_sensor();
+        // The sensor lies within |a| + |b| of the robot in each coordinate.
+        let arm = mount.x().abs() + mount.y().abs();
+        let (mut far, mut range, mut known) = (0.0f64, 0.0f64, 0.0f64);
+        for d in frame {
+            if let Some(l) = d.id.and_then(|id| map.get(id)) {
+                let m = l.landmark_in_world;
+                far = far.max(m.x.abs()).max(m.y.abs());
+                range = range.max(d.measurement.range.abs());
+                known += 1.0;
+            }
+        }
+        let xy64 = 2f64.powi(510) - far - arm;
+        // Single precision: k_r and k_φ normal f32 values, and with D the largest difference
+        // (per coordinate) to a landmark, every term within k_r·(R + 2D)² + k_φ·(4π)² (the
+        // residuals: |e_r| ≤ R + 2D, |e_φ| ≤ 3π), the frame's sum of them within 2¹²⁰, and D
+        // ≤ 2⁶² (the squares within 2¹²⁵): 2⁸ below f32::MAX, a margin for the roundings.
+        let (kr, kb) = (model.k.k_range, model.k.k_bearing);
+        let f32_normal = |k: f64| (f64::from(f32::MIN_POSITIVE)..=2f64.powi(126)).contains(&k);
+        let spare = 2f64.powi(120) / known.max(1.0) - kb * (4.0 * std::f64::consts::PI).powi(2);
+        let xy32 = (f32_normal(kr) && f32_normal(kb) && spare > 0.0)
+            .then(|| {
+                let e = (spare / kr).sqrt();
+                ((e - range) * 0.5).min(2f64.powi(62)) - far - arm
+            })
+            .filter(|b| *b >= 0.0);
+        Self {
+            theta: mcl_math::SIN_COS_MAX,
+            xy64,
+            xy32,
+            known,
+        }
+    }
+}
+
+/// Whether a block has a particle with |x| or |y| beyond `xy` or |θ| beyond `theta` (`t` may
+/// be empty: coordinates only), through the widest vector build. NaN is not beyond anything.
+fn outside(x: &[f64], y: &[f64], t: &[f64], xy: f64, theta: f64) -> bool {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || {
+            let n = x.len();
+            let y = &y[..n];
+            let mut any = false;
+            for i in 0..n {
+                any |= (x[i].abs() > xy) | (y[i].abs() > xy);
+            }
+            for v in t {
+                any |= v.abs() > theta;
+            }
+            any
+        },
+    )
 }
 
 /// What one (landmark, measurement) pair contributes, hoisted out of the particle loop.
@@ -419,6 +541,21 @@ fn common_correction(c: Common, s1: &[f64], k: &[f64], lw: &mut [f64]) {
     mcl_math::dispatch(
         #[inline(always)]
         || correction_body(c, s1, k, lw),
+    )
+}
+
+/// [`common_correction`] in the form that is finite over the whole accepted domain
+/// ([`CommonBearing::safe`]), for a model and frame where the plain form over- or underflows.
+fn common_correction_safe(c: &CommonBearing, s1: &[f64], k: &[f64], lw: &mut [f64]) {
+    mcl_math::dispatch(
+        #[inline(always)]
+        || {
+            let n = lw.len();
+            let (s1, k) = (&s1[..n], &k[..n]);
+            for i in 0..n {
+                lw[i] += c.safe(s1[i], k[i], |x| mcl_math::ln(1.0 + x), mcl_math::ln);
+            }
+        },
     )
 }
 

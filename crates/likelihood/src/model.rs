@@ -4,7 +4,7 @@
 use crate::MeasurementModel;
 use crate::map::{Landmark, LandmarkId, LandmarkMap};
 use crate::measurement::{Detection, RangeBearing, RangeMeasure, measurement_jacobian, predict};
-use crate::noise::{RangeBearingNoise, SamplePoseError, check_sigma};
+use crate::noise::{RangeBearingNoise, SIGMA_MAX, SamplePoseError, check_sigma};
 use crate::sensor::{ModelError, SensorSpec};
 use mcl_geometry::{DMat3, DVec2, Pose2, angle_diff};
 use mcl_math::Precision;
@@ -123,6 +123,72 @@ pub(crate) struct Derived {
     pub(crate) gate3: f64,
     /// ln(1 − z_rand) and ln(z_rand) + ln p_uniform, if robust.
     pub(crate) robust: Option<(f64, f64)>,
+}
+
+/// The constants of the common bearing error's correction
+/// `G − L = τ² S₁² / (2σ²(σ² + kτ²)) − ½ ln(1 + kτ²/σ²)` (σ = σ_φ, the independent part).
+///
+/// Written so, the correction over- or underflows inside the accepted domain (σ in
+/// [1e-150, 1e150], τ ≤ 1e150): kτ²/σ² = ∞ for σ = 1e-150 and τ = 1e150 (a −∞ frame), and
+/// 2σ²(σ² + kτ²) = 0 for σ = τ = 1e-100 (0/0 = NaN). [`CommonBearing::plain`] tells where it is
+/// exact, and is used there (its bits are those of every ordinary model);
+/// [`CommonBearing::safe`] is the same quantity from ρ = (τ/σ)² elsewhere.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CommonBearing {
+    /// σ², τ².
+    pub(crate) s2: f64,
+    pub(crate) t2: f64,
+    /// 1/(2σ²), the model's `k_bearing`.
+    pub(crate) k_bearing: f64,
+    /// ρ = (τ/σ)² (may be 0 or ∞: it over- or underflows where τ and σ are far apart).
+    pub(crate) rho: f64,
+    /// ln τ − ln σ = ½ ln ρ, finite.
+    pub(crate) ln_ratio: f64,
+}
+
+impl CommonBearing {
+    /// Whether the correction as written is exact (to a few ulps, or an absolute error far
+    /// below any log-weight's resolution) for every particle whose count of defined bearings
+    /// is at most `kmax` (its |S₁| is then at most `kmax`·π): σ² ≥ 2⁻²⁵⁶, so that a subnormal
+    /// `τ²S₁²` or `kτ²/σ²` costs less than 2⁻⁵⁶⁰ in absolute terms and the denominator is
+    /// normal, and nothing overflows at `kmax` (with a factor 2 of margin for the rounding).
+    pub(crate) fn plain(&self, kmax: f64) -> bool {
+        const LIMIT: f64 = f64::MAX / 2.0;
+        let (s2, t2) = (self.s2, self.t2);
+        let a = kmax * t2;
+        let smax = kmax * 3.2;
+        s2 >= 2f64.powi(-256)
+            && a < LIMIT
+            && 2.0 * s2 * (s2 + a) < LIMIT
+            && a / s2 < LIMIT
+            && t2 * smax * smax < LIMIT
+    }
+
+    /// The correction for k ≥ 0 defined bearings with residual sum `s1`, finite for every
+    /// accepted σ and τ: with ρ = (τ/σ)² and x = kρ,
+    /// `G = (1/(2σ²))·s1·(s1·ρ/(1 + x))` (ρ/(1 + x) ≤ 1/k, so no intermediate exceeds the
+    /// result; clamped at f64::MAX, which a finite frame's independent terms then exceed by
+    /// far) and `L = ½ ln(1 + x)`, or where x overflows `ln(τ/σ) + ½ ln k` (then
+    /// 1 + x = x to far below an ulp). 0 for k = 0. `ln_1p` and `ln` are the logarithms to use
+    /// (std in the scalar path, `mcl_math`'s in the batch kernel).
+    #[inline(always)]
+    pub(crate) fn safe(
+        &self,
+        s1: f64,
+        k: f64,
+        ln_1p: impl Fn(f64) -> f64,
+        ln: impl Fn(f64) -> f64,
+    ) -> f64 {
+        let x = k * self.rho;
+        let finite = x < f64::INFINITY;
+        let (w, l) = if finite {
+            (self.rho / (1.0 + x), 0.5 * ln_1p(x))
+        } else {
+            (1.0 / k, self.ln_ratio + 0.5 * ln(k))
+        };
+        let g = (self.k_bearing * (s1 * (s1 * w))).min(f64::MAX);
+        if k > 0.0 { g - l } else { 0.0 }
+    }
 }
 
 /// Why a frame could not be scored.
@@ -382,10 +448,17 @@ impl LandmarkModel {
     ///   as independent between them.
     ///
     /// # Errors
-    /// [`ModelError::InvalidSigma`] (`"common_bearing"`) unless τ is finite and ≥ 0;
-    /// [`ModelError::CommonBearingWithRobust`] if the robust mixture is on and τ > 0.
+    /// [`ModelError::InvalidSigma`] (`"common_bearing"`) unless 0 ≤ τ ≤ [`crate::SIGMA_MAX`]
+    /// (1e150 rad, the bound of every σ: beyond it τ² overflows, and such an angle means
+    /// nothing); [`ModelError::CommonBearingWithRobust`] if the robust mixture is on and τ > 0.
     pub fn with_common_bearing(mut self, tau: f64) -> Result<Self, ModelError> {
-        check_sigma("common_bearing", tau, true)?;
+        // NaN fails the comparisons too.
+        if !(0.0..=SIGMA_MAX).contains(&tau) {
+            return Err(ModelError::InvalidSigma {
+                name: "common_bearing",
+                value: tau,
+            });
+        }
         if tau > 0.0 && self.z_rand.is_some() {
             return Err(ModelError::CommonBearingWithRobust);
         }
@@ -424,13 +497,28 @@ impl LandmarkModel {
     /// The common bearing error's correction to the sum of a frame's independent terms, for k
     /// known detections with bearing residual sum `s1`:
     /// `τ² s1² / (2σ²(σ² + kτ²)) − ½ ln(1 + kτ²/σ²)` (0 for k = 0 or τ = 0). The scalar
-    /// reference of the batch kernel's correction.
+    /// reference of the batch kernel's correction. That expression as written where it is
+    /// exact ([`CommonBearing::plain`]), else [`CommonBearing::safe`].
     pub(crate) fn common_correction(&self, s1: f64, k: f64) -> f64 {
-        let (s2, t2) = (
-            self.noise.sigma_bearing().powi(2),
-            self.common_bearing.powi(2),
-        );
-        t2 * s1 * s1 / (2.0 * s2 * (s2 + k * t2)) - 0.5 * (k * t2 / s2).ln_1p()
+        let c = self.common_constants();
+        if c.plain(k) {
+            c.t2 * s1 * s1 / (2.0 * c.s2 * (c.s2 + k * c.t2)) - 0.5 * (k * c.t2 / c.s2).ln_1p()
+        } else {
+            c.safe(s1, k, f64::ln_1p, f64::ln)
+        }
+    }
+
+    /// The common bearing error's constants (see [`CommonBearing`]).
+    pub(crate) fn common_constants(&self) -> CommonBearing {
+        let (sb, tau) = (self.noise.sigma_bearing(), self.common_bearing);
+        let q = tau / sb;
+        CommonBearing {
+            s2: sb.powi(2),
+            t2: tau.powi(2),
+            k_bearing: self.k.k_bearing,
+            rho: q * q,
+            ln_ratio: tau.ln() - sb.ln(),
+        }
     }
 
     fn rebuild(&mut self) {
@@ -566,15 +654,13 @@ impl LandmarkModel {
         landmark_in_world: DVec2,
         m: &RangeBearing,
     ) -> (f64, f64) {
-        let dx = landmark_in_world.x - sx;
-        let dy = landmark_in_world.y - sy;
-        let r_hat = (dx * dx + dy * dy).sqrt();
+        let (dx, dy, r_hat, scale) = delta(landmark_in_world, sx, sy);
         let er = match self.range_measure {
             RangeMeasure::Distance => m.range - r_hat,
             // d̂ = r̂ cos(atan2(dy, dx) − θ) = dx cos θ + dy sin θ.
             RangeMeasure::Depth => {
                 let (s, c) = stheta.sin_cos();
-                m.range - (dx * c + dy * s)
+                m.range - scale * (dx * c + dy * s)
             }
         };
         let mut d2k = self.k.k_range * er * er;
@@ -938,6 +1024,24 @@ impl LandmarkModel {
     }
 }
 
+/// The difference `(Δx, Δy)` from the sensor at `(sx, sy)` to `landmark_in_world`, the distance
+/// `r̂ = |Δ|` and a scale: `(Δx, Δy, √(Δx² + Δy²), 1)`, or where the squares (or a difference)
+/// overflow, for |Δ| beyond ≈ 1.3e154 m, the halved differences `Δ/2` (exact), `r̂ = 2·hypot(Δ/2)`
+/// and the scale 2 (r̂ is ∞ only beyond f64::MAX). `scale·(Δx, Δy)` is the difference; its
+/// direction is that of `(Δx, Δy)`. The first form's bits are those of every ordinary input.
+#[inline]
+fn delta(landmark_in_world: DVec2, sx: f64, sy: f64) -> (f64, f64, f64, f64) {
+    let (lx, ly) = (landmark_in_world.x, landmark_in_world.y);
+    let (dx, dy) = (lx - sx, ly - sy);
+    let r2 = dx * dx + dy * dy;
+    if r2 == f64::INFINITY {
+        let (hx, hy) = (lx * 0.5 - sx * 0.5, ly * 0.5 - sy * 0.5);
+        (hx, hy, 2.0 * hx.hypot(hy), 2.0)
+    } else {
+        (dx, dy, r2.sqrt(), 1.0)
+    }
+}
+
 /// ln(eᵃ + eᵇ) without overflow; −∞ if both are −∞.
 #[inline]
 pub(crate) fn log_add_exp(a: f64, b: f64) -> f64 {
@@ -979,8 +1083,9 @@ impl MeasurementModel for LandmarkModel {
                         .get(id)
                         .ok_or(LikelihoodError::UnknownLandmark { index, id })?;
                     sum += self.known_term(pose, &d.measurement, l);
-                    let (dx, dy) = (l.landmark_in_world.x - s.x(), l.landmark_in_world.y - s.y());
-                    if dx * dx + dy * dy > 0.0 {
+                    // r̂ > 0, as in `gaussian_rb`.
+                    let (dx, dy, r_hat, _) = delta(l.landmark_in_world, s.x(), s.y());
+                    if r_hat > 0.0 {
                         s1 +=
                             angle_diff(d.measurement.bearing, angle_diff(dy.atan2(dx), s.theta()));
                         k += 1;

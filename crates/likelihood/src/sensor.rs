@@ -45,10 +45,11 @@ pub struct SensorSpec {
 #[non_exhaustive]
 pub enum ModelError {
     /// A standard deviation is NaN, infinite, or out of range (the model needs σ in
-    /// [[`crate::SIGMA_MIN`], [`crate::SIGMA_MAX`]]; the samplers of [`crate::RangeBearingNoise`]
-    /// accept any finite σ ≥ 0).
+    /// [[`crate::SIGMA_MIN`], [`crate::SIGMA_MAX`]], and the common bearing error τ to be 0 or
+    /// in (0, [`crate::SIGMA_MAX`]]; the samplers of [`crate::RangeBearingNoise`] accept any
+    /// finite σ ≥ 0).
     InvalidSigma {
-        /// `"sigma_range"`, `"sigma_bearing"` or `"sigma_signature"`.
+        /// `"sigma_range"`, `"sigma_bearing"`, `"sigma_signature"` or `"common_bearing"`.
         name: &'static str,
         /// The value given.
         value: f64,
@@ -90,6 +91,14 @@ fn short(v: f64) -> String {
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            Self::InvalidSigma {
+                name: "common_bearing",
+                value,
+            } => write!(
+                f,
+                "common_bearing is {}; it must be 0 (off) or a standard deviation in (0, 1e150] rad",
+                short(*value)
+            ),
             Self::InvalidSigma { name, value } => write!(
                 f,
                 "{name} is {}; it must be a standard deviation in [1e-150, 1e150] (any finite value >= 0 for sampling only)",
@@ -198,8 +207,19 @@ impl SensorSpec {
 
     /// ln of the uniform density over [0, max_range] × [−fov/2, fov/2]: `−ln(max_range · fov)`;
     /// −∞ for an unbounded sensor.
+    ///
+    /// Finite for every bounded sensor: where the product over- or underflows (a max range
+    /// near `f64::MAX`, or a region below `f64::MIN_POSITIVE`, e.g. 1e-200 m × 1e-200 rad) it
+    /// is `−(ln max_range + ln fov)` instead; the product form, and its bits, everywhere else.
     pub fn log_uniform_density(&self) -> f64 {
-        -(self.max_range * self.field_of_view).ln()
+        let area = self.max_range * self.field_of_view;
+        if area.is_normal() {
+            -area.ln()
+        } else {
+            // 0, subnormal or ∞: the product lost the value (∞ for an unbounded sensor stays
+            // −∞ here too).
+            -(self.max_range.ln() + self.field_of_view.ln())
+        }
     }
 }
 
