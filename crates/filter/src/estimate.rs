@@ -1,6 +1,7 @@
 //! Pose estimates from a weighted particle set: mean, covariance and clusters.
 
 use crate::kld::{BinKey, KldConfig};
+use crate::short;
 use mcl_geometry::{DMat3, DVec3, Pose2, angle_diff, wrap_angle};
 use std::collections::HashMap;
 use std::fmt;
@@ -62,6 +63,20 @@ pub enum EstimateError {
     ZeroTotalWeight,
     /// The headings cancel out (R̄ below 1e-12): no mean heading exists.
     UndefinedHeading,
+    /// A particle's x, y or θ is NaN or infinite.
+    NonFinitePose {
+        /// Index of the first such particle.
+        index: usize,
+        /// Its x.
+        x: f64,
+        /// Its y.
+        y: f64,
+        /// Its θ.
+        theta: f64,
+    },
+    /// The covariance is beyond the range of `f64` (e.g. particles at x = ±1e200 m, a variance
+    /// of 1e400 m²).
+    CovarianceOverflow,
 }
 
 impl fmt::Display for EstimateError {
@@ -79,6 +94,17 @@ impl fmt::Display for EstimateError {
             Self::UndefinedHeading => {
                 write!(f, "the particle headings cancel out: no mean heading")
             }
+            Self::NonFinitePose { index, x, y, theta } => write!(
+                f,
+                "particle {index} has a non-finite pose (x = {}, y = {}, theta = {})",
+                short(*x),
+                short(*y),
+                short(*theta)
+            ),
+            Self::CovarianceOverflow => write!(
+                f,
+                "the particles are too far apart: their covariance exceeds the range of f64"
+            ),
         }
     }
 }
@@ -94,6 +120,8 @@ struct First {
     y: f64,
     c: f64,
     s: f64,
+    /// The largest valid weight.
+    max_w: f64,
     bad: Option<(usize, f64)>,
 }
 
@@ -105,6 +133,7 @@ impl First {
         self.y += o.y;
         self.c += o.c;
         self.s += o.s;
+        self.max_w = self.max_w.max(o.max_w);
         self.bad = self.bad.or(o.bad);
         self
     }
@@ -148,12 +177,24 @@ where
 
 /// The weighted estimate of a particle set given as structure-of-arrays slices.
 ///
-/// `weights` need not be normalised. Deterministic: blocks of [`ESTIMATE_CHUNK`] particles are
-/// summed separately and combined in block order, whatever the thread count.
+/// `weights` need not be normalised: any finite non-negative scale works. Deterministic: blocks
+/// of [`ESTIMATE_CHUNK`] particles are summed separately and combined in block order, whatever
+/// the thread count.
+///
+/// # Range
+/// While the largest weight lies in [1e-100, 1e100] and every sum stays finite (always for a
+/// filter's normalised weights and positions below 1e150 m), the weights and positions are used
+/// as given. Otherwise, so that `w²` or `w·x` cannot overflow or underflow (weights of 1e200, or
+/// of 1e-200, or two particles at x = 1e308 m), the sums are formed again with the weights
+/// divided by their maximum and, along an axis with a coordinate beyond 2⁴⁷⁸ m, the positions
+/// multiplied by 2⁻⁵⁴⁶ (exact; scaled back after). The estimate is then right whenever it is
+/// representable.
 ///
 /// # Errors
 /// [`EstimateError`] for empty or mismatched slices, a negative or non-finite weight, a zero total
-/// weight, or headings with no defined mean.
+/// weight, headings with no defined mean, a NaN or infinite pose
+/// ([`EstimateError::NonFinitePose`]), or a covariance beyond the range of `f64`
+/// ([`EstimateError::CovarianceOverflow`]).
 pub fn estimate(
     x: &[f64],
     y: &[f64],
@@ -189,6 +230,61 @@ where
     if n == 0 {
         return Err(EstimateError::Empty);
     }
+    match moments(x, y, theta, &weight, estimator, [1.0, 1.0], None)? {
+        Moments::Done(e) => Ok(e),
+        Moments::Rescale { max_weight } => rescaled(x, y, theta, &weight, estimator, max_weight),
+    }
+}
+
+/// The range of the largest weight in which [`estimate`] uses the weights as given: their
+/// squares neither overflow nor underflow, nor do their products with positions up to 1e200 m.
+/// Outside it (or when a sum or the covariance overflows) the weights are divided by their
+/// maximum first. A filter's normalised weights always lie inside (their maximum is ≥ 1/N).
+const UNSCALED_WEIGHTS: std::ops::RangeInclusive<f64> = 1e-100..=1e100;
+
+/// Positions are multiplied by [`POSITION_SCALE`] along an axis on which some |coordinate|
+/// exceeds this (2⁴⁷⁸, 7.8e143 m), so that sums of up to 2⁶⁴ weighted positions and squared
+/// deviations stay finite.
+const POSITION_LIMIT: f64 = f64::from_bits((1023 + 478) << 52);
+
+/// 2⁻⁵⁴⁶: takes any finite |coordinate| (< 2¹⁰²⁴) below [`POSITION_LIMIT`]; a power of two, so the
+/// scaling and its undoing are exact (a coordinate below 2⁻⁴⁷⁶ m loses bits, far below the
+/// rounding of the sums it joins).
+const POSITION_SCALE: f64 = f64::from_bits((1023 - 546) << 52);
+
+/// What one reduction found.
+enum Moments {
+    /// The estimate.
+    Done(Estimate),
+    /// The weights or positions are out of the range in which the sums are safe: rescale.
+    Rescale {
+        /// The largest weight.
+        max_weight: f64,
+    },
+}
+
+/// The two passes of [`estimate_with`] over the positions multiplied by `scale` (x, y) and the
+/// weights `weight(i)`. Without `hull` (the ordinary path), returns [`Moments::Rescale`]
+/// instead of an estimate whose sums may have over- or underflowed. With it (the rescaled
+/// path: the scaled `[min, max]` of x and of y over the particles of positive weight), the mean
+/// is clamped into it, where it lies but for rounding, so that equal coordinates have a mean
+/// equal to them and no spread even at 1e308 m, and a covariance beyond `f64` is
+/// [`EstimateError::CovarianceOverflow`].
+fn moments<W>(
+    x: &[f64],
+    y: &[f64],
+    theta: &[f64],
+    weight: &W,
+    estimator: CovarianceEstimator,
+    scale: [f64; 2],
+    hull: Option<[[f64; 2]; 2]>,
+) -> Result<Moments, EstimateError>
+where
+    W: Fn(usize) -> f64 + Sync + Send,
+{
+    let n = x.len();
+    let [sx, sy] = scale;
+    let check = hull.is_none();
     let first = reduce_blocks(
         n,
         |r| {
@@ -202,10 +298,11 @@ where
                 let (s, c) = theta[i].sin_cos();
                 m.w += w;
                 m.w2 += w * w;
-                m.x += w * x[i];
-                m.y += w * y[i];
+                m.x += w * (x[i] * sx);
+                m.y += w * (y[i] * sy);
                 m.c += w * c;
                 m.s += w * s;
+                m.max_w = m.max_w.max(w);
             }
             m
         },
@@ -217,8 +314,18 @@ where
     if first.w <= 0.0 {
         return Err(EstimateError::ZeroTotalWeight);
     }
+    let rescale = Ok(Moments::Rescale {
+        max_weight: first.max_w,
+    });
+    let sums = [first.w, first.w2, first.x, first.y, first.c, first.s];
+    if check && !(UNSCALED_WEIGHTS.contains(&first.max_w) && sums.iter().all(|v| v.is_finite())) {
+        return rescale;
+    }
     let total = first.w;
-    let (mx, my) = (first.x / total, first.y / total);
+    let (mut mx, mut my) = (first.x / total, first.y / total);
+    if let Some([[x0, x1], [y0, y1]]) = hull {
+        (mx, my) = (mx.max(x0).min(x1), my.max(y0).min(y1));
+    }
     let (c, s) = (first.c / total, first.s / total);
     let r_bar = c.hypot(s).min(1.0);
     if r_bar < 1e-12 {
@@ -231,8 +338,8 @@ where
             let mut m = [0.0; 6];
             for i in r {
                 let w = weight(i);
-                let dx = x[i] - mx;
-                let dy = y[i] - my;
+                let dx = x[i] * sx - mx;
+                let dy = y[i] * sy - my;
                 let dt = angle_diff(theta[i], mt);
                 m[0] += w * dx * dx;
                 m[1] += w * dx * dy;
@@ -251,23 +358,104 @@ where
         CovarianceEstimator::Unbiased => total * (1.0 - sum_w2),
     };
     // ESS = 1 (one particle carries everything): the unbiased form is 0/0; report zero spread.
-    let scale = if denom > total * 1e-12 {
+    let inv = if denom > total * 1e-12 {
         1.0 / denom
     } else {
         0.0
     };
-    let m = second.0.map(|v| v * scale);
+    let m = second.0.map(|v| v * inv);
+    if !m.iter().all(|v| v.is_finite()) {
+        return if check {
+            rescale
+        } else {
+            Err(EstimateError::CovarianceOverflow)
+        };
+    }
     let cov = DMat3::from_cols(
         DVec3::new(m[0], m[1], m[2]),
         DVec3::new(m[1], m[3], m[4]),
         DVec3::new(m[2], m[4], m[5]),
     );
-    Ok(Estimate {
+    Ok(Moments::Done(Estimate {
         mean: Pose2::new_unchecked(mx, my, mt),
         cov,
         heading_resultant_length: r_bar,
         heading_variance: (-2.0 * r_bar.ln()).max(0.0),
         ess: 1.0 / sum_w2,
+    }))
+}
+
+/// [`estimate_with`] when the weights' products or sums may leave `f64`: the weights divided by
+/// their maximum (so they lie in [0, 1] and the largest is 1), and the positions along an axis
+/// with a coordinate beyond [`POSITION_LIMIT`] multiplied by [`POSITION_SCALE`], the results
+/// scaled back.
+fn rescaled<W>(
+    x: &[f64],
+    y: &[f64],
+    theta: &[f64],
+    weight: &W,
+    estimator: CovarianceEstimator,
+    max_weight: f64,
+) -> Result<Estimate, EstimateError>
+where
+    W: Fn(usize) -> f64 + Sync + Send,
+{
+    // Only a non-finite pose makes the sums non-finite with weights in [0, 1] and scaled
+    // positions: name it. The largest |coordinate| of every particle (a zero weight times an
+    // infinite squared deviation would be NaN) sets the scales; the range of those of positive
+    // weight bounds the mean.
+    let (mut ax, mut ay) = (0.0f64, 0.0f64);
+    let mut hull = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+    for i in 0..x.len() {
+        let (px, py, pt) = (x[i], y[i], theta[i]);
+        if !(px.is_finite() && py.is_finite() && pt.is_finite()) {
+            return Err(EstimateError::NonFinitePose {
+                index: i,
+                x: px,
+                y: py,
+                theta: pt,
+            });
+        }
+        (ax, ay) = (ax.max(px.abs()), ay.max(py.abs()));
+        if weight(i) > 0.0 {
+            for (h, v) in hull.iter_mut().zip([px, py]) {
+                *h = [h[0].min(v), h[1].max(v)];
+            }
+        }
+    }
+    let axis_scale = |a: f64| {
+        if a > POSITION_LIMIT {
+            POSITION_SCALE
+        } else {
+            1.0
+        }
+    };
+    let (sx, sy) = (axis_scale(ax), axis_scale(ay));
+    let hull = [hull[0].map(|v| v * sx), hull[1].map(|v| v * sy)];
+    let unit = |i: usize| weight(i) / max_weight;
+    let e = match moments(x, y, theta, &unit, estimator, [sx, sy], Some(hull))? {
+        Moments::Done(e) => e,
+        // Unreachable: with a hull, `moments` does not ask to rescale.
+        Moments::Rescale { .. } => return Err(EstimateError::CovarianceOverflow),
+    };
+    // Undo the position scales: exact (powers of two). The mean lies between the smallest and
+    // the largest coordinate, so a mean past ±f64::MAX is rounding: clamp it.
+    let (ux, uy) = (1.0 / sx, 1.0 / sy);
+    let mean = |m: f64, u: f64| (m * u).clamp(-f64::MAX, f64::MAX);
+    let u = [ux, uy, 1.0];
+    let mut cols = e.cov.to_cols_array_2d();
+    for (c, col) in cols.iter_mut().enumerate() {
+        for (r, v) in col.iter_mut().enumerate() {
+            *v = *v * u[r] * u[c];
+            if !v.is_finite() {
+                return Err(EstimateError::CovarianceOverflow);
+            }
+        }
+    }
+    Ok(Estimate {
+        mean: Pose2::new_unchecked(mean(e.mean.x(), ux), mean(e.mean.y(), uy), e.mean.theta()),
+        cov: DMat3::from_cols_array_2d(&cols),
+        ..e
     })
 }
 
@@ -296,6 +484,12 @@ pub struct ClusterWorkspace {
 /// The clusters of a weighted particle set, heaviest first, as ROS amcl forms them: particles are
 /// binned as for KLD-sampling (`bins.bin`), and occupied bins that touch, including diagonally and
 /// across the ±π heading seam, form one cluster.
+///
+/// The bins' indices are exact at any distance (see [`BinKey`]): particles in bins that do not
+/// touch are never joined, however far from the origin (x = ±1e19 m, or 5e18 and 6e18 m) or
+/// however small the bins. Beyond 2⁵³ bins from the origin no two bins touch along that axis.
+/// The cluster weights are formed with the weights divided by their maximum when it lies outside
+/// [1e-100, 1e100], as in [`estimate`].
 ///
 /// Each cluster's heading variance divides the resultant by the cluster weight (the bug fixed in
 /// ROS1 PR #1161, still present in the nav2 copy; probrob.md §9).
@@ -340,11 +534,17 @@ pub fn clusters(
         ws.stack.clear();
         ws.stack.push(start as u32);
         while let Some(b) = ws.stack.pop() {
-            let BinKey([bx, by, bt]) = ws.keys[b as usize];
-            for dx in -1..=1 {
-                for dy in -1..=1 {
+            let here = ws.keys[b as usize];
+            let bt = here.theta();
+            for dx in [-1.0, 0.0, 1.0] {
+                for dy in [-1.0, 0.0, 1.0] {
                     for dt in -1..=1 {
-                        let key = BinKey([bx + dx, by + dy, (bt + dt).rem_euclid(n_theta)]);
+                        // `bt` is in 0..n_theta, so `bt + dt` cannot overflow; an index with no
+                        // next integer (±∞, or beyond 2⁵³ bins) has no neighbour that way.
+                        let Some(key) = here.neighbour(dx, dy, (bt + dt).rem_euclid(n_theta))
+                        else {
+                            continue;
+                        };
                         if let Some(&nb) = ws.bins.get(&key)
                             && ws.labels[nb as usize] == UNSET
                         {
@@ -357,7 +557,18 @@ pub fn clusters(
         }
         n_clusters += 1;
     }
-    let total: f64 = weights.iter().sum();
+    // The clusters' shares, with the weights divided by their maximum when it is outside
+    // [`UNSCALED_WEIGHTS`] (weights of 1e308 would sum to +∞); the division by 1 otherwise
+    // keeps the bits. Bad weights are left to `estimate`, which names them.
+    let max_w = weights
+        .iter()
+        .fold(0.0, |m: f64, &w| if w.is_finite() { m.max(w) } else { m });
+    let unit = if max_w > 0.0 && !UNSCALED_WEIGHTS.contains(&max_w) {
+        max_w
+    } else {
+        1.0
+    };
+    let total: f64 = weights.iter().map(|w| w / unit).sum();
     let mut out = Vec::with_capacity(n_clusters as usize);
     for label in 0..n_clusters {
         ws.member_weights.clear();
@@ -369,7 +580,7 @@ pub fn clusters(
             ws.member_weights
                 .push(if inside { weights[i] } else { 0.0 });
         }
-        let w: f64 = ws.member_weights.iter().sum();
+        let w: f64 = ws.member_weights.iter().map(|w| w / unit).sum();
         if w <= 0.0 {
             continue;
         }

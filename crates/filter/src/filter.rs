@@ -1073,7 +1073,10 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
     /// The weighted estimate of the whole set.
     ///
     /// # Errors
-    /// [`EstimateError::UndefinedHeading`] if the headings cancel out.
+    /// [`EstimateError::UndefinedHeading`] if the headings cancel out,
+    /// [`EstimateError::NonFinitePose`] if a particle's pose is NaN or infinite (a motion model
+    /// can take it there), [`EstimateError::CovarianceOverflow`] if the particles are so far
+    /// apart that their covariance exceeds `f64`.
     pub fn estimate(&self) -> Result<Estimate, EstimateError> {
         let lw = self.weights.log_weights();
         let p = &self.particles;

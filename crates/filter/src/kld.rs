@@ -204,6 +204,10 @@ impl KldConfig {
     }
 
     /// The unclamped Wilson–Hilferty count `⌈M_χ(k)⌉` for `k ≥ 2` occupied bins; `None` for k < 2.
+    ///
+    /// A count beyond `usize::MAX`, or beyond `f64` (`M_χ = +∞`, e.g. for ε = 1e-310, whose `2ε`
+    /// leaves `k − 1` over a subnormal, or a raw z of 1e200), is `usize::MAX`; a negative count
+    /// (a hugely negative raw z makes the cubed factor negative) is 0.
     pub fn chi_bound(&self, k: usize) -> Option<usize> {
         if k < 2 {
             return None;
@@ -212,12 +216,10 @@ impl KldConfig {
         let a = 2.0 / (9.0 * km1);
         let b = 1.0 - a + a.sqrt() * self.z;
         let m = km1 / (2.0 * self.epsilon) * b * b * b;
-        // m ≥ 0 for any sensible z; a hugely negative raw z could make b < 0.
-        Some(if m.is_finite() && m > 0.0 {
-            m.ceil() as usize
-        } else {
-            0
-        })
+        // m ≥ 0 for any sensible z; a hugely negative raw z could make b < 0. +∞ saturates to
+        // usize::MAX (`as` saturates); NaN (+∞ · 0, a count of exactly 0 times an infinite
+        // 1/ε) is 0.
+        Some(if m > 0.0 { m.ceil() as usize } else { 0 })
     }
 
     /// The number of particles needed with `k` occupied bins, clamped to [min, max]; for k < 2 the
@@ -235,15 +237,19 @@ impl KldConfig {
     /// The histogram bin of a pose: `floor(x/bx)`, `floor(y/by)`, and `floor(θ/bθ)` of the
     /// wrapped heading taken modulo the number of heading bins, so θ = +π shares the bin of −π + 0
     /// and the ±π seam adds nothing to k (spec §6.3).
+    ///
+    /// The position indices are exact whatever the position (see [`BinKey`]): poses in different
+    /// bins never share a key, however far from the origin or however small the bins.
     #[inline]
     pub fn bin(&self, x: f64, y: f64, theta: f64) -> BinKey {
         let n_theta = (TAU / self.bin_size[2]).ceil() as i64;
         let it = ((wrap_angle(theta) / self.bin_size[2]).floor() as i64).rem_euclid(n_theta.max(1));
-        BinKey([
-            (x / self.bin_size[0]).floor() as i64,
-            (y / self.bin_size[1]).floor() as i64,
-            it,
-        ])
+        // `+ 0.0` turns the −0 of x = −0 into +0, the index of x = +0.
+        BinKey {
+            x: (x / self.bin_size[0]).floor() + 0.0,
+            y: (y / self.bin_size[1]).floor() + 0.0,
+            theta: it,
+        }
     }
 
     /// The number of heading bins around the circle.
@@ -253,8 +259,89 @@ impl KldConfig {
 }
 
 /// A KLD / cluster histogram bin: integer indices along x, y and θ.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct BinKey(pub [i64; 3]);
+///
+/// The x and y indices `floor(x/bx)`, `floor(y/by)` are integers held as `f64`, which are exact:
+/// an integer type would saturate (an `i64` at 2⁶³ bins, 4.6e18 m with 0.5 m bins, or 9.2 m with
+/// 1e-18 m bins) and put every pose beyond into one edge bin. Beyond 2⁵³ bins from the origin
+/// consecutive indices are not all representable; a bin there touches no other along that axis
+/// (none can be adjacent). The one inexact case is a quotient beyond `f64::MAX`, possible only
+/// with bins under 1 m (|x| > 9e307 m with 0.5 m bins): its index is ±∞, shared by every such
+/// pose on that side. A NaN coordinate gives a NaN index, a bin of its own.
+///
+/// Keys compare by the indices' bits (so a NaN index equals itself); the order is x, then y
+/// (by [`f64::total_cmp`]), then θ.
+#[derive(Clone, Copy, Debug)]
+pub struct BinKey {
+    x: f64,
+    y: f64,
+    theta: i64,
+}
+
+impl BinKey {
+    /// `floor(x / bx)`.
+    pub fn x(&self) -> f64 {
+        self.x
+    }
+
+    /// `floor(y / by)`.
+    pub fn y(&self) -> f64 {
+        self.y
+    }
+
+    /// The heading bin, in `0..theta_bins`.
+    pub fn theta(&self) -> i64 {
+        self.theta
+    }
+
+    /// The key with its indices moved by `(dx, dy)` ∈ {−1, 0, 1}² and its heading bin set to
+    /// `theta`, or `None` if a moved index is not the next integer (beyond 2⁵³ bins, or ±∞ or
+    /// NaN): no bin is adjacent there.
+    pub(crate) fn neighbour(&self, dx: f64, dy: f64, theta: i64) -> Option<BinKey> {
+        let step = |v: f64, d: f64| {
+            let n = v + d;
+            // Exact for |v| < 2⁵³ (so ordinary keys step as integers do); +0 stays +0.
+            (d == 0.0 || n - v == d).then_some(if d == 0.0 { v } else { n })
+        };
+        Some(BinKey {
+            x: step(self.x, dx)?,
+            y: step(self.y, dy)?,
+            theta,
+        })
+    }
+
+    fn bits(&self) -> (u64, u64, i64) {
+        (self.x.to_bits(), self.y.to_bits(), self.theta)
+    }
+}
+
+impl PartialEq for BinKey {
+    fn eq(&self, other: &Self) -> bool {
+        self.bits() == other.bits()
+    }
+}
+
+impl Eq for BinKey {}
+
+impl std::hash::Hash for BinKey {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        self.bits().hash(state);
+    }
+}
+
+impl PartialOrd for BinKey {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for BinKey {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.x
+            .total_cmp(&other.x)
+            .then(self.y.total_cmp(&other.y))
+            .then(self.theta.cmp(&other.theta))
+    }
+}
 
 #[cfg(test)]
 mod tests {
@@ -324,7 +411,8 @@ mod tests {
         assert_eq!(cfg.bin(0.0, 0.0, pi), cfg.bin(0.0, 0.0, -pi + 1e-12));
         assert_eq!(cfg.bin(0.0, 0.0, -pi), cfg.bin(0.0, 0.0, pi));
         assert_ne!(cfg.bin(0.0, 0.0, pi - 1e-9), cfg.bin(0.0, 0.0, -pi + 1e-9));
-        assert_eq!(cfg.bin(0.74, -0.01, 0.05), BinKey([1, -1, 0]));
+        let b = cfg.bin(0.74, -0.01, 0.05);
+        assert_eq!((b.x(), b.y(), b.theta()), (1.0, -1.0, 0));
         assert_eq!(cfg.theta_bins(), 36);
     }
 

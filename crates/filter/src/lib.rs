@@ -21,3 +21,10 @@ pub use mcl_resample::{ResamplePolicy, Scheme, WeightError};
 pub use particles::{Particles, Region, RegionError};
 pub use recovery::{RecoveryError, RecoveryEstimator};
 pub use streams::{Stage, stream_rng};
+
+/// A number for a message: the shorter of Rust's plain and exponent forms, both exact (`1e308`,
+/// not 309 digits).
+pub(crate) fn short(v: f64) -> String {
+    let (plain, exp) = (v.to_string(), format!("{v:e}"));
+    if exp.len() < plain.len() { exp } else { plain }
+}

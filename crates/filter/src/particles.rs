@@ -1,5 +1,6 @@
 //! The structure-of-arrays particle set and the regions particles are drawn from.
 
+use crate::short;
 use mcl_geometry::Pose2;
 use std::fmt;
 
@@ -97,6 +98,15 @@ pub enum RegionError {
         /// The maximum given.
         max: f64,
     },
+    /// The width `max − min` overflows `f64` (e.g. [−1e308, 1e308]): no sample would be finite.
+    Width {
+        /// `"x"` or `"y"`.
+        axis: &'static str,
+        /// The minimum given.
+        min: f64,
+        /// The maximum given.
+        max: f64,
+    },
 }
 
 impl fmt::Display for RegionError {
@@ -104,7 +114,17 @@ impl fmt::Display for RegionError {
         match self {
             Self::Bounds { axis, min, max } => write!(
                 f,
-                "region {axis} range [{min}, {max}] is empty or not finite; need min < max"
+                "region {axis} range [{}, {}] is empty or not finite; need min < max",
+                short(*min),
+                short(*max)
+            ),
+            Self::Width { axis, min, max } => write!(
+                f,
+                "region {axis} range [{}, {}] is too wide: its width max - min overflows f64 \
+                 (it must be at most {})",
+                short(*min),
+                short(*max),
+                short(f64::MAX)
             ),
         }
     }
@@ -116,11 +136,15 @@ impl Region {
     /// The rectangle `[x_min, x_max) × [y_min, y_max)`.
     ///
     /// # Errors
-    /// [`RegionError::Bounds`] for a non-finite bound or an empty range.
+    /// [`RegionError::Bounds`] for a non-finite bound or an empty range, [`RegionError::Width`]
+    /// for a range whose width `max − min` overflows (`sample` would give ±∞).
     pub fn new(x_min: f64, x_max: f64, y_min: f64, y_max: f64) -> Result<Self, RegionError> {
         for (axis, min, max) in [("x", x_min, x_max), ("y", y_min, y_max)] {
             if !(min.is_finite() && max.is_finite() && min < max) {
                 return Err(RegionError::Bounds { axis, min, max });
+            }
+            if !(max - min).is_finite() {
+                return Err(RegionError::Width { axis, min, max });
             }
         }
         Ok(Self {

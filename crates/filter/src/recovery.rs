@@ -1,5 +1,6 @@
 //! The Augmented MCL recovery estimator (`Augmented_MCL`, Table 8.3), in the log domain.
 
+use crate::short;
 use std::fmt;
 
 /// Short- and long-term averages of the measurement likelihood, and the probability of injecting
@@ -68,6 +69,13 @@ pub enum RecoveryError {
         /// The `alpha_fast` given.
         alpha_fast: f64,
     },
+    /// A log-average given to [`RecoveryEstimator::with_state`] is NaN or +∞.
+    InvalidState {
+        /// `"l_slow"` or `"l_fast"`.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
 }
 
 impl fmt::Display for RecoveryError {
@@ -82,6 +90,11 @@ impl fmt::Display for RecoveryError {
             } => write!(
                 f,
                 "alpha_slow = {alpha_slow} must be smaller than alpha_fast = {alpha_fast}"
+            ),
+            Self::InvalidState { name, value } => write!(
+                f,
+                "{name} = {}; a log-average must be a number below +inf (-inf for an average of 0)",
+                short(*value)
             ),
         }
     }
@@ -133,10 +146,23 @@ impl RecoveryEstimator {
         self
     }
 
-    /// Sets both averages, e.g. `Some((0.0, 0.0))` for w_slow = w_fast = 1 in tests.
-    pub fn with_state(mut self, state: Option<(f64, f64)>) -> Self {
+    /// Sets both averages `(ℓ_slow, ℓ_fast)` (natural logs), e.g. `Some((0.0, 0.0))` for
+    /// w_slow = w_fast = 1 in tests, or `None` for unset. Each may be any number or −∞ (an
+    /// average of 0).
+    ///
+    /// # Errors
+    /// [`RecoveryError::InvalidState`] for a NaN or +∞ log-average (naming `l_slow` or
+    /// `l_fast`): [`probability`](Self::probability) would be NaN.
+    pub fn with_state(mut self, state: Option<(f64, f64)>) -> Result<Self, RecoveryError> {
+        if let Some((slow, fast)) = state {
+            for (name, value) in [("l_slow", slow), ("l_fast", fast)] {
+                if value.is_nan() || value == f64::INFINITY {
+                    return Err(RecoveryError::InvalidState { name, value });
+                }
+            }
+        }
         self.state = state;
-        self
+        Ok(self)
     }
 
     /// `alpha_slow`.
@@ -218,7 +244,7 @@ mod tests {
 
     #[test]
     fn constant_input_never_injects() {
-        let mut r = est(false).with_state(Some((0.0, 0.0)));
+        let mut r = est(false).with_state(Some((0.0, 0.0))).unwrap();
         for _ in 0..1000 {
             assert_eq!(r.update(0.0), 0.0);
         }
@@ -226,7 +252,7 @@ mod tests {
 
     #[test]
     fn one_drop() {
-        let mut r = est(false).with_state(Some((0.0, 0.0)));
+        let mut r = est(false).with_state(Some((0.0, 0.0))).unwrap();
         let p = r.update(0.1f64.ln());
         let (slow, fast) = r.state().unwrap();
         // 1e-12: a few log/exp roundings.
@@ -239,7 +265,7 @@ mod tests {
     #[test]
     fn closed_form_constant_drop() {
         // p_n = 1 − (0.1 + 0.9·0.9ⁿ)/(0.1 + 0.9·0.999ⁿ), absolute tolerance 1e-12 (spec §6.2).
-        let mut r = est(false).with_state(Some((0.0, 0.0)));
+        let mut r = est(false).with_state(Some((0.0, 0.0))).unwrap();
         let golden = [
             (10, 0.5824483),
             (1000, 0.7679415),
@@ -268,7 +294,7 @@ mod tests {
 
     #[test]
     fn higher_likelihood_gives_zero_not_negative() {
-        let mut r = est(false).with_state(Some((0.0, 0.0)));
+        let mut r = est(false).with_state(Some((0.0, 0.0))).unwrap();
         assert_eq!(r.update(2.0f64.ln()), 0.0);
     }
 
@@ -291,10 +317,14 @@ mod tests {
 
     #[test]
     fn guards() {
-        let r = est(false).with_state(Some((f64::NEG_INFINITY, f64::NEG_INFINITY)));
+        let r = est(false)
+            .with_state(Some((f64::NEG_INFINITY, f64::NEG_INFINITY)))
+            .unwrap();
         assert_eq!(r.probability(), 0.0);
         // ℓ_fast = −∞ with a finite ℓ_slow correctly gives p = 1.
-        let r = est(false).with_state(Some((0.0, f64::NEG_INFINITY)));
+        let r = est(false)
+            .with_state(Some((0.0, f64::NEG_INFINITY)))
+            .unwrap();
         assert_eq!(r.probability(), 1.0);
         // A degenerate step with unset filters leaves them unset.
         let mut r = est(true);
