@@ -22,6 +22,9 @@ use mcl_math::Precision;
 ///              log_total = m + ln S,   ℓ_i ← ℓ_i − log_total   (so Σ exp ℓ_i = 1)
 ///              ESS = S² / Q = 1 / Σ w̃_i²
 /// ```
+/// When the rounding of `m + ln S` is above 2⁻³² (only for |log_total| ≥ 2²², where it can
+/// swallow ln S whole), the update is `ℓ_i ← (ℓ_i − m) − ln S` instead, so that the weights
+/// still sum to 1.
 /// If the buffer held normalised log-weights `ln w̃_{t−1,i}` when the log-likelihoods `ℓ_i` of
 /// this step were accumulated, `log_total = logsumexp_i(ln w̃_{t−1,i} + ℓ_i)` is exactly the
 /// log of the likelihood average weighted by the previous normalised weights,
@@ -103,7 +106,8 @@ pub struct Normalized {
     /// `ℓ_avg = ln Σ_i w̃_{t−1,i} p(z_t | x_i)`, the Augmented-MCL average (`probrob.md` §6.2).
     /// `None` after [`LogWeights::from_log_weights`], whose base is unknown.
     pub log_mean_likelihood: Option<f64>,
-    /// The effective sample size `1 / Σ w̃_i²`, in [1, N].
+    /// The effective sample size `1 / Σ w̃_i²`, in [1, N] up to round-off (for nearly
+    /// uniform weights it can come out a few ulp above N).
     pub ess: f64,
 }
 
@@ -286,6 +290,17 @@ fn scan(log_w: &[f64], start: usize) -> Scan {
 /// the value a systematic merge refills the buffer with (`RunningSums::refill`).
 pub(crate) fn uniform_log_weight(n: usize) -> f64 {
     -(n as f64).ln()
+}
+
+/// The largest rounding error of `log_total = m + ln S` that [`LogWeights::normalize`]
+/// subtracts as it is (a common factor within `e^{±2⁻³²}` of 1 on every weight); above it,
+/// `m` and `ln S` are subtracted one at a time.
+const MAX_TOTAL_ROUNDING: f64 = 1.0 / 4_294_967_296.0;
+
+/// The rounding error `(a + b) − sum` of `sum = a + b` for finite `a`, `b` (Knuth's TwoSum).
+fn rounding_error(a: f64, b: f64, sum: f64) -> f64 {
+    let bb = sum - a;
+    (a - (sum - bb)) + (b - bb)
 }
 
 /// Partial results kept by [`scan`] and [`sums`] (one per vector lane of an AVX-512 register).
@@ -627,15 +642,27 @@ impl LogWeights {
         let (s, q) = parts
             .iter()
             .fold((0.0, 0.0), |(s, q), &(ds, dq)| (s + ds, q + dq));
-        let log_total = m + s.ln();
+        let ln_s = s.ln();
+        let log_total = m + ln_s;
 
-        // Pass 3: subtract in place.
+        // Pass 3: subtract in place. `ℓ − log_total` scales every weight by e^δ, δ the rounding
+        // error of `m + ln S`: below 2⁻³² wherever |log_total| < 2²² (ordinary log-weights),
+        // but for |m| ≳ 1e16 all of ln S (ℓ = [−1e17, −1e17] gave log-weights (0, 0), Σ w̃ = 2).
+        // Then m and ln S are subtracted one at a time: ℓ − m is exact near the maximum.
         if !linear {
-            for_each_chunk_mut(&exec, par, log_w, |_, _, chunk| {
-                for l in chunk {
-                    *l -= log_total;
-                }
-            });
+            if rounding_error(m, ln_s, log_total).abs() > MAX_TOTAL_ROUNDING {
+                for_each_chunk_mut(&exec, par, log_w, |_, _, chunk| {
+                    for l in chunk {
+                        *l = (*l - m) - ln_s;
+                    }
+                });
+            } else {
+                for_each_chunk_mut(&exec, par, log_w, |_, _, chunk| {
+                    for l in chunk {
+                        *l -= log_total;
+                    }
+                });
+            }
         }
 
         let log_mean_likelihood = self.base_normalized.then_some(log_total);
