@@ -15,6 +15,14 @@ use std::fmt;
 ///
 /// A non-finite input gives NaN.
 ///
+/// # Domain
+/// Every finite input gives a result in (−π, π]. Below 2⁵⁴ (1.8e16) rad the floor form above
+/// is used, bit-identical to `mcl_math::wrap_angle`: the remainder to within |a|·1.5e-16 rad
+/// (the rounding of `τ·floor`, and τ ≠ 2π in f64), 1e-10 rad at |a| = 10⁶
+/// (`mcl_data::MAX_ABS_ANGLE`), but nearly arbitrary towards 2⁵⁴. From 2⁵⁴ up, where the
+/// floor form's roundings would exceed its one ±2π fix-up (1e18 gave 121.7), the result is
+/// `atan2(sin a, cos a)` (−π mapped to π): the remainder of the exact binary value of `a`.
+///
 /// # Example
 /// ```
 /// use mcl_geometry::wrap_angle;
@@ -30,6 +38,12 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
     if !a.is_finite() {
         return f64::NAN;
+    }
+    if a.abs() >= FLOOR_FORM_MAX {
+        // The floor form's roundings exceed its one ±2π fix-up here: reduce through sin and
+        // cos (exact argument reduction in libm), then map atan2's −π to π.
+        let r = a.sin().atan2(a.cos());
+        return if r <= -PI { PI } else { r };
     }
     let mut r = a - TAU * ((a + PI) / TAU).floor();
     if r <= -PI {
@@ -57,6 +71,10 @@ pub fn wrap_angle(a: f64) -> f64 {
 pub fn angle_diff(a: f64, b: f64) -> f64 {
     wrap_angle(a - b)
 }
+
+/// From this magnitude (2⁵⁴) up, [`wrap_angle`] reduces through `sin` and `cos`: the floor
+/// form's roundings (up to ulp(a)/2 in `τ·floor`) could exceed its one ±2π correction.
+const FLOOR_FORM_MAX: f64 = 18_014_398_509_481_984.0;
 
 /// The weighted circular mean of a set of angles and its mean resultant length.
 ///
@@ -147,9 +165,23 @@ impl std::error::Error for CircularMeanError {}
 /// cancel to about 1e-16, and the mean of n such pairs to about n·1e-16 / n.
 const UNDEFINED_RESULTANT: f64 = 1e-12;
 
+/// Below this total weight the products `w·cos θ` may be subnormal (below 2.2e-308, losing
+/// digits); from 1e-270 up, a weight that small is below 1e-37 of the total, far below one ulp.
+const MIN_UNSCALED_WEIGHT_SUM: f64 = 1e-270;
+
+/// Two powers of two whose product `k` brings `max_w` (finite, > 0) into [1, 2) (as two
+/// factors, each within f64's range, since `2^1074` alone is not).
+fn unit_scale(max_w: f64) -> (f64, f64) {
+    let e = max_w.log2().floor() as i32; // in [−1074, 1023]
+    let half = -e / 2;
+    (2f64.powi(half), 2f64.powi(-e - half))
+}
+
 /// The weighted circular mean of `angles` (radians) with non-negative `weights`.
 ///
-/// Weights need not be normalised. Never the arithmetic mean of the angles, which is wrong
+/// Weights need not be normalised, and may be anywhere in f64's range (from subnormal to
+/// `f64::MAX`): a total that would overflow, or is below 1e-270, is summed again with the
+/// weights scaled by a power of two. Never the arithmetic mean of the angles, which is wrong
 /// across the ±π seam (`probrob.md` §9).
 ///
 /// # Errors
@@ -189,6 +221,21 @@ pub fn weighted_circular_mean(
     }
     if w_sum <= 0.0 {
         return Err(CircularMeanError::ZeroTotalWeight);
+    }
+    if !(w_sum.is_finite() && w_sum >= MIN_UNSCALED_WEIGHT_SUM) {
+        // The sums overflowed (weights near f64::MAX: inf / inf gave a NaN mean) or the weights
+        // are so small that their products with cos and sin lost precision as subnormals: sum
+        // again with the weights scaled by a power of two that brings the largest near 1.
+        // Power-of-two scaling is exact, so it changes nothing but the range.
+        (c, s, w_sum) = (0.0, 0.0, 0.0);
+        let (k1, k2) = unit_scale(weights.iter().copied().fold(0.0, f64::max));
+        for (&a, &w) in angles.iter().zip(weights) {
+            let w = w * k1 * k2;
+            let (sa, ca) = a.sin_cos();
+            c += w * ca;
+            s += w * sa;
+            w_sum += w;
+        }
     }
     let (c, s) = (c / w_sum, s / w_sum);
     let resultant_length = c.hypot(s).min(1.0);

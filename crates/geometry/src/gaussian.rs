@@ -102,7 +102,9 @@ fn cholesky(m: &DMat3) -> Option<[[f64; 3]; 3]> {
                 s -= l[i][k] * l[j][k];
             }
             if i == j {
-                if s <= 0.0 {
+                // NaN too, not only `s <= 0`: a NaN pivot (an overflow to inf times a zero,
+                // from a huge off-diagonal entry over a tiny diagonal) is no Cholesky factor.
+                if s <= 0.0 || s.is_nan() {
                     return None;
                 }
                 l[i][i] = s.sqrt();

@@ -88,6 +88,11 @@ pub enum FromMatrixError {
         /// Its determinant.
         determinant: f64,
     },
+    /// The tolerance of [`Pose2::from_matrix_with_tolerance`] is NaN, negative or infinite.
+    InvalidTolerance {
+        /// The tolerance given.
+        tolerance: f64,
+    },
 }
 
 impl fmt::Display for FromMatrixError {
@@ -113,6 +118,10 @@ impl fmt::Display for FromMatrixError {
                 f,
                 "rotation block has determinant {determinant}: a reflection, not a rotation"
             ),
+            Self::InvalidTolerance { tolerance } => write!(
+                f,
+                "from_matrix tolerance is {tolerance}; it must be finite and >= 0"
+            ),
         }
     }
 }
@@ -127,7 +136,7 @@ impl Pose2 {
         theta: 0.0,
     };
 
-    /// A pose from its coordinates; `theta` is wrapped to (−π, π].
+    /// A pose from its coordinates; `theta` is wrapped to (−π, π] by [`wrap_angle`].
     ///
     /// # Errors
     /// [`PoseError::NonFinite`] if any coordinate is NaN or infinite.
@@ -284,8 +293,12 @@ impl Pose2 {
     /// `max |RᵀR − I|`.
     ///
     /// # Errors
-    /// As [`Pose2::from_matrix`].
+    /// As [`Pose2::from_matrix`], and [`FromMatrixError::InvalidTolerance`] if `tolerance` is
+    /// NaN (every comparison with it is false, so any matrix would pass), negative or infinite.
     pub fn from_matrix_with_tolerance(m: &DMat3, tolerance: f64) -> Result<Pose2, FromMatrixError> {
+        if !(tolerance.is_finite() && tolerance >= 0.0) {
+            return Err(FromMatrixError::InvalidTolerance { tolerance });
+        }
         let e = |row: usize, col: usize| m.col(col)[row];
         for row in 0..3 {
             for col in 0..3 {

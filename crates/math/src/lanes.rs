@@ -133,7 +133,7 @@ impl LaneRng {
     /// Layout: word i (step ⌊i/8⌋, lane i mod 8; i < 32) gives the pair (R_i cos 2πT_i,
     /// R_i sin 2πT_i) = `box_muller_f32(word_i)`; element `i` of the block is R_i cos 2πT_i and
     /// element `32 + i` is R_i sin 2πT_i. The tail is that of [`crate::box_muller_f32`]:
-    /// |z| ≤ 6.7637.
+    /// |z| ≤ 6.76371.
     ///
     /// Inline: call it inside your own loop under [`crate::dispatch`] and the whole block, RNG
     /// included, is compiled for the widest vector set (the bits do not depend on it).

@@ -57,7 +57,7 @@
 //! NaN for |x| > 2²⁰, `sin_cos_f32` for |x| > 10⁴, rather than a wrong value.
 //!
 //! Tails of the normals: [`box_muller`] |z| ≤ 8.58 (52-bit U, truncation P ≈ 1e-17);
-//! [`box_muller_f32`] |z| ≤ 6.7637 (32-bit U; P(R > 6.7637) = 2⁻³³ = 1.2e-10 per pair,
+//! [`box_muller_f32`] |z| ≤ 6.76371 (32-bit U; P(R > 6.7637) = 2⁻³³ = 1.2e-10 per pair,
 //! P(|Z| > 6.7637) = 1.3e-11 per normal).
 //!
 //! # Example

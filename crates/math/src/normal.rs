@@ -14,15 +14,15 @@
 //! radii and 8 whose low and high halves give the 16 angles.
 //!
 //! # Notes
-//! * Exactness: the only departures from N(0, 1) are the 52-bit grid of U (|z| ≤ 8.57: the
-//!   largest radius, sqrt(2 · 53 ln 2); P(|Z| > 8.57) ≈ 1e-17), the 32-bit grid of the angle
-//!   (a 1.5e-9 rad step) and the ≤ 1-ulp errors of [`crate::ln`] and [`crate::sin_cos_turns`].
-//!   The KS, moment and power tests are in `tests/normal.rs`.
+//! * Exactness: the only departures from N(0, 1) are the 52-bit grid of U (|z| ≤ 8.5717: the
+//!   largest radius, sqrt(2 · 53 ln 2) = 8.571674; P(|Z| > 8.57) ≈ 1e-17), the 32-bit grid of
+//!   the angle (a 1.5e-9 rad step) and the ≤ 1-ulp errors of [`crate::ln`] and
+//!   [`crate::sin_cos_turns`]. The KS, moment and power tests are in `tests/normal.rs`.
 //! * Why not the ziggurat (rand_distr's `StandardNormal`): it is scalar, with a data-dependent
 //!   branch and table loads; Box–Muller here is branch-free and vectorises. See `NOTES.md` for
 //!   the benchmark.
 //! * Single precision: [`box_muller_f32`] makes a pair from ONE `u64` (32 bits of U, 24 of the
-//!   angle) with [`crate::ln_f32`] and [`crate::sin_cos_turns_f32`]; |z| ≤ 6.7637, P(|Z| >
+//!   angle) with [`crate::ln_f32`] and [`crate::sin_cos_turns_f32`]; |z| ≤ 6.76371, P(|Z| >
 //!   6.7637) = 1.3e-11. [`crate::LaneRng::normal_block_f32`] gives [`NORMAL_BLOCK_F32`] = 64 of
 //!   them from 32 lane words; tests in `tests/normal_f32.rs`.
 //! * Stream layout: [`fill_standard_normal`] consumes exactly `NORMAL_BLOCK_WORDS ·
@@ -105,8 +105,9 @@ const TWO_M32_F32: f32 = 2.328_306_4e-10; // 2^-32
 /// [`crate::ln_f32`] (≤ 1 ulp) and [`crate::sin_cos_turns_f32`] (≤ 1 ulp) do the rest.
 ///
 /// # Tail
-/// The largest radius comes from k = 0, U = 2⁻³³: **|z| ≤ R_max = sqrt(66 ln 2) = 6.7637**
-/// for every input. The truncation: P(R > R_max) = 2⁻³³ = 1.2e-10 for the pair, and for one
+/// The largest radius comes from k = 0, U = 2⁻³³: R_max = sqrt(66 ln 2) = 6.7637056, which
+/// rounds to the `f32` 6.7637057, so **|z| ≤ 6.763706** for every input. The truncation:
+/// P(R > R_max) = 2⁻³³ = 1.2e-10 for the pair, and for one
 /// component P(|Z| > 6.7637) = 1.3e-11 under N(0, 1) (the mass beyond R_max is put on the
 /// radii just below it). Near U = 1 the f32 grid (2⁻²⁴) rounds U, and k ≥ 2³² − 2⁷ gives
 /// U = 1, R = 0 (probability 2⁻²⁵); rounding U moves the CDF of R by at most 2⁻²⁵ = 3e-8.

@@ -204,6 +204,9 @@ fn sin_cos_slice_kernel(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
 /// convention. Angles well inside (−π, π) come back unchanged (n = 0). Correctly rounded
 /// operations only: the same bits at every [`crate::SimdLevel`].
 ///
+/// Outside |a| < 2⁵¹ there is no check (a hot-loop function): the result is not NaN but may
+/// lie outside [−π, π] (`reduce_angle(3.83e15)` is −3.21), and non-finite input gives NaN.
+///
 /// # Example
 /// ```
 /// let r = mcl_math::reduce_angle(7.0);
@@ -217,12 +220,23 @@ pub fn reduce_angle(a: f64) -> f64 {
     (-n).mul_add(TAU, a)
 }
 
-/// An angle wrapped to (−π, π], branch-free: bit-identical to `mcl_geometry::wrap_angle`.
+/// The exclusive bound of [`wrap_angle`]'s domain, 2⁵⁴: below it the rounding of its formula
+/// stays within the one ±2π correction.
+const WRAP_ANGLE_MAX: f64 = 18_014_398_509_481_984.0;
+
+/// An angle wrapped to (−π, π], branch-free: bit-identical to `mcl_geometry::wrap_angle` for
+/// |a| < 2⁵⁴.
 ///
 /// Same formula as geometry's (a − 2π·⌊(a + π)/2π⌋, then one ±2π correction), with `floor`
 /// done by the 2⁵² rounding trick plus a compare so that it vectorises on SSE2; angles already
-/// in (−π, π] are returned unchanged; non-finite input gives NaN. Tested bit for bit against
-/// geometry's version in `tests/accuracy.rs`.
+/// in (−π, π] are returned unchanged. Tested bit for bit against geometry's version in
+/// `tests/accuracy.rs`.
+///
+/// # Domain
+/// |a| < 2⁵⁴ (1.8e16 rad); non-finite input and finite |a| ≥ 2⁵⁴ give NaN. Beyond 2⁵⁴ the
+/// rounding of `2π·⌊…⌋` (up to ulp(a)/2) and of the quotient can exceed the one ±2π
+/// correction, and the formula leaves (−π, π] (a = 1.37e17 gave −9.72). Geometry's version
+/// reduces such angles exactly, through `sin` and `cos`, instead.
 #[inline(always)]
 pub fn wrap_angle(a: f64) -> f64 {
     use core::f64::consts::{PI, TAU};
@@ -235,7 +249,12 @@ pub fn wrap_angle(a: f64) -> f64 {
     let r = a - TAU * fl;
     let r = if r <= -PI { r + TAU } else { r };
     let r = if r > PI { r - TAU } else { r };
-    let r = if a.is_finite() { r } else { f64::NAN };
+    // False for ±inf and NaN too.
+    let r = if a.abs() < WRAP_ANGLE_MAX {
+        r
+    } else {
+        f64::NAN
+    };
     if a > -PI && a <= PI { a } else { r }
 }
 

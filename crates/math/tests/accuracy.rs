@@ -573,6 +573,11 @@ fn wrap_angle_is_bit_identical_to_geometry() {
     let mut r = rng(9);
     let check = |a: f64| {
         let (got, want) = (wrap_angle(a), mcl_geometry::wrap_angle(a));
+        if a.abs() >= 2f64.powi(54) {
+            // Beyond the domain: NaN, where geometry's formula may leave (−π, π].
+            assert!(got.is_nan(), "{a}: {got}");
+            return;
+        }
         assert!(
             got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
             "{a}: {got} vs {want}"
