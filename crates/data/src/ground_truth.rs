@@ -1,6 +1,6 @@
 //! Ground truth at any time: linear interpolation with θ unwrapped first, gaps flagged.
 
-use crate::dataset::TimedPose;
+use crate::dataset::{Quantity, TimedPose};
 use crate::error::Error;
 use mcl_geometry::{Pose2, angle_diff};
 
@@ -60,7 +60,13 @@ impl GroundTruthTrack {
     /// Builds the track; `max_gap` (s) is the longest interval interpolated without a flag.
     ///
     /// # Errors
-    /// No samples, a non-finite value, times not strictly increasing, or `max_gap` not `> 0`.
+    /// No samples, a non-finite value, a value beyond the dataset bounds ([`MAX_ABS_TIME`],
+    /// [`MAX_ABS_COORDINATE`], [`MAX_ABS_ANGLE`], which keep every interpolation finite), times
+    /// not strictly increasing, or `max_gap` not `> 0`.
+    ///
+    /// [`MAX_ABS_TIME`]: crate::MAX_ABS_TIME
+    /// [`MAX_ABS_COORDINATE`]: crate::MAX_ABS_COORDINATE
+    /// [`MAX_ABS_ANGLE`]: crate::MAX_ABS_ANGLE
     pub fn new(samples: &[TimedPose], max_gap: f64) -> Result<Self, Error> {
         if max_gap.is_nan() || max_gap <= 0.0 {
             return Err(Error::invalid(
@@ -87,6 +93,20 @@ impl GroundTruthTrack {
                     "finite t, x, y, theta",
                     format!("{s:?} at record {i}"),
                 ));
+            }
+            for (what, q, v) in [
+                ("t", Quantity::Time, s.t),
+                ("x", Quantity::Coordinate, s.x),
+                ("y", Quantity::Coordinate, s.y),
+                ("theta", Quantity::Angle, s.theta),
+            ] {
+                if let Err(expected) = q.check(what, v) {
+                    return Err(Error::invalid(
+                        "ground_truth",
+                        expected,
+                        format!("{v} at record {i}"),
+                    ));
+                }
             }
             if let Some(&prev) = t.last()
                 && s.t <= prev

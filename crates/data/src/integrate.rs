@@ -91,7 +91,9 @@ impl<'a> CommandIntegrator<'a> {
     /// `x̄_{t_a}⁻¹ ∘ x̄_{t_b}`).
     ///
     /// # Errors
-    /// `t_a` or `t_b` not finite, or `t_b < t_a`.
+    /// `t_a` or `t_b` not finite, or `t_b < t_a`; or the motion overflows f64 (a command or a
+    /// time span so large, e.g. |v|·Δt beyond 1e308, that the increment would be infinite or
+    /// NaN; never for commands and times within the dataset bounds).
     pub fn increment(&self, t_a: f64, t_b: f64) -> Result<Pose2, Error> {
         if !(t_a.is_finite() && t_b.is_finite() && t_b >= t_a) {
             return Err(Error::invalid(
@@ -112,6 +114,13 @@ impl<'a> CommandIntegrator<'a> {
             }
             k += 1;
         }
+        if !inc.is_finite() {
+            return Err(Error::invalid(
+                "controls",
+                "commands whose motion stays finite",
+                format!("an increment of {inc} from t_a = {t_a} to t_b = {t_b}"),
+            ));
+        }
         Ok(inc)
     }
 
@@ -119,13 +128,21 @@ impl<'a> CommandIntegrator<'a> {
     /// increment to the next time.
     ///
     /// # Errors
-    /// `times` not finite or decreasing.
+    /// `times` not finite or decreasing, an increment that overflows (see
+    /// [`CommandIntegrator::increment`]), or a pose that does (a `start` near `f64::MAX`).
     pub fn odometry_poses(&self, times: &[f64], start: Pose2) -> Result<Vec<TimedPose>, Error> {
         let mut out = Vec::with_capacity(times.len());
         let mut pose = start;
         for (i, &t) in times.iter().enumerate() {
             if i > 0 {
                 pose = pose.compose(&self.increment(times[i - 1], t)?);
+                if !pose.is_finite() {
+                    return Err(Error::invalid(
+                        "controls",
+                        "finite odometry poses",
+                        format!("{pose} at t = {t}, record {i}"),
+                    ));
+                }
             } else if !t.is_finite() {
                 return Err(Error::invalid("controls", "finite times", t.to_string()));
             }
@@ -150,7 +167,10 @@ impl Dataset {
     /// Consecutive poses differ by [`CommandIntegrator::increment`].
     ///
     /// # Errors
-    /// The controls are already odometry, or there are none, or the dataset is invalid.
+    /// The controls are already odometry, or there are none, or the dataset is invalid, or the
+    /// result is (an odometry pose beyond [`MAX_ABS_COORDINATE`](crate::MAX_ABS_COORDINATE),
+    /// e.g. from a `start` far out or a long run at speed): it is checked with
+    /// [`Dataset::validate`] before it is returned.
     pub fn with_integrated_odometry(&self, start: Pose2) -> Result<Dataset, Error> {
         let Controls::Velocity(commands) = &self.controls else {
             return Err(Error::invalid(
@@ -166,14 +186,17 @@ impl Dataset {
                 "none",
             ));
         };
+        self.validate()?;
         let integ = CommandIntegrator::new(commands)?;
         let mut times = vec![first.t];
         times.extend(self.frames.iter().map(|f| f.t).filter(|&t| t > first.t));
         let poses = integ.odometry_poses(&times, start)?;
-        Ok(Dataset {
+        let out = Dataset {
             controls: Controls::Odometry(poses),
             ..self.clone()
-        })
+        };
+        out.validate()?;
+        Ok(out)
     }
 }
 

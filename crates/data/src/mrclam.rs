@@ -4,7 +4,8 @@
 //! `Barcodes`, `Landmark_Groundtruth`, `Robot{R}_Odometry`, `Robot{R}_Measurement` and, optional,
 //! `Robot{R}_Groundtruth`, each as `NAME.dat` (the original layout: `#` comment lines, fields
 //! separated by runs of whitespace, CRLF, trailing spaces) or else `NAME.csv` (the re-export some
-//! users have: commas, an optional header line, the same columns).
+//! users have: commas, an optional header line (a first line none of whose fields is a number),
+//! the same columns). A leading UTF-8 byte-order mark is ignored in either layout.
 //!
 //! # What becomes what
 //! * Landmarks: the rows of `Landmark_Groundtruth` (subject id, x, y; the two survey standard
@@ -521,6 +522,8 @@ pub fn parse_mrclam(
     let s = split_file(f, "odometry rows (time, v, w)")?;
     report.file(f.name, &s);
     let mut odo: Vec<(Stamp, f64, f64)> = Vec::with_capacity(s.rows.len());
+    // The line of each kept row, for an error found once t0 is known.
+    let mut odo_lines: Vec<u64> = Vec::with_capacity(s.rows.len());
     let mut prev = None;
     for row in &s.rows {
         let (t, same) = stamp_in_order(f.name, "odometry", row, &mut prev)?;
@@ -542,8 +545,10 @@ pub fn parse_mrclam(
         if same {
             report.skip(SkipReason::DuplicateOdometryTime, row.line);
             odo.pop();
+            odo_lines.pop();
         }
         odo.push((t, v, w));
+        odo_lines.push(row.line);
     }
 
     // Measurements.
@@ -552,6 +557,7 @@ pub fn parse_mrclam(
     report.file(f.name, &s);
     report.measurement_rows = s.rows.len();
     let mut frames: Vec<(Stamp, Vec<Detection>)> = Vec::new();
+    let mut frame_lines: Vec<u64> = Vec::new();
     let mut prev = None;
     for row in &s.rows {
         let (t, same) = stamp_in_order(f.name, "measurement", row, &mut prev)?;
@@ -573,6 +579,7 @@ pub fn parse_mrclam(
         row.expect_len(f.name, 4)?;
         if !same {
             frames.push((t, Vec::new()));
+            frame_lines.push(row.line);
         }
         let detections = match frames.last_mut() {
             Some((_, d)) => d,
@@ -601,6 +608,7 @@ pub fn parse_mrclam(
 
     // Ground truth.
     let mut gt: Option<Vec<(Stamp, f64, f64, f64)>> = None;
+    let mut gt_lines: Vec<u64> = Vec::new();
     if let Some(f) = &source.ground_truth {
         let s = split_file(f, "ground-truth rows (time, x, y, theta)")?;
         report.file(f.name, &s);
@@ -633,8 +641,10 @@ pub fn parse_mrclam(
             if same {
                 report.skip(SkipReason::DuplicateGroundTruthTime, row.line);
                 rows.pop();
+                gt_lines.pop();
             }
             rows.push((t, x, y, th));
+            gt_lines.push(row.line);
         }
         gt = Some(rows);
     }
@@ -650,6 +660,43 @@ pub fn parse_mrclam(
         && first.0 < t0
     {
         t0 = first.0;
+    }
+    // Every stamp is at or after t0; the first one too far after it is an error at its row.
+    let stamps_within = |file: Option<&SourceFile<'_>>,
+                         stamps: &mut dyn Iterator<Item = Stamp>,
+                         lines: &[u64]|
+     -> Result<(), Error> {
+        let Some(file) = file else { return Ok(()) };
+        for (i, t) in stamps.enumerate() {
+            let rel = t.since(&t0);
+            if let Err(expected) = Quantity::Time.check("time", rel) {
+                return Err(Error::new(ErrorKind::Invalid {
+                    expected: format!("{expected} after the earliest stamp of the files"),
+                    found: format!("{rel} s after it"),
+                })
+                .with_file(file.name)
+                .with_line(lines[i])
+                .with_column(1));
+            }
+        }
+        Ok(())
+    };
+    stamps_within(
+        Some(&source.odometry),
+        &mut odo.iter().map(|r| r.0),
+        &odo_lines,
+    )?;
+    stamps_within(
+        Some(&source.measurements),
+        &mut frames.iter().map(|r| r.0),
+        &frame_lines,
+    )?;
+    if let Some(g) = &gt {
+        stamps_within(
+            source.ground_truth.as_ref(),
+            &mut g.iter().map(|r| r.0),
+            &gt_lines,
+        )?;
     }
     let controls = Controls::Velocity(
         odo.iter()

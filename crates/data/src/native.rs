@@ -87,7 +87,8 @@ pub struct NativeFiles<'a> {
     pub controls: &'a [u8],
     /// `measurements.csv`.
     pub measurements: &'a [u8],
-    /// `ground_truth.csv`, if the manifest says there is one.
+    /// `ground_truth.csv`, if and only if the manifest says there is one (`ground_truth =
+    /// true`); bytes given against a manifest that says `false` are an error, not ignored.
     pub ground_truth: Option<&'a [u8]>,
 }
 
@@ -544,7 +545,9 @@ fn poses(file: &'static str, bytes: &[u8], stream: &'static str) -> Result<Vec<T
 /// Parses a native dataset held in memory.
 ///
 /// # Errors
-/// As [`read_native`], without the I/O errors.
+/// As [`read_native`], without the I/O errors; also [`ErrorKind::Invalid`] naming
+/// `ground_truth.csv` when [`NativeFiles::ground_truth`] is given but the manifest says
+/// `ground_truth = false`.
 pub fn parse_native(files: &NativeFiles<'_>) -> Result<Dataset, Error> {
     let m = parse_manifest(files.manifest)?;
 
@@ -714,7 +717,14 @@ pub fn parse_native(files: &NativeFiles<'_>) -> Result<Dataset, Error> {
             })
             .with_file(GROUND_TRUTH));
         }
-        (false, _) => None,
+        (false, None) => None,
+        (false, Some(_)) => {
+            return Err(Error::new(ErrorKind::Invalid {
+                expected: "no ground-truth file, as the manifest says ground_truth = false".into(),
+                found: "a ground-truth file (it would be ignored)".into(),
+            })
+            .with_file(GROUND_TRUTH));
+        }
     };
     let dataset = Dataset {
         name: m.name,

@@ -47,11 +47,13 @@ pub(crate) fn utf8<'a>(file: &str, bytes: &'a [u8]) -> Result<&'a str, Error> {
     })
 }
 
-/// Lines end in `\n`, optionally preceded by `\r`. A line whose first non-blank character is `#`
-/// is a comment; blank lines are skipped. With [`Separator::Comma`], the first non-comment line
-/// is a header if its first field is not a number.
+/// Lines end in `\n`, optionally preceded by `\r`; a leading UTF-8 byte-order mark is dropped.
+/// A line whose first non-blank character is `#` is a comment; blank lines are skipped. With
+/// [`Separator::Comma`], the first non-comment line is a header if none of its fields is a
+/// number (a data row with a damaged first field stays a data row, and its error is reported).
 pub(crate) fn split<'a>(file: &str, bytes: &'a [u8], sep: Separator) -> Result<Split<'a>, Error> {
     let text = utf8(file, bytes)?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut out = Split::default();
     let mut seen_data_or_header = false;
     // A final newline ends the last line; it does not start an empty one.
@@ -82,11 +84,7 @@ pub(crate) fn split<'a>(file: &str, bytes: &'a [u8], sep: Separator) -> Result<S
         };
         if !seen_data_or_header {
             seen_data_or_header = true;
-            if sep == Separator::Comma
-                && fields
-                    .first()
-                    .is_some_and(|f| f.parse::<f64>().is_err() || f.is_empty())
-            {
+            if sep == Separator::Comma && fields.iter().all(|f| f.parse::<f64>().is_err()) {
                 out.header = Some((line_no, trimmed));
                 continue;
             }
