@@ -23,9 +23,10 @@ use std::fmt;
 /// waypoints = [[5.0, 0.0], [5.0, 5.0]]   # either waypoints, followed by a steering law ...
 /// speed = 0.5                   # m/s (waypoints only)
 /// max_turn_rate = 0.6           # rad/s (waypoints only)
-/// tolerance = 0.25              # m: a waypoint counts as reached within this distance
-/// repeat = true                 # start over after the last waypoint (else stop there)
-/// # ... or a control script, each step held for its duration (then the robot stops):
+/// tolerance = 0.25              # m: a waypoint counts as reached within this distance (w. only)
+/// repeat = true                 # start over after the last waypoint (else stop there) (w. only)
+/// # ... or a control script, each step held for its duration (then the robot stops); the four
+/// # keys above are then errors (a script would ignore them):
 /// # script = [ { duration = 10.0, v = 0.5, omega = 0.0 }, { duration = 5.0, v = 0.3, omega = 0.2 } ]
 ///
 /// [motion]                      # the true motion's noise, after the book's models
@@ -262,9 +263,19 @@ pub enum ScenarioError {
     /// The simulated dataset failed validation (a bug if it ever happens).
     Data(mcl_data::Error),
     /// The true pose left the dataset bounds (`mcl_data::MAX_ABS_COORDINATE`,
-    /// `mcl_data::MAX_ABS_ANGLE`): the motion noise is too large for the duration.
+    /// `mcl_data::MAX_ABS_ANGLE`): the trajectory (speed × duration, or a start or kidnapping
+    /// near the bounds) or the motion noise carries the robot out.
     Diverged {
         /// Time (s) of the first pose out of bounds.
+        t: f64,
+        /// That pose `[x, y, θ]`.
+        pose: [f64; 3],
+    },
+    /// The noise-free odometry pose (the recorded control of the odometry model) left
+    /// `mcl_data::MAX_ABS_COORDINATE` while the true pose had not, e.g. after a kidnapping
+    /// brought the robot back: the trajectory is too long for the dataset bounds.
+    OdometryDiverged {
+        /// Time (s) of the first odometry pose out of bounds.
         t: f64,
         /// That pose `[x, y, θ]`.
         pose: [f64; 3],
@@ -300,7 +311,12 @@ impl fmt::Display for ScenarioError {
             Self::Diverged { t, pose } => write!(
                 f,
                 "the true pose {pose:?} at t = {t} s leaves the dataset bounds (|x|, |y| ≤ 1e6 m, \
-                 |θ| ≤ 1e6 rad): motion.alpha is too large for this trajectory"
+                 |θ| ≤ 1e6 rad): the trajectory, or motion.alpha's noise, carries the robot out"
+            ),
+            Self::OdometryDiverged { t, pose } => write!(
+                f,
+                "the odometry pose {pose:?} at t = {t} s leaves the dataset bounds (|x|, |y| ≤ \
+                 1e6 m): the trajectory is too long for them (a kidnapping moves only the true pose)"
             ),
         }
     }
@@ -458,8 +474,11 @@ impl Scenario {
 
     /// The scenario as TOML (what [`Scenario::from_toml_str`] reads back).
     ///
+    /// The scenario is not checked: an invalid one (e.g. a NaN duration, written `nan`) is
+    /// written as it is, and [`Scenario::from_toml_str`] then rejects it.
+    ///
     /// # Errors
-    /// [`ScenarioError::Toml`] if serialisation fails (non-finite numbers).
+    /// [`ScenarioError::Toml`] if the TOML serialiser fails.
     pub fn to_toml_string(&self) -> Result<String, ScenarioError> {
         toml::to_string(self).map_err(|e| ScenarioError::Toml {
             line: None,
@@ -638,6 +657,27 @@ impl Scenario {
                 )?;
             }
             (true, false) => {
+                // The steering law's keys mean nothing to a script: an error, not ignored.
+                for (key, given) in [
+                    ("trajectory.speed", t.speed.map(|v| format!("{v:?}"))),
+                    (
+                        "trajectory.max_turn_rate",
+                        t.max_turn_rate.map(|v| format!("{v:?}")),
+                    ),
+                    (
+                        "trajectory.tolerance",
+                        t.tolerance.map(|v| format!("{v:?}")),
+                    ),
+                    ("trajectory.repeat", t.repeat.then(|| "true".to_string())),
+                ] {
+                    if let Some(value) = given {
+                        return Err(ScenarioError::Invalid {
+                            parameter: key.to_string(),
+                            value,
+                            expected: "given only with waypoints (a control script ignores it)",
+                        });
+                    }
+                }
                 for (i, s) in t.script.iter().enumerate() {
                     positive(&format!("trajectory.script[{i}].duration"), s.duration)?;
                     within(

@@ -122,8 +122,9 @@ enum Motion {
 ///
 /// # Errors
 /// [`ScenarioError`]: an invalid parameter (named), a model rejecting its noise, or
-/// [`ScenarioError::Diverged`] when the true pose leaves the dataset bounds (huge motion
-/// noise).
+/// [`ScenarioError::Diverged`] when the true pose leaves the dataset bounds (a trajectory too
+/// long for them, or huge motion noise), [`ScenarioError::OdometryDiverged`] when the odometry
+/// model's recorded odometry pose does.
 pub fn simulate(scenario: &Scenario) -> Result<Dataset, ScenarioError> {
     scenario.validate()?;
     let mut rng = Streams::new(scenario.seed);
@@ -229,6 +230,14 @@ pub fn simulate(scenario: &Scenario) -> Result<Dataset, ScenarioError> {
                 let u = OdometryControl::from_poses(&odometry, &next);
                 truth = model.sample(&truth, &u, &mut rng.motion);
                 odometry = next;
+                if !(odometry.x().abs() <= mcl_data::MAX_ABS_COORDINATE
+                    && odometry.y().abs() <= mcl_data::MAX_ABS_COORDINATE)
+                {
+                    return Err(ScenarioError::OdometryDiverged {
+                        t: t_next,
+                        pose: [odometry.x(), odometry.y(), odometry.theta()],
+                    });
+                }
                 odometry_poses.push(pose_at(t_next, &odometry));
             }
         }
@@ -393,6 +402,9 @@ sigma_bearing = 0.05
     fn script_is_followed_then_stops() {
         let mut s = scenario();
         s.trajectory.waypoints.clear();
+        // The steering law's keys are errors with a script.
+        (s.trajectory.speed, s.trajectory.max_turn_rate) = (None, None);
+        s.trajectory.repeat = false;
         s.trajectory.script = vec![
             ScriptStep {
                 duration: 2.0,

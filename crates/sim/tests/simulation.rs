@@ -311,6 +311,9 @@ fn noise_free_motion_follows_the_controls_exactly() {
     // applies: the truth is the recorded odometry (whose frame starts at the true start).
     s.motion = MotionSpec::Odometry { alpha: [0.0; 4] };
     s.trajectory.waypoints.clear();
+    // The steering law's keys are errors with a script.
+    (s.trajectory.speed, s.trajectory.max_turn_rate) = (None, None);
+    (s.trajectory.tolerance, s.trajectory.repeat) = (None, false);
     s.trajectory.script = vec![
         ScriptStep {
             duration: 20.0,
@@ -355,6 +358,9 @@ fn velocity_noise_has_the_model_spread() {
     let mut s = bundled("default");
     s.duration = 500.0;
     s.trajectory.waypoints.clear();
+    // The steering law's keys are errors with a script.
+    (s.trajectory.speed, s.trajectory.max_turn_rate) = (None, None);
+    (s.trajectory.tolerance, s.trajectory.repeat) = (None, false);
     s.trajectory.script = vec![ScriptStep {
         duration: 500.0,
         v: 1.0,
