@@ -284,3 +284,83 @@ fn single_precision_bit_identical_at_any_thread_count() {
         "single vs double precision, policy always"
     );
 }
+
+/// The per-call and per-block fallbacks for extreme accepted inputs (sixteenth session) in a
+/// filter, in single precision: particles 1e20 m out, where the likelihood's `f32` squares would
+/// overflow (their blocks run the double-precision kernel), and 4e154 m out, beyond the
+/// kernels' 2⁵¹⁰ m (the scalar path rescores them), interleaved with ordinary ones so that
+/// blocks of each kind and mixed blocks occur in every chunk; and odometry controls turning by
+/// 2e4 rad, past `sin_cos_f32`'s domain (the sampler runs its double-precision kernel).
+/// Returns a digest of every particle and log-weight after 6 steps (no estimate: the far
+/// particles' covariance exceeds f64 until a resample drops them), and checks that the first
+/// update scored the 1e20 m particles finitely, so the test does exercise those paths.
+fn run_extreme() -> u64 {
+    use mcl_geometry::Pose2;
+    use mcl_sampling::OdometryControl;
+    let steps = 6;
+    let w = world(23, 10, steps, None);
+    let n = 3 * mcl_filter::PARTICLE_CHUNK + 301;
+    let poses: Vec<Pose2> = (0..n)
+        .map(|i| {
+            let f = i as f64;
+            match (i / 97) % 3 {
+                0 => Pose2::new(1e20 + f * 1e5, -1e20, 0.1),
+                1 => Pose2::new(0.5 + 1e-4 * f, -0.2, 0.05),
+                _ => Pose2::new(4e154, 1e3 * f, -0.3),
+            }
+            .expect("finite")
+        })
+        .collect();
+    let mut cfg = FilterConfig::new(n, 8);
+    cfg.weight_precision = Precision::Single;
+    let mut f = ParticleFilter::new(
+        motion_model().with_precision(Precision::Single),
+        sensor_model().with_precision(Precision::Single),
+        cfg,
+        Initialization::Particles(poses),
+    )
+    .expect("valid filter");
+    let turn = OdometryControl::from_increments(2e4, 0.3, -2e4).expect("finite");
+    f.predict_update(&turn, &w.frames[0], &w.map)
+        .expect("valid frame");
+    let lw = f.log_weights();
+    for i in (0..n).filter(|i| (i / 97) % 3 == 0) {
+        assert!(
+            lw[i].is_finite(),
+            "particle {i} at 1e20 m: log-weight {}",
+            lw[i]
+        );
+    }
+    for t in 1..steps {
+        let u = if t % 2 == 0 { turn } else { w.controls[t] };
+        f.step(&u, &w.frames[t], &w.map).expect("valid frame");
+    }
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let p = f.particles();
+    for v in
+        p.x.iter()
+            .chain(&p.y)
+            .chain(&p.theta)
+            .chain(f.log_weights())
+    {
+        for b in v.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// The digest of [`run_extreme`] on x86-64 Linux (sixteenth session).
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+const GOLDEN_EXTREME: Option<u64> = Some(0xfbe1_07e0_c155_f604);
+#[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
+const GOLDEN_EXTREME: Option<u64> = None;
+
+/// The determinism promise on the fallback paths for extreme inputs ([`run_extreme`]): their
+/// choices are made per call (the samplers) and per block of a fixed chunk (the likelihood), so
+/// that no thread count can change them.
+#[test]
+fn extreme_input_fallbacks_bit_identical_at_any_thread_count() {
+    same_at_any_thread_count("extreme-input fallbacks", run_extreme, GOLDEN_EXTREME);
+}
