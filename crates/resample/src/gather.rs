@@ -47,6 +47,11 @@ impl SoaGather {
     }
 
     /// A gather whose spare column already holds `capacity` values.
+    ///
+    /// # Panics
+    /// As [`Vec::with_capacity`]: if `capacity` values exceed `isize::MAX` bytes (and the
+    /// process aborts if the allocator cannot provide them). `mcl_filter::ParticleFilter`
+    /// reserves its buffers fallibly and reports `FilterError::OutOfMemory` instead.
     pub fn with_capacity(capacity: usize) -> Self {
         Self {
             spare: Vec::with_capacity(capacity),

@@ -898,6 +898,10 @@ struct LinearCheck {
 /// # Errors
 /// [`AncestorError`] if an ancestor is `≥ n`.
 ///
+/// # Panics
+/// As `vec![0; n]`: if `n` counts exceed `isize::MAX` bytes (and the process aborts if the
+/// allocator cannot provide them).
+///
 /// # Example
 /// ```
 /// assert_eq!(mcl_resample::offspring_counts(&[0, 2, 2], 4)?, vec![1, 0, 2, 0]);

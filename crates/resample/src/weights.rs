@@ -423,6 +423,11 @@ fn sums_store_at<const SINGLE: bool>(log_w: &mut [f64], m: f64) -> (f64, f64) {
 
 impl LogWeights {
     /// `n` equal weights `1/n` (log-weight `−ln n`), normalised.
+    ///
+    /// # Panics
+    /// As `Vec`: if `n` values exceed `isize::MAX` bytes (and the process aborts if the
+    /// allocator cannot provide them). `mcl_filter::ParticleFilter` reserves its buffers
+    /// fallibly and reports `FilterError::OutOfMemory` instead.
     pub fn uniform(n: usize) -> Self {
         let mut w = Self {
             log_w: Vec::new(),
