@@ -73,13 +73,7 @@ pub(crate) fn noise_from(
             .context("σ_s is only given with a landmark signature")?
             .to_vec()
     };
-    let mut noise =
-        RangeBearingNoise::new(v[0], v[1]).with_context(|| format!("--sigmas {sigmas}"))?;
-    if with_signature {
-        noise = noise
-            .with_sigma_signature(v[2])
-            .with_context(|| format!("--sigmas {sigmas}"))?;
-    }
+    // The CLI's own range check first: it names the flag's bound.
     sigmas.check(
         "--sigmas",
         &[
@@ -88,6 +82,13 @@ pub(crate) fn noise_from(
             ("sigma_signature", Quantity::Magnitude),
         ],
     )?;
+    let mut noise =
+        RangeBearingNoise::new(v[0], v[1]).with_context(|| format!("--sigmas {sigmas}"))?;
+    if with_signature {
+        noise = noise
+            .with_sigma_signature(v[2])
+            .with_context(|| format!("--sigmas {sigmas}"))?;
+    }
     Ok(noise)
 }
 

@@ -146,10 +146,18 @@ impl Grid {
             lo = lo.min(l.landmark_in_world);
             hi = hi.max(l.landmark_in_world);
         }
-        let span = (hi - lo).max(DVec2::splat(1e-9));
+        // Clamped: a span beyond f64::MAX (landmarks near ±f64::MAX) is ∞.
+        let span = (hi - lo)
+            .max(DVec2::splat(1e-9))
+            .min(DVec2::splat(f64::MAX));
         // About one landmark per cell; a degenerate (line-shaped) map gets square cells along
         // its long side.
         let mut cell = (span.x * span.y / n as f64).sqrt();
+        if !cell.is_finite() {
+            // The area overflowed: an infinite cell made 1/cell = 0 and a query's
+            // (±∞ − origin)·0 = NaN, so an infinite radius visited nothing.
+            cell = (span.x / n as f64).sqrt() * span.y.sqrt();
+        }
         cell = cell.max(span.max_element() / n as f64).max(1e-9);
         let max_cells = 4 * n + 16;
         loop {

@@ -94,7 +94,8 @@ impl Detection {
 /// (−π, π]. The signature is not part of the geometry; callers copy the landmark's.
 ///
 /// At r̂ = 0 the bearing is undefined; this returns φ̂ = `angle_diff(0, θ)` (atan2(0, 0) = 0)
-/// and the likelihood skips the bearing term there.
+/// and the likelihood skips the bearing term there. Where `|m − t|²` overflows (beyond
+/// ≈ 1.3e154 m) both are computed from the halved difference; r̂ is ∞ only beyond `f64::MAX`.
 ///
 /// # Example
 /// ```
@@ -107,11 +108,15 @@ impl Detection {
 /// ```
 #[inline]
 pub fn predict(world_from_sensor: &Pose2, landmark_in_world: DVec2) -> (f64, f64) {
-    let d = landmark_in_world - world_from_sensor.translation();
-    (
-        d.length(),
-        angle_diff(d.y.atan2(d.x), world_from_sensor.theta()),
-    )
+    let t = world_from_sensor.translation();
+    let mut d = landmark_in_world - t;
+    let mut r = d.length();
+    if r == f64::INFINITY {
+        // The squares (or the difference) overflowed: the halved difference is exact.
+        d = landmark_in_world * 0.5 - t * 0.5;
+        r = 2.0 * d.x.hypot(d.y);
+    }
+    (r, angle_diff(d.y.atan2(d.x), world_from_sensor.theta()))
 }
 
 /// The Jacobian H = ∂h/∂(x, y, θ) of `(r̂, φ̂, ŝ)` with respect to the **robot** pose, where the
@@ -129,8 +134,10 @@ pub fn predict(world_from_sensor: &Pose2, landmark_in_world: DVec2) -> (f64, f64
 /// `H[:, 0..2] · ∂t_sensor/∂θ = H[:, 0..2] · (−a sin θ − b cos θ, a cos θ − b sin θ)`.
 /// Entry (row, col) is `h.col(col)[row]` (glam is column-major).
 ///
-/// Returns `None` when the landmark coincides with the sensor (q = 0), where h is not
-/// differentiable.
+/// Returns `None` when the landmark coincides with the sensor (d = 0), where h is not
+/// differentiable, or when an entry is not a finite number (|d| below ≈ 5.6e-309 m, where
+/// 1/|d| overflows, or a non-finite `d`). Where `q` itself under- or overflows (|d| below
+/// ≈ 1.5e-154 m or beyond ≈ 1.3e154 m) `d` is scaled by a power of two first.
 pub fn measurement_jacobian(
     world_from_robot: &Pose2,
     robot_from_sensor: &Pose2,
@@ -139,21 +146,39 @@ pub fn measurement_jacobian(
     let world_from_sensor = world_from_robot.compose(robot_from_sensor);
     let d = landmark_in_world - world_from_sensor.translation();
     let q = d.length_squared();
-    if q == 0.0 || !q.is_finite() {
-        return None;
-    }
-    let sq = q.sqrt();
     let (s, c) = world_from_robot.theta().sin_cos();
     let (a, b) = (robot_from_sensor.x(), robot_from_sensor.y());
     // ∂t_sensor/∂θ.
     let dt = DVec2::new(-a * s - b * c, a * c - b * s);
-    let dr = DVec2::new(-d.x / sq, -d.y / sq);
-    let dphi = DVec2::new(d.y / q, -d.x / q);
-    Some(DMat3::from_cols(
+    let (dr, dphi) = if q.is_normal() {
+        let sq = q.sqrt();
+        (
+            DVec2::new(-d.x / sq, -d.y / sq),
+            DVec2::new(d.y / q, -d.x / q),
+        )
+    } else {
+        // q under- or overflowed (a subnormal q also lost digits: 5 % off at |d| = 3e-162).
+        // With d = 2ᵏ·u, |u| ≈ 1: ∂r̂ = −u/|u| and ∂φ̂ = (u_y, −u_x)/(|u|²·2ᵏ).
+        let m = d.abs().max_element();
+        if m == 0.0 || !m.is_finite() {
+            return None;
+        }
+        // 2⁻ᵏ in two factors: 2¹⁰⁷⁴ alone is not a finite f64.
+        let k = m.log2().floor() as i32;
+        let (p1, p2) = (2f64.powi(-k / 2), 2f64.powi(-k - (-k / 2)));
+        let u = d * p1 * p2;
+        let (uq, usq) = (u.length_squared(), u.length());
+        (
+            DVec2::new(-u.x / usq, -u.y / usq),
+            DVec2::new(u.y / uq, -u.x / uq) * p1 * p2,
+        )
+    };
+    let h = DMat3::from_cols(
         DVec3::new(dr.x, dphi.x, 0.0),
         DVec3::new(dr.y, dphi.y, 0.0),
         DVec3::new(dr.dot(dt), dphi.dot(dt) - 1.0, 0.0),
-    ))
+    );
+    h.is_finite().then_some(h)
 }
 
 #[cfg(test)]

@@ -805,8 +805,21 @@ impl LandmarkModel {
     /// ln q of one detection: known correspondence if it carries an id, ML association if not.
     ///
     /// # Errors
-    /// [`LikelihoodError::UnknownLandmark`] if the id is not in the map (reported with index 0).
+    /// As [`LandmarkModel::validate_frame`] for a frame of this one detection (reported with
+    /// index 0): [`LikelihoodError::UnknownLandmark`] if the id is not in the map,
+    /// [`LikelihoodError::NonFiniteMeasurement`] for a NaN or infinite component.
     pub fn log_likelihood_detection(
+        &self,
+        world_from_robot: &Pose2,
+        detection: &Detection,
+        map: &LandmarkMap,
+    ) -> Result<f64, LikelihoodError> {
+        self.validate_frame(std::slice::from_ref(detection), map)?;
+        self.detection_term(world_from_robot, detection, map)
+    }
+
+    /// [`LandmarkModel::log_likelihood_detection`] of a detection already validated.
+    fn detection_term(
         &self,
         world_from_robot: &Pose2,
         detection: &Detection,
@@ -973,7 +986,9 @@ impl LandmarkModel {
     ///
     /// # Errors
     /// [`SamplePoseError`] for a range ≤ 0 or non-finite inputs; for a depth, also a bearing
-    /// not ahead of the sensor (`cos φ ≤ 0`, reported as [`SamplePoseError::InvalidBearing`]).
+    /// not ahead of the sensor (`cos φ ≤ 0`, reported as [`SamplePoseError::InvalidBearing`]);
+    /// [`SamplePoseError::PoseOverflow`] if the pose (or for a depth the distance `d / cos φ`)
+    /// is not finite.
     pub fn sample_pose_from<R: Rng + ?Sized>(
         &self,
         landmark: &Landmark,
@@ -999,17 +1014,37 @@ impl LandmarkModel {
                     range: measurement.range / c,
                     ..*measurement
                 };
-                let noise = RangeBearingNoise::new(
-                    self.noise.sigma_range() / c,
-                    self.noise.sigma_bearing(),
-                )
-                .map_err(|_| SamplePoseError::InvalidRange {
-                    range: measurement.range,
-                })?;
-                noise.sample_sensor_pose(landmark.landmark_in_world, &as_distance, rng)?
+                // Errors name the measured depth, not the distance d / cos φ.
+                let range = measurement.range;
+                if range > 0.0 && range.is_finite() && !as_distance.range.is_finite() {
+                    return Err(SamplePoseError::PoseOverflow { range });
+                }
+                // σ_r / cos φ may exceed SIGMA_MAX (cos φ ≥ ≈ 1e-19 for a finite φ, so it
+                // stays below ≈ 1e170 and σ·N(0, 1) finite).
+                let noise = self
+                    .noise
+                    .with_sigma_range_unbounded(self.noise.sigma_range() / c);
+                noise
+                    .sample_sensor_pose(landmark.landmark_in_world, &as_distance, rng)
+                    .map_err(|e| match e {
+                        SamplePoseError::InvalidRange { .. } => {
+                            SamplePoseError::InvalidRange { range }
+                        }
+                        SamplePoseError::PoseOverflow { .. } => {
+                            SamplePoseError::PoseOverflow { range }
+                        }
+                        e => e,
+                    })?
             }
         };
-        Ok(world_from_sensor.compose(&self.robot_from_sensor.inverse()))
+        let world_from_robot = world_from_sensor.compose(&self.robot_from_sensor.inverse());
+        if world_from_robot.is_finite() {
+            Ok(world_from_robot)
+        } else {
+            Err(SamplePoseError::PoseOverflow {
+                range: measurement.range,
+            })
+        }
     }
 
     /// Whether a detection can seed a pose: known id in the map, finite, range > 0, and for a
@@ -1068,7 +1103,7 @@ impl MeasurementModel for LandmarkModel {
         let mut sum = 0.0;
         if self.common_bearing == 0.0 {
             for d in frame {
-                sum += self.log_likelihood_detection(pose, d, map)?;
+                sum += self.detection_term(pose, d, map)?;
             }
             return Ok(sum);
         }
@@ -1111,7 +1146,8 @@ impl MeasurementModel for LandmarkModel {
 
     /// Picks one usable detection uniformly (known id in the map, range > 0, finite; an
     /// unknown-id detection cannot seed a pose), then [`LandmarkModel::sample_pose_from`].
-    /// Draws one uniform index, then the Table 6.5 stream.
+    /// Draws one uniform index, then the Table 6.5 stream. `None` also when that draw fails
+    /// ([`SamplePoseError::PoseOverflow`]: a pose beyond `f64::MAX`).
     fn sample_pose<R: rand::Rng + ?Sized>(
         &self,
         frame: &[Detection],

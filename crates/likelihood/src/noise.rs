@@ -14,7 +14,7 @@ use std::fmt;
 /// σ²; this type takes σ.
 ///
 /// Zero is allowed here (noise-free sampling); the likelihood ([`crate::LandmarkModel`])
-/// needs σ > 0.
+/// needs σ > 0. Every σ is at most [`SIGMA_MAX`], so that σ·N(0, 1) is finite.
 ///
 /// # Example
 /// ```
@@ -52,6 +52,12 @@ pub enum SamplePoseError {
     },
     /// The landmark position is NaN or infinite.
     InvalidLandmark,
+    /// The inputs are finite but the sampled pose is not: the landmark coordinates plus the
+    /// sampled range overflow (near `f64::MAX`), or for a depth the distance `d / cos φ` does.
+    PoseOverflow {
+        /// The measured range (or depth).
+        range: f64,
+    },
 }
 
 impl fmt::Display for SamplePoseError {
@@ -64,6 +70,10 @@ impl fmt::Display for SamplePoseError {
                 write!(f, "measured bearing is {bearing}; it must be finite")
             }
             Self::InvalidLandmark => write!(f, "landmark position is not finite"),
+            Self::PoseOverflow { range } => write!(
+                f,
+                "a pose sampled from range {range} is not finite (landmark or range too large)"
+            ),
         }
     }
 }
@@ -76,7 +86,9 @@ pub(crate) fn check_sigma(
     allow_zero: bool,
 ) -> Result<f64, ModelError> {
     let ok = if allow_zero {
-        value.is_finite() && value >= 0.0
+        // Bounded too: a σ of 1e308 made σ·N(0, 1) overflow to ∞ in the samplers (found by an
+        // adversarial run).
+        (0.0..=SIGMA_MAX).contains(&value)
     } else {
         // The density's 1/(2σ²) and ln σ² must be finite normal numbers: a σ of 1e-320 made
         // 1/(2σ²) infinite and an exact match's term ∞·0 = NaN (found by an adversarial run).
@@ -90,13 +102,14 @@ pub(crate) fn check_sigma(
 }
 
 /// The smallest standard deviation the likelihood accepts: 1e-150, so that 1/(2σ²) ≤ 5e299 is
-/// finite (the samplers of [`RangeBearingNoise`] accept any σ ≥ 0).
+/// finite (the samplers of [`RangeBearingNoise`] accept any σ in [0, [`SIGMA_MAX`]]).
 pub const SIGMA_MIN: f64 = 1e-150;
-/// The largest standard deviation the likelihood accepts: 1e150, so that σ² is finite.
+/// The largest standard deviation the likelihood and the samplers accept: 1e150, so that σ² and
+/// σ·N(0, 1) are finite.
 pub const SIGMA_MAX: f64 = 1e150;
 
 impl RangeBearingNoise {
-    /// Noise on range and bearing only; σ ≥ 0 and finite.
+    /// Noise on range and bearing only; 0 ≤ σ ≤ [`SIGMA_MAX`].
     ///
     /// # Errors
     /// [`ModelError::InvalidSigma`] naming the parameter.
@@ -108,13 +121,20 @@ impl RangeBearingNoise {
         })
     }
 
-    /// The same noise with a signature standard deviation (≥ 0, finite).
+    /// The same noise with a signature standard deviation (0 ≤ σ_s ≤ [`SIGMA_MAX`]).
     ///
     /// # Errors
     /// [`ModelError::InvalidSigma`] for `"sigma_signature"`.
     pub fn with_sigma_signature(mut self, sigma_signature: f64) -> Result<Self, ModelError> {
         self.sigma_signature = Some(check_sigma("sigma_signature", sigma_signature, true)?);
         Ok(self)
+    }
+
+    /// The same noise with σ_r replaced, without the [`SIGMA_MAX`] bound: for the depth
+    /// proposal's σ_r / cos φ ([`crate::LandmarkModel::sample_pose_from`]).
+    pub(crate) fn with_sigma_range_unbounded(mut self, sigma_range: f64) -> Self {
+        self.sigma_range = sigma_range;
+        self
     }
 
     /// σ_r, metres (a standard deviation).
@@ -174,10 +194,13 @@ impl RangeBearingNoise {
     /// The book does not redraw r̂ ≤ 0; such a point lies on the far side of the landmark and
     /// its bearing is off by π (15.8 % of draws at r = σ_r). The redraw needs r > 0, so r ≤ 0
     /// is rejected; the expected number of draws is 1/Φ(r/σ_r) ≤ 2. The signature plays no part
-    /// (it does not constrain the pose).
+    /// (it does not constrain the pose). A bearing outside (−π, π] is wrapped first (so that
+    /// one of 1e300 rad does not swamp γ̂ in the sum).
     ///
     /// # Errors
-    /// [`SamplePoseError`] for a range ≤ 0 or non-finite inputs.
+    /// [`SamplePoseError::InvalidRange`], [`SamplePoseError::InvalidBearing`],
+    /// [`SamplePoseError::InvalidLandmark`] for a range ≤ 0 or non-finite inputs;
+    /// [`SamplePoseError::PoseOverflow`] if the sampled pose is not finite.
     pub fn sample_sensor_pose<R: Rng + ?Sized>(
         &self,
         landmark_in_world: DVec2,
@@ -205,13 +228,19 @@ impl RangeBearingNoise {
             }
         };
         let e: f64 = StandardNormal.sample(rng);
-        let phi_hat = measurement.bearing + self.sigma_bearing * e;
+        // The identity on (−π, π], so a wrapped bearing keeps its bits.
+        let phi_hat = wrap_angle(measurement.bearing) + self.sigma_bearing * e;
         let (s, c) = gamma.sin_cos();
-        Ok(Pose2::new_unchecked(
+        let pose = Pose2::new_unchecked(
             landmark_in_world.x + r_hat * c,
             landmark_in_world.y + r_hat * s,
             wrap_angle(gamma + PI - phi_hat),
-        ))
+        );
+        if pose.is_finite() {
+            Ok(pose)
+        } else {
+            Err(SamplePoseError::PoseOverflow { range: r })
+        }
     }
 }
 

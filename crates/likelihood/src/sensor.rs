@@ -47,7 +47,7 @@ pub enum ModelError {
     /// A standard deviation is NaN, infinite, or out of range (the model needs σ in
     /// [[`crate::SIGMA_MIN`], [`crate::SIGMA_MAX`]], and the common bearing error τ to be 0 or
     /// in (0, [`crate::SIGMA_MAX`]]; the samplers of [`crate::RangeBearingNoise`] accept any
-    /// finite σ ≥ 0).
+    /// σ in [0, [`crate::SIGMA_MAX`]]).
     InvalidSigma {
         /// `"sigma_range"`, `"sigma_bearing"`, `"sigma_signature"` or `"common_bearing"`.
         name: &'static str,
@@ -101,7 +101,7 @@ impl fmt::Display for ModelError {
             ),
             Self::InvalidSigma { name, value } => write!(
                 f,
-                "{name} is {}; it must be a standard deviation in [1e-150, 1e150] (any finite value >= 0 for sampling only)",
+                "{name} is {}; it must be a standard deviation in [1e-150, 1e150] (0 to 1e150 for sampling only)",
                 short(*value)
             ),
             Self::InvalidSensor { name, value } => match *name {
