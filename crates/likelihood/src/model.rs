@@ -688,6 +688,11 @@ impl LandmarkModel {
     /// included if on. The frame functions sum this over detections. With a common bearing
     /// error ([`LandmarkModel::with_common_bearing`]) it is the feature on its own, with the
     /// marginal bearing noise.
+    ///
+    /// The measurement is not checked (this is the per-pair term the frame functions sum after
+    /// checking the frame once): a NaN component gives NaN, an infinite one −∞, or with the
+    /// robust mixture on its outlier term alone, `ln(z_rand / (max_range · fov))`.
+    /// [`LandmarkModel::log_likelihood_detection`] checks it and names it.
     pub fn log_likelihood_known(
         &self,
         world_from_robot: &Pose2,
@@ -713,6 +718,10 @@ impl LandmarkModel {
     /// Maximum-likelihood association of a feature at one pose (`probrob.md` §7.3; see the
     /// type's notes for the gate and the floor). The candidates come from the map's spatial
     /// index: landmarks within `r + √gate·σ_r` of the sensor, the only ones that can pass.
+    ///
+    /// The measurement is not checked: with a NaN or infinite component no landmark passes the
+    /// gate and the result is the floor. [`LandmarkModel::log_likelihood_detection`] checks it
+    /// and names it.
     pub fn associate(
         &self,
         world_from_robot: &Pose2,

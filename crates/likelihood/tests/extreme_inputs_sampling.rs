@@ -263,3 +263,49 @@ fn log_likelihood_detection_rejects_non_finite_measurements() {
         model.log_likelihood(&Pose2::IDENTITY, &[d], &map).unwrap()
     );
 }
+
+/// Pins the documented contract of the unchecked per-pair functions: `log_likelihood_known`
+/// and `associate` do not validate the measurement (the frame functions check a frame once):
+/// a NaN component gives NaN and an infinite one −∞ (`log_likelihood_known`; with the robust
+/// mixture, the outlier term alone), and `associate` the floor with no landmark; the checked
+/// `log_likelihood_detection` names it. Catches a change to either side of that contract that
+/// the docs would not follow.
+#[test]
+fn unchecked_pair_functions_follow_their_documented_contract() {
+    let model = LandmarkModel::new(0.1, 0.05).unwrap();
+    let l = Landmark::new(1, 3.0, 4.0);
+    let map = LandmarkMap::new(vec![l]).unwrap();
+    let pose = Pose2::new(0.0, 0.0, 0.0).unwrap();
+    let floor = model
+        .associate(&pose, &RangeBearing::new(500.0, 0.0), &map)
+        .log_likelihood;
+    for (r, phi) in [
+        (f64::NAN, 0.9),
+        (5.0, f64::NAN),
+        (f64::INFINITY, 0.9),
+        (5.0, f64::INFINITY),
+    ] {
+        let z = RangeBearing::new(r, phi);
+        let k = model.log_likelihood_known(&pose, &z, &l);
+        assert!(k.is_nan() || k == f64::NEG_INFINITY, "({r}, {phi}): {k}");
+        let a = model.associate(&pose, &z, &map);
+        assert_eq!(a.landmark_index, None, "({r}, {phi})");
+        assert_eq!(a.log_likelihood.to_bits(), floor.to_bits(), "({r}, {phi})");
+        let d = Detection::unknown(z);
+        assert!(matches!(
+            model.log_likelihood_detection(&pose, &d, &map),
+            Err(LikelihoodError::NonFiniteMeasurement { .. })
+        ));
+    }
+    let robust = LandmarkModel::new(0.1, 0.05)
+        .unwrap()
+        .with_sensor(mcl_likelihood::SensorSpec::new(10.0, 2.0, 0.0).unwrap())
+        .unwrap()
+        .with_robust(0.2)
+        .unwrap();
+    let outlier = (0.2f64 / 20.0).ln();
+    let nan = robust.log_likelihood_known(&pose, &RangeBearing::new(f64::NAN, 0.9), &l);
+    assert!(nan.is_nan(), "{nan}");
+    let inf = robust.log_likelihood_known(&pose, &RangeBearing::new(f64::INFINITY, 0.9), &l);
+    assert!((inf - outlier).abs() < 1e-12, "{inf} vs {outlier}");
+}
