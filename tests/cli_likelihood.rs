@@ -431,6 +431,8 @@ fn likelihood_sensor_flags_need_robust_and_take_negative_numbers() {
     assert!(o.status.success(), "{}", stderr(&o));
     let ll: f64 = stdout(&o).trim().parse().expect("a number");
     let want = 0.5f64.ln() - 2.0 * 1e-320f64.ln();
+    // 1e-12 relative: the printed value's 17 digits and two ln roundings; the Gaussian term it
+    // drops is e^(3.5 − 1473) relative, far below.
     assert!((ll - want).abs() <= 1e-12 * want, "{ll} vs {want}");
     let o = mcl(&likelihood_args(
         base.0,

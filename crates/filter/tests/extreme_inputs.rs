@@ -146,6 +146,10 @@ fn a_region_too_wide_for_its_width_is_refused() {
     }
 }
 
+/// |a − b| ≤ rel·max(|a|, |b|). The tolerances used: 1e-15 and 1e-14 for means and shares of
+/// a few equal terms (one or two roundings, a few ulps: an atan2 of a mean of sines and
+/// cosines, a sum of ten 0.1s), 1e-12 for the 5000-particle sums (blocks summed in order,
+/// round-off up to about n·ε ≈ 1e-12).
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs())
 }

@@ -170,8 +170,17 @@ const UNDEFINED_RESULTANT: f64 = 1e-12;
 const MIN_UNSCALED_WEIGHT_SUM: f64 = 1e-270;
 
 /// Two powers of two whose product `k` brings `max_w` (finite, > 0) into [1, 2) (as two
-/// factors, each within f64's range, since `2^1074` alone is not).
-fn unit_scale(max_w: f64) -> (f64, f64) {
+/// factors, each within f64's range, since `2^1074` alone is not). Multiplying by them is
+/// exact (bar subnormal results), so rescaling values whose squares or sums would leave
+/// `f64`'s range by them changes nothing but the range: [`weighted_circular_mean`] for extreme
+/// weights, and `mcl_likelihood::measurement_jacobian` for extreme distances.
+///
+/// # Example
+/// ```
+/// let (a, b) = mcl_geometry::unit_scale(3e-300);
+/// assert!((1.0..2.0).contains(&(3e-300 * a * b)));
+/// ```
+pub fn unit_scale(max_w: f64) -> (f64, f64) {
     let e = max_w.log2().floor() as i32; // in [−1074, 1023]
     let half = -e / 2;
     (2f64.powi(half), 2f64.powi(-e - half))

@@ -28,7 +28,9 @@ mod angle;
 mod gaussian;
 mod pose;
 
-pub use angle::{CircularMean, CircularMeanError, angle_diff, weighted_circular_mean, wrap_angle};
+pub use angle::{
+    CircularMean, CircularMeanError, angle_diff, unit_scale, weighted_circular_mean, wrap_angle,
+};
 pub use gaussian::{GaussianError, PoseGaussian, symmetrize};
 pub use pose::{FromMatrixError, Pose2, PoseError};
 

@@ -13,6 +13,7 @@ fn circular_mean_takes_weights_across_the_whole_f64_range() {
     assert_eq!(exact.mean, 0.5);
     for w in [1e308, f64::MAX, 5e-324, 1e-310, 1e-300] {
         let m = weighted_circular_mean(&[0.0, 1.0], &[w, w]).unwrap();
+        // 1e-15: an atan2 and a hypot of sums of two terms, a few ulps of 0.5 and of R.
         assert!(
             (m.mean - 0.5).abs() < 1e-15,
             "weights {w:e}: mean {}",

@@ -108,15 +108,30 @@ impl Detection {
 /// ```
 #[inline]
 pub fn predict(world_from_sensor: &Pose2, landmark_in_world: DVec2) -> (f64, f64) {
-    let t = world_from_sensor.translation();
-    let mut d = landmark_in_world - t;
-    let mut r = d.length();
-    if r == f64::INFINITY {
-        // The squares (or the difference) overflowed: the halved difference is exact.
-        d = landmark_in_world * 0.5 - t * 0.5;
-        r = 2.0 * d.x.hypot(d.y);
+    let (dx, dy, r, _) = delta(
+        landmark_in_world,
+        world_from_sensor.x(),
+        world_from_sensor.y(),
+    );
+    (r, angle_diff(dy.atan2(dx), world_from_sensor.theta()))
+}
+
+/// The difference `(Δx, Δy)` from the sensor at `(sx, sy)` to `landmark_in_world`, the distance
+/// `r̂ = |Δ|` and a scale: `(Δx, Δy, √(Δx² + Δy²), 1)`, or where the squares (or a difference)
+/// overflow, for |Δ| beyond ≈ 1.3e154 m, the halved differences `Δ/2` (exact), `r̂ = 2·hypot(Δ/2)`
+/// and the scale 2 (r̂ is ∞ only beyond f64::MAX). `scale·(Δx, Δy)` is the difference; its
+/// direction is that of `(Δx, Δy)`. The first form's bits are those of every ordinary input.
+#[inline]
+pub(crate) fn delta(landmark_in_world: DVec2, sx: f64, sy: f64) -> (f64, f64, f64, f64) {
+    let (lx, ly) = (landmark_in_world.x, landmark_in_world.y);
+    let (dx, dy) = (lx - sx, ly - sy);
+    let r2 = dx * dx + dy * dy;
+    if r2 == f64::INFINITY {
+        let (hx, hy) = (lx * 0.5 - sx * 0.5, ly * 0.5 - sy * 0.5);
+        (hx, hy, 2.0 * hx.hypot(hy), 2.0)
+    } else {
+        (dx, dy, r2.sqrt(), 1.0)
     }
-    (r, angle_diff(d.y.atan2(d.x), world_from_sensor.theta()))
 }
 
 /// The Jacobian H = ∂h/∂(x, y, θ) of `(r̂, φ̂, ŝ)` with respect to the **robot** pose, where the
@@ -163,9 +178,7 @@ pub fn measurement_jacobian(
         if m == 0.0 || !m.is_finite() {
             return None;
         }
-        // 2⁻ᵏ in two factors: 2¹⁰⁷⁴ alone is not a finite f64.
-        let k = m.log2().floor() as i32;
-        let (p1, p2) = (2f64.powi(-k / 2), 2f64.powi(-k - (-k / 2)));
+        let (p1, p2) = mcl_geometry::unit_scale(m);
         let u = d * p1 * p2;
         let (uq, usq) = (u.length_squared(), u.length());
         (

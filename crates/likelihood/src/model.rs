@@ -3,7 +3,9 @@
 
 use crate::MeasurementModel;
 use crate::map::{Landmark, LandmarkId, LandmarkMap};
-use crate::measurement::{Detection, RangeBearing, RangeMeasure, measurement_jacobian, predict};
+use crate::measurement::{
+    Detection, RangeBearing, RangeMeasure, delta, measurement_jacobian, predict,
+};
 use crate::noise::{RangeBearingNoise, SIGMA_MAX, SamplePoseError, check_sigma};
 use crate::sensor::{ModelError, SensorSpec};
 use mcl_geometry::{DMat3, DVec2, Pose2, angle_diff};
@@ -1065,24 +1067,6 @@ impl LandmarkModel {
             && m.range.is_finite()
             && m.bearing.is_finite()
             && (self.range_measure == RangeMeasure::Distance || m.bearing.cos() > 0.0)
-    }
-}
-
-/// The difference `(Δx, Δy)` from the sensor at `(sx, sy)` to `landmark_in_world`, the distance
-/// `r̂ = |Δ|` and a scale: `(Δx, Δy, √(Δx² + Δy²), 1)`, or where the squares (or a difference)
-/// overflow, for |Δ| beyond ≈ 1.3e154 m, the halved differences `Δ/2` (exact), `r̂ = 2·hypot(Δ/2)`
-/// and the scale 2 (r̂ is ∞ only beyond f64::MAX). `scale·(Δx, Δy)` is the difference; its
-/// direction is that of `(Δx, Δy)`. The first form's bits are those of every ordinary input.
-#[inline]
-fn delta(landmark_in_world: DVec2, sx: f64, sy: f64) -> (f64, f64, f64, f64) {
-    let (lx, ly) = (landmark_in_world.x, landmark_in_world.y);
-    let (dx, dy) = (lx - sx, ly - sy);
-    let r2 = dx * dx + dy * dy;
-    if r2 == f64::INFINITY {
-        let (hx, hy) = (lx * 0.5 - sx * 0.5, ly * 0.5 - sy * 0.5);
-        (hx, hy, 2.0 * hx.hypot(hy), 2.0)
-    } else {
-        (dx, dy, r2.sqrt(), 1.0)
     }
 }
 

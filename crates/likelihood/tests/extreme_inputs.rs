@@ -57,7 +57,10 @@ fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|a| a.to_bits()).collect()
 }
 
-/// |a − b| ≤ tol·max(1, |b|), both finite.
+/// |a − b| ≤ tol·max(1, |b|), both finite. 1e-12: a frame's sum of a few terms, each a few
+/// roundings (double precision, or single precision where it falls back to double); 1e-9 where
+/// the far landmark's `ln` and squares of 1e25-sized numbers lose a few more digits relative to
+/// the O(1) result.
 fn close(a: f64, b: f64, tol: f64) -> bool {
     a.is_finite() && b.is_finite() && (a - b).abs() <= tol * b.abs().max(1.0)
 }

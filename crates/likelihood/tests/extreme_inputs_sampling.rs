@@ -152,6 +152,8 @@ fn jacobian_for_tiny_and_huge_distances() {
         // d = (0, d): ∂r̂/∂y = −1, ∂φ̂/∂x = 1/d, ∂φ̂/∂θ = −1, the rest 0.
         assert_eq!(h.col(1)[0], -1.0, "|d| = {d}");
         let want = 1.0 / d;
+        // 1e-15: the rescaled entry is one division of exact powers of two, a few ulps at most;
+        // the old subnormal q was 5 % off.
         assert!(
             ((h.col(0)[1] - want) / want).abs() < 1e-15,
             "{} vs {want}",
@@ -307,5 +309,6 @@ fn unchecked_pair_functions_follow_their_documented_contract() {
     let nan = robust.log_likelihood_known(&pose, &RangeBearing::new(f64::NAN, 0.9), &l);
     assert!(nan.is_nan(), "{nan}");
     let inf = robust.log_likelihood_known(&pose, &RangeBearing::new(f64::INFINITY, 0.9), &l);
+    // 1e-12: ln(z_rand) plus the uniform density's ln, against one ln of the quotient.
     assert!((inf - outlier).abs() < 1e-12, "{inf} vs {outlier}");
 }

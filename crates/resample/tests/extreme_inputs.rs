@@ -54,6 +54,8 @@ fn huge_log_weights_normalise_to_one() {
                     assert!((g - e).abs() <= 2e-8 * e, "{:?}: {g} vs {e}", &raw[..2]);
                 }
                 let ess_want = 1.0 / want.iter().map(|x| x * x).sum::<f64>();
+                // 1e-6: the ESS squares the weights, doubling exp_single's 1.1e-8 relative error
+                // and more through 1000 terms; far below any wrong normalisation (a factor 2).
                 assert!((n.ess - ess_want).abs() < 1e-6 * ess_want);
             }
         }
