@@ -5,22 +5,27 @@
 //! with AVX-512), so the `f32` half would run at half the register width and gain nothing
 //! (measured: a pair with only the square root and `atan2` in `f32` was no faster than the
 //! `f64` one, 36.0 against 35.2 µs for `likelihood/gaussian/K=6/1000`; the command is in
-//! DESIGN.md, "The precision lever"). So each (block, detection) runs three loops, the middle one pure `f32`:
+//! DESIGN.md, "The precision lever"). So each (block, detection) runs three steps, the middle one pure `f32`:
 //!
 //! 1. `Δx`, `Δy` from the landmark to the block's sensor poses, in `f64`, rounded to `f32`;
-//! 2. the pair's log-term (without `c0`) and wrapped bearing residual in `f32`: range or depth,
-//!    `atan2_f32`, the residuals, the wrap, the weighted squares (16 lanes with AVX-512);
+//! 2. the pair's log-term (without `c0`) and wrapped bearing residual in `f32`, in three loops
+//!    over the block (16 lanes with AVX-512, 8 with AVX2): `atan2_f32`'s ratio (its one
+//!    division, [`mcl_math::atan2_f32_ratio`]); the bearing from the ratio
+//!    ([`mcl_math::atan2_f32_finish`]); range or depth, the residuals, the wrap, the weighted
+//!    squares. The same bits as one loop, but shorter dependency chains per iteration, so the
+//!    out-of-order core overlaps more iterations: 1.17–1.29× faster on the AMD AVX2 machine
+//!    (`likelihood/gaussian-single/K={6,20}/{1e3,1e6}`, `docs/performance.md`, seventeenth session);
 //! 3. the terms converted to `f64` and added to the log-weights with `c0` (or through the robust
 //!    mixture), and for the common bearing error the residuals and counts to the block sums.
 //!
-//! Without the robust mixture or the common bearing error (the plain Gaussian model), loop 3
-//! runs once per block instead of once per detection: loop 2 adds each detection's term to
+//! Without the robust mixture or the common bearing error (the plain Gaussian model), step 3
+//! runs once per block instead of once per detection: step 2 adds each detection's term to
 //! an `f32` sum per particle, and [`Scratch32::flush`] adds `Σ c0` and that sum to the
-//! log-weights after the frame's last detection (measured: loop 3 was 12 % of the pair loops'
+//! log-weights after the frame's last detection (measured: step 3 was 12 % of the pair loops'
 //! time with K = 6; `docs/performance.md`, seventh session).
 //!
 //! The sensor headings (and for depth their cosines and sines) are rounded to `f32` once per
-//! block. Everything stays in L1 (8 KiB of `f32` scratch per block of 256).
+//! block. Everything stays in L1 (9 KiB of `f32` scratch per block of 256).
 //!
 //! # Error
 //! With `u = 2⁻²⁴` (one `f32` rounding) and `r̂`, `e_r`, `e_φ`, `φ`, `θ` the exact predicted
@@ -48,7 +53,7 @@ const TAU32: f32 = std::f32::consts::TAU;
 const PI32: f32 = std::f32::consts::PI;
 
 /// The single-precision loops' per-block data and per-detection scratch (on the stack of
-/// the batch call, reused by every block and detection; 8 KiB).
+/// the batch call, reused by every block and detection; 9 KiB).
 pub(crate) struct Scratch32 {
     /// The block's sensor headings, and for depth their cosines and sines, rounded to `f32`.
     t: [f32; BLOCK],
@@ -59,6 +64,9 @@ pub(crate) struct Scratch32 {
     dy: [f32; BLOCK],
     q: [f32; BLOCK],
     e: [f32; BLOCK],
+    /// One detection's `atan2_f32` ratios, then its predicted bearings `atan2_f32(Δy, Δx)`
+    /// (loops of their own, module docs).
+    a: [f32; BLOCK],
     /// The block's plain Gaussian terms summed over the frame's detections so far, and their
     /// `c0`s (in `f64`); added to the log-weights by [`Scratch32::flush`].
     acc: [f32; BLOCK],
@@ -77,6 +85,7 @@ impl Scratch32 {
             dy: [0.0; BLOCK],
             q: [0.0; BLOCK],
             e: [0.0; BLOCK],
+            a: [0.0; BLOCK],
             acc: [0.0; BLOCK],
             c0: 0.0,
             pending: false,
@@ -173,7 +182,15 @@ impl Pair32 {
     /// `Pair::quad_depth_and_residual`, with the heading's cosine `c` and sine `s`). The bearing
     /// is undefined where `Δx = Δy = 0` in `f32`; the residual is 0 there.
     #[inline(always)]
-    fn term<const DEPTH: bool>(&self, dx: f32, dy: f32, t: f32, c: f32, s: f32) -> (f32, f32) {
+    fn term<const DEPTH: bool>(
+        &self,
+        dx: f32,
+        dy: f32,
+        t: f32,
+        c: f32,
+        s: f32,
+        at: f32,
+    ) -> (f32, f32) {
         let defined = (dx != 0.0) | (dy != 0.0);
         let er = if DEPTH {
             self.r - dx.mul_add(c, dy * s)
@@ -181,7 +198,7 @@ impl Pair32 {
             self.r - dx.mul_add(dx, dy * dy).sqrt()
         };
         // |φ|, |θ| ≤ π (wrapped), so |e| ≤ 3π: one conditional 2π (module docs).
-        let e = self.phi + t - mcl_math::atan2_f32(dy, dx);
+        let e = self.phi + t - at;
         let eb = if e > PI32 {
             e - TAU32
         } else if e < -PI32 {
@@ -198,8 +215,8 @@ impl Pair32 {
     }
 }
 
-/// Loops 1 and 2 of the module docs over a block of `n` particles: the differences, then the
-/// `f32` terms, into `sc.q` (and the residuals into `sc.e`), or with `SUM` added to the
+/// Steps 1 and 2 of the module docs over a block of `n` particles: the differences, then the
+/// `f32` terms (the bearings first, in two loops of their own), into `sc.q` (and the residuals into `sc.e`), or with `SUM` added to the
 /// block's frame sum `sc.acc` (the residuals unused then).
 #[inline(always)]
 fn terms<const DEPTH: bool, const SUM: bool>(
@@ -215,11 +232,20 @@ fn terms<const DEPTH: bool, const SUM: bool>(
         dy[i] = (p.my - y[i]) as f32;
     }
     let p32 = Pair32::new(p);
-    let (dx, dy, t) = (&sc.dx[..n], &sc.dy[..n], &sc.t[..n]);
+    {
+        let (dx, dy, a) = (&sc.dx[..n], &sc.dy[..n], &mut sc.a[..n]);
+        for i in 0..n {
+            a[i] = mcl_math::atan2_f32_ratio(dy[i], dx[i]);
+        }
+        for i in 0..n {
+            a[i] = mcl_math::atan2_f32_finish(dy[i], dx[i], a[i]);
+        }
+    }
+    let (dx, dy, t, a) = (&sc.dx[..n], &sc.dy[..n], &sc.t[..n], &sc.a[..n]);
     let (c, s) = (&sc.c[..n], &sc.s[..n]);
     let (q, e, acc) = (&mut sc.q[..n], &mut sc.e[..n], &mut sc.acc[..n]);
     for i in 0..n {
-        let (qi, ei) = p32.term::<DEPTH>(dx[i], dy[i], t[i], c[i], s[i]);
+        let (qi, ei) = p32.term::<DEPTH>(dx[i], dy[i], t[i], c[i], s[i], a[i]);
         if SUM {
             acc[i] += qi;
         } else {

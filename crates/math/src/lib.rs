@@ -103,8 +103,8 @@ pub use trig::{
     wrap_angle,
 };
 pub use trig32::{
-    SIN_COS_F32_MAX, SIN_COS_TURNS_F32_MAX, atan2_f32, atan2_f32_slice, sin_cos_f32,
-    sin_cos_turns_f32,
+    SIN_COS_F32_MAX, SIN_COS_TURNS_F32_MAX, atan2_f32, atan2_f32_finish, atan2_f32_ratio,
+    atan2_f32_slice, sin_cos_f32, sin_cos_turns_f32,
 };
 
 /// `1.5 · 2⁵²`: adding and subtracting it rounds an `f64` with |v| < 2⁵¹ to the nearest integer

@@ -80,6 +80,24 @@ const PI_2_LO: f32 = -4.371_139e-8; // 0xB33BBD2E
 /// ```
 #[inline(always)]
 pub fn atan2_f32(y: f32, x: f32) -> f32 {
+    atan2_f32_finish(y, x, atan2_f32_ratio(y, x))
+}
+
+/// The first half of [`atan2_f32`]: the ratio t = min(|x|, |y|) / max(|x|, |y|) ∈ [0, 1]
+/// (0 for 0/0, 1 for inf/inf), its one division. `atan2_f32_finish(y, x,
+/// atan2_f32_ratio(y, x))` is `atan2_f32(y, x)`, bit for bit: a loop that stores the ratios
+/// and a second loop that finishes them split the division's latency from the polynomial's,
+/// so that more iterations overlap (`docs/performance.md`, seventeenth session).
+///
+/// # Example
+/// ```
+/// use mcl_math::{atan2_f32, atan2_f32_finish, atan2_f32_ratio};
+/// assert_eq!(atan2_f32_ratio(-1.0, 4.0), 0.25);
+/// let t = atan2_f32_ratio(3.0, -2.0);
+/// assert_eq!(atan2_f32_finish(3.0, -2.0, t), atan2_f32(3.0, -2.0));
+/// ```
+#[inline(always)]
+pub fn atan2_f32_ratio(y: f32, x: f32) -> f32 {
     let a = x.abs();
     let b = y.abs();
     let swap = b > a;
@@ -87,13 +105,28 @@ pub fn atan2_f32(y: f32, x: f32) -> f32 {
     let q = mn / mx;
     // 0/0 (both zero) and inf/inf (both infinite) are NaN: t = 0 and 1 there. Any other
     // mn = mx gives q = 1, and a NaN argument (mn ≠ mx) stays NaN.
-    let t = if mn != mx {
+    if mn != mx {
         q
     } else if mx == 0.0 {
         0.0
     } else {
         1.0
-    };
+    }
+}
+
+/// The second half of [`atan2_f32`]: the angle from `t = atan2_f32_ratio(y, x)` (the
+/// polynomial and the quadrant), no division. With any other `t` the result is unspecified
+/// (finite for finite `t` in [0, 1]).
+///
+/// # Example
+/// ```
+/// use mcl_math::{atan2_f32, atan2_f32_finish, atan2_f32_ratio};
+/// let (y, x) = (-0.5f32, -7.0f32);
+/// assert_eq!(atan2_f32_finish(y, x, atan2_f32_ratio(y, x)), atan2_f32(y, x));
+/// ```
+#[inline(always)]
+pub fn atan2_f32_finish(y: f32, x: f32, t: f32) -> f32 {
+    let swap = y.abs() > x.abs();
     let z = t * t;
     // u(z) by Estrin's scheme (a 12-cycle dependency chain from z where Horner's is 28), and
     // t·z formed beside it, so that atan t = (t·z)·u + t is one step after u.
