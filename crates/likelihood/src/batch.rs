@@ -9,6 +9,15 @@
 //! `sin_cos` per particle) only when the sensor is mounted off the robot origin; a pure heading
 //! offset is added to θ.
 //!
+//! The Gaussian kernels run each (block, detection) as two loops: the predicted bearings
+//! `atan2(Δy, Δx)` into a block-sized array, then the rest of the pair. The same bits as one
+//! loop (Δ is formed the same way in both), but the division and polynomial of `atan2` no
+//! longer share an iteration's dependency chain with the square root and the wrap, so the
+//! out-of-order core overlaps more iterations: `likelihood/gaussian/K={6,20}` 1.14–1.20× faster
+//! at 1e3 and 1e6 particles on the AMD AVX2 machine (`docs/performance.md`, seventeenth
+//! session). The robust kernel runs three: the bearings, the Gaussian terms, then the mixture's
+//! `exp` and `ln` (`likelihood/robust/K=6` 1.34–1.36× faster than one loop).
+//!
 //! # Bearing residual without a wrap branch
 //! `angle_diff(φ, angle_diff(atan2(dy, dx), θ)) ≡ φ + θ − atan2(dy, dx) (mod 2π)`; the kernel
 //! reduces `e = φ + θ − atan2(dy, dx)` by `e − 2π·round(e / 2π)` with the round done by the
@@ -378,12 +387,12 @@ impl Pair {
     /// The Gaussian (r, φ) log-term at one sensor pose, without c0, the wrapped bearing
     /// residual and its count (see [`Pair::bearing_term_and_residual`]).
     #[inline(always)]
-    fn quad_and_residual(&self, sx: f64, sy: f64, st: f64) -> (f64, f64, f64) {
+    fn quad_and_residual(&self, sx: f64, sy: f64, st: f64, at: f64) -> (f64, f64, f64) {
         let dx = self.mx - sx;
         let dy = self.my - sy;
         let r_hat = dx.mul_add(dx, dy * dy).sqrt();
         let er = self.r - r_hat;
-        let (b, eb, one) = self.bearing_term_and_residual(dx, dy, st, r_hat > 0.0);
+        let (b, eb, one) = self.bearing_term_and_residual(at, st, r_hat > 0.0);
         ((-self.k_range * er).mul_add(er, b), eb, one)
     }
 
@@ -392,14 +401,8 @@ impl Pair {
     /// (`defined` false, i.e. `dx = dy = 0`); with it the wrapped residual and 1, or 0 and 0
     /// where the bearing is undefined (for the common bearing error's sums).
     #[inline(always)]
-    fn bearing_term_and_residual(
-        &self,
-        dx: f64,
-        dy: f64,
-        st: f64,
-        defined: bool,
-    ) -> (f64, f64, f64) {
-        let e = self.phi + st - mcl_math::atan2(dy, dx);
+    fn bearing_term_and_residual(&self, at: f64, st: f64, defined: bool) -> (f64, f64, f64) {
+        let e = self.phi + st - at;
         let eb = mcl_math::reduce_angle(e);
         if defined {
             (-self.k_bearing * eb * eb, eb, 1.0)
@@ -419,12 +422,12 @@ impl Pair {
         st: f64,
         c: f64,
         s: f64,
+        at: f64,
     ) -> (f64, f64, f64) {
         let dx = self.mx - sx;
         let dy = self.my - sy;
         let ed = self.r - dx.mul_add(c, dy * s);
-        let (b, eb, one) =
-            self.bearing_term_and_residual(dx, dy, st, dx.mul_add(dx, dy * dy) > 0.0);
+        let (b, eb, one) = self.bearing_term_and_residual(at, st, dx.mul_add(dx, dy * dy) > 0.0);
         ((-self.k_range * ed).mul_add(ed, b), eb, one)
     }
 }
@@ -458,6 +461,23 @@ impl<'a> Block<'a> {
             s,
         }
     }
+
+    /// The `m` poses from `lo` of a block cut to its length ([`Block::cut`]), cut to `m`.
+    #[inline(always)]
+    fn part<const DEPTH: bool>(self, lo: usize, m: usize) -> Self {
+        let (c, s) = if DEPTH {
+            (&self.c[lo..lo + m], &self.s[lo..lo + m])
+        } else {
+            (self.c, self.s)
+        };
+        Block {
+            x: &self.x[lo..lo + m],
+            y: &self.y[lo..lo + m],
+            t: &self.t[lo..lo + m],
+            c,
+            s,
+        }
+    }
 }
 
 impl Pair {
@@ -465,12 +485,19 @@ impl Pair {
     /// reading's ([`Pair::quad_depth_and_residual`]) with `DEPTH`, a distance's
     /// ([`Pair::quad_and_residual`]) without.
     #[inline(always)]
-    fn terms<const DEPTH: bool>(&self, b: &Block<'_>, i: usize) -> (f64, f64, f64) {
+    fn terms<const DEPTH: bool>(&self, b: &Block<'_>, i: usize, at: f64) -> (f64, f64, f64) {
         if DEPTH {
-            self.quad_depth_and_residual(b.x[i], b.y[i], b.t[i], b.c[i], b.s[i])
+            self.quad_depth_and_residual(b.x[i], b.y[i], b.t[i], b.c[i], b.s[i], at)
         } else {
-            self.quad_and_residual(b.x[i], b.y[i], b.t[i])
+            self.quad_and_residual(b.x[i], b.y[i], b.t[i], at)
         }
+    }
+
+    /// The predicted bearing `atan2(Δy, Δx)` of particle `i` (Δ from its sensor pose to the
+    /// landmark, as the terms form it).
+    #[inline(always)]
+    fn bearing(&self, b: &Block<'_>, i: usize) -> f64 {
+        mcl_math::atan2(self.my - b.y[i], self.mx - b.x[i])
     }
 }
 
@@ -512,17 +539,30 @@ fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     let p = *p;
     let n = lw.len();
     let b = b.cut::<DEPTH>(n);
-    let (s1, k) = if COMMON {
-        (&mut s1[..n], &mut k[..n])
-    } else {
-        (s1, k)
-    };
-    for i in 0..n {
-        let (q, eb, one) = p.terms::<DEPTH>(&b, i);
-        lw[i] += p.c0 + q;
-        if COMMON {
-            s1[i] += eb;
-            k[i] += one;
+    let mut at = [0.0; BLOCK];
+    // One piece in the batch path (a block); the tests pass longer slices.
+    for lo in (0..n).step_by(BLOCK) {
+        let m = BLOCK.min(n - lo);
+        let b = b.part::<DEPTH>(lo, m);
+        let lw = &mut lw[lo..lo + m];
+        let (s1, k) = if COMMON {
+            (&mut s1[lo..lo + m], &mut k[lo..lo + m])
+        } else {
+            (&mut s1[..], &mut k[..])
+        };
+        // The bearings in a loop of their own: the same bits, a shorter dependency chain per
+        // iteration (module docs, "Layout of the loop").
+        let at = &mut at[..m];
+        for i in 0..m {
+            at[i] = p.bearing(&b, i);
+        }
+        for i in 0..m {
+            let (q, eb, one) = p.terms::<DEPTH>(&b, i, at[i]);
+            lw[i] += p.c0 + q;
+            if COMMON {
+                s1[i] += eb;
+                k[i] += one;
+            }
         }
     }
 }
@@ -653,8 +693,24 @@ fn robust_body<const DEPTH: bool>(p: &Pair, r: &Robust, b: Block<'_>, lw: &mut [
     let b = b.cut::<DEPTH>(n);
     let (p, r) = (*p, *r); // local copies, as in `gaussian_body`
     let g0 = p.c0 - r.signature + r.ln_in;
-    for i in 0..n {
-        lw[i] += mix(g0 + p.terms::<DEPTH>(&b, i).0, &r);
+    let mut at = [0.0; BLOCK];
+    // One piece in the batch path (a block); the tests pass longer slices.
+    for lo in (0..n).step_by(BLOCK) {
+        let m = BLOCK.min(n - lo);
+        let b = b.part::<DEPTH>(lo, m);
+        let lw = &mut lw[lo..lo + m];
+        // The bearings, the Gaussian terms (in place) and the mixture in loops of their own
+        // (module docs, "Layout of the loop").
+        let at = &mut at[..m];
+        for i in 0..m {
+            at[i] = p.bearing(&b, i);
+        }
+        for i in 0..m {
+            at[i] = g0 + p.terms::<DEPTH>(&b, i, at[i]).0;
+        }
+        for i in 0..m {
+            lw[i] += mix(at[i], &r);
+        }
     }
 }
 
