@@ -13,10 +13,10 @@
 //! `atan2(Δy, Δx)` into a block-sized array, then the rest of the pair. The same bits as one
 //! loop (Δ is formed the same way in both), but the division and polynomial of `atan2` no
 //! longer share an iteration's dependency chain with the square root and the wrap, so the
-//! out-of-order core overlaps more iterations: `likelihood/gaussian/K={6,20}` 1.14–1.20× faster
+//! out-of-order core overlaps more iterations: `likelihood/gaussian/K=6` 1.14–1.18× faster
 //! at 1e3 and 1e6 particles on the AMD AVX2 machine (`docs/performance.md`, seventeenth
 //! session). The robust kernel runs three: the bearings, the Gaussian terms, then the mixture's
-//! `exp` and `ln` (`likelihood/robust/K=6` 1.34–1.36× faster than one loop).
+//! `exp` and `ln` (`likelihood/robust/K=6` 1.34–1.39× faster than one loop).
 //!
 //! # Bearing residual without a wrap branch
 //! `angle_diff(φ, angle_diff(atan2(dy, dx), θ)) ≡ φ + θ − atan2(dy, dx) (mod 2π)`; the kernel
