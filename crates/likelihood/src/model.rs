@@ -385,7 +385,7 @@ impl LandmarkModel {
     /// The pair loop (one landmark, one particle: predicted range and bearing, residuals, wrap,
     /// weighted squares) is bound by its vector arithmetic. In `f32` a vector register holds
     /// twice the lanes, and the square root and the division inside `atan2` are cheaper, so
-    /// `Single` is 2.0–2.4× faster on that loop (`likelihood/gaussian-single` against
+    /// `Single` is 2.6–3.0× faster on that loop (`likelihood/gaussian-single` against
     /// `likelihood/gaussian` in the crate's bench; figures in `docs/performance.md`). It is an
     /// opt-in speed-for-precision trade: `Double` stays the default and keeps every golden output.
     ///
