@@ -5,7 +5,8 @@
 //! with AVX-512), so the `f32` half would run at half the register width and gain nothing
 //! (measured: a pair with only the square root and `atan2` in `f32` was no faster than the
 //! `f64` one, 36.0 against 35.2 µs for `likelihood/gaussian/K=6/1000`; the command is in
-//! DESIGN.md, "The precision lever"). So each (block, detection) runs three steps, the middle one pure `f32`:
+//! DESIGN.md, "The precision lever"). So each (block, detection) runs three steps, the middle
+//! one pure `f32`:
 //!
 //! 1. `Δx`, `Δy` from the landmark to the block's sensor poses, in `f64`, rounded to `f32`;
 //! 2. the pair's log-term (without `c0`) and wrapped bearing residual in `f32`, in three loops
@@ -14,7 +15,8 @@
 //!    ([`mcl_math::atan2_f32_finish`]); range or depth, the residuals, the wrap, the weighted
 //!    squares. The same bits as one loop, but shorter dependency chains per iteration, so the
 //!    out-of-order core overlaps more iterations: 1.17–1.29× faster on the AMD AVX2 machine
-//!    (`likelihood/gaussian-single/K={6,20}/{1e3,1e6}`, `docs/performance.md`, seventeenth session);
+//!    (`likelihood/gaussian-single/K={6,20}/{1e3,1e6}`; `docs/performance.md`, seventeenth
+//!    session);
 //! 3. the terms converted to `f64` and added to the log-weights with `c0` (or through the robust
 //!    mixture), and for the common bearing error the residuals and counts to the block sums.
 //!
@@ -216,8 +218,9 @@ impl Pair32 {
 }
 
 /// Steps 1 and 2 of the module docs over a block of `n` particles: the differences, then the
-/// `f32` terms (the bearings first, in two loops of their own), into `sc.q` (and the residuals into `sc.e`), or with `SUM` added to the
-/// block's frame sum `sc.acc` (the residuals unused then).
+/// `f32` terms (the bearings first, in two loops of their own), into `sc.q` (and the residuals
+/// into `sc.e`), or with `SUM` added to the block's frame sum `sc.acc` (the residuals unused
+/// then).
 #[inline(always)]
 fn terms<const DEPTH: bool, const SUM: bool>(
     p: &Pair,
