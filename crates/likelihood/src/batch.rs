@@ -121,6 +121,8 @@ pub(crate) fn accumulate(
         None
     };
     let mut saved: Option<[f64; BLOCK]> = None;
+    // The double-precision kernels' bearings (scratch; zeroed once per call, when first used).
+    let mut bearings: Option<[f64; BLOCK]> = None;
     let alone = model.alone();
     // Single precision only where the model's constants fit f32 (`Domain::xy32`).
     let single = model.precision() == Precision::Single && dom.xy32.is_some();
@@ -245,15 +247,22 @@ pub(crate) fn accumulate(
                             (Some(r), true, _) => single::robust::<true>(&p, r, b, sc, lw),
                         }
                     } else {
+                        let at = bearings.get_or_insert([0.0; BLOCK]);
                         match (&robust, depth, has_common) {
-                            (None, false, true) => kernel_gaussian::<false, true>(&p, b, lw, s1, k),
-                            (None, true, true) => kernel_gaussian::<true, true>(&p, b, lw, s1, k),
-                            (None, false, false) => {
-                                kernel_gaussian::<false, false>(&p, b, lw, s1, k)
+                            (None, false, true) => {
+                                kernel_gaussian::<false, true>(&p, b, lw, s1, k, at)
                             }
-                            (None, true, false) => kernel_gaussian::<true, false>(&p, b, lw, s1, k),
-                            (Some(r), false, _) => kernel_robust::<false>(&p, r, b, lw),
-                            (Some(r), true, _) => kernel_robust::<true>(&p, r, b, lw),
+                            (None, true, true) => {
+                                kernel_gaussian::<true, true>(&p, b, lw, s1, k, at)
+                            }
+                            (None, false, false) => {
+                                kernel_gaussian::<false, false>(&p, b, lw, s1, k, at)
+                            }
+                            (None, true, false) => {
+                                kernel_gaussian::<true, false>(&p, b, lw, s1, k, at)
+                            }
+                            (Some(r), false, _) => kernel_robust::<false>(&p, r, b, lw, at),
+                            (Some(r), true, _) => kernel_robust::<true>(&p, r, b, lw, at),
                         }
                     }
                 }
@@ -514,16 +523,18 @@ fn kernel_gaussian<const DEPTH: bool, const COMMON: bool>(
     lw: &mut [f64],
     s1: &mut [f64],
     k: &mut [f64],
+    at: &mut [f64; BLOCK],
 ) {
     mcl_math::dispatch(
         #[inline(always)]
-        || gaussian_body::<DEPTH, COMMON>(p, b, lw, s1, k),
+        || gaussian_body::<DEPTH, COMMON>(p, b, lw, s1, k, at),
     )
 }
 
 /// The Gaussian pair loop over a block, for depth readings with `DEPTH`. With `COMMON` it also
 /// adds each particle's bearing residual to `s1` and its count to `k` (both of `lw`'s length
 /// then; unused, and may be empty, without); the log-weights get the same bits either way.
+/// `at` is scratch for the bearings (the caller's, so that it is not zeroed per call).
 #[inline(always)]
 fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     p: &Pair,
@@ -531,6 +542,7 @@ fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     lw: &mut [f64],
     s1: &mut [f64],
     k: &mut [f64],
+    at: &mut [f64; BLOCK],
 ) {
     // A local copy: read through the reference, the pair's constants were reloaded for every
     // vector of particles (the log-weight stores might alias them, as far as LLVM could tell),
@@ -539,7 +551,6 @@ fn gaussian_body<const DEPTH: bool, const COMMON: bool>(
     let p = *p;
     let n = lw.len();
     let b = b.cut::<DEPTH>(n);
-    let mut at = [0.0; BLOCK];
     // One piece in the batch path (a block); the tests pass longer slices.
     for lo in (0..n).step_by(BLOCK) {
         let m = BLOCK.min(n - lo);
@@ -679,21 +690,33 @@ struct Robust {
 }
 
 /// The robust pair loop through the widest vector build (see [`kernel_gaussian`]).
-fn kernel_robust<const DEPTH: bool>(p: &Pair, r: &Robust, b: Block<'_>, lw: &mut [f64]) {
+fn kernel_robust<const DEPTH: bool>(
+    p: &Pair,
+    r: &Robust,
+    b: Block<'_>,
+    lw: &mut [f64],
+    at: &mut [f64; BLOCK],
+) {
     mcl_math::dispatch(
         #[inline(always)]
-        || robust_body::<DEPTH>(p, r, b, lw),
+        || robust_body::<DEPTH>(p, r, b, lw, at),
     )
 }
 
-/// The robust pair loop over a block, for depth readings with `DEPTH`.
+/// The robust pair loop over a block, for depth readings with `DEPTH` (`at`: scratch, as for
+/// [`gaussian_body`]).
 #[inline(always)]
-fn robust_body<const DEPTH: bool>(p: &Pair, r: &Robust, b: Block<'_>, lw: &mut [f64]) {
+fn robust_body<const DEPTH: bool>(
+    p: &Pair,
+    r: &Robust,
+    b: Block<'_>,
+    lw: &mut [f64],
+    at: &mut [f64; BLOCK],
+) {
     let n = lw.len();
     let b = b.cut::<DEPTH>(n);
     let (p, r) = (*p, *r); // local copies, as in `gaussian_body`
     let g0 = p.c0 - r.signature + r.ln_in;
-    let mut at = [0.0; BLOCK];
     // One piece in the batch path (a block); the tests pass longer slices.
     for lo in (0..n).step_by(BLOCK) {
         let m = BLOCK.min(n - lo);
@@ -818,8 +841,15 @@ mod tests {
             let mut gd = vec![0.25; n];
             let mut rd = vec![0.25; n];
             let ran = dispatch_at(level, || {
-                gaussian_body::<false, false>(&p, plain, &mut g, &mut [], &mut []);
-                robust_body::<false>(&p, &r, plain, &mut rb);
+                gaussian_body::<false, false>(
+                    &p,
+                    plain,
+                    &mut g,
+                    &mut [],
+                    &mut [],
+                    &mut [0.0; BLOCK],
+                );
+                robust_body::<false>(&p, &r, plain, &mut rb, &mut [0.0; BLOCK]);
                 poses_body(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
                 headings_body(&pt, &mut hc, &mut hs);
                 let bd = Block {
@@ -827,8 +857,8 @@ mod tests {
                     s: &hs,
                     ..plain
                 };
-                gaussian_body::<true, false>(&p, bd, &mut gd, &mut [], &mut []);
-                robust_body::<true>(&p, &r, bd, &mut rd);
+                gaussian_body::<true, false>(&p, bd, &mut gd, &mut [], &mut [], &mut [0.0; BLOCK]);
+                robust_body::<true>(&p, &r, bd, &mut rd, &mut [0.0; BLOCK]);
             });
             ran.ok().map(|()| [g, rb, sx, sy, st, hc, hs, gd, rd])
         };
@@ -837,10 +867,10 @@ mod tests {
         assert!(base[2].iter().zip(&px).all(|(s, x)| s != x));
         // The dispatched entry points, as the batch path calls them.
         let mut g = vec![0.25; n];
-        kernel_gaussian::<false, false>(&p, plain, &mut g, &mut [], &mut []);
+        kernel_gaussian::<false, false>(&p, plain, &mut g, &mut [], &mut [], &mut [0.0; BLOCK]);
         assert!(same_bits(&g, &base[0]));
         let mut rb = vec![0.25; n];
-        kernel_robust::<false>(&p, &r, plain, &mut rb);
+        kernel_robust::<false>(&p, &r, plain, &mut rb, &mut [0.0; BLOCK]);
         assert!(same_bits(&rb, &base[1]));
         let [mut sx, mut sy, mut st] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         sensor_poses(m, &px, &py, &pt, &mut sx, &mut sy, &mut st);
@@ -861,6 +891,7 @@ mod tests {
             &mut gd,
             &mut [],
             &mut [],
+            &mut [0.0; BLOCK],
         );
         assert!(same_bits(&gd, &base[7]));
         let mut rd = vec![0.25; n];
@@ -873,6 +904,7 @@ mod tests {
                 ..plain
             },
             &mut rd,
+            &mut [0.0; BLOCK],
         );
         assert!(same_bits(&rd, &base[8]));
     }
@@ -979,13 +1011,13 @@ mod tests {
             let [mut g, mut rb, mut cg] = [vec![0.25; n], vec![0.25; n], vec![0.25; n]];
             let [mut s1, mut k] = [vec![0.0; n], vec![0.0; n]];
             if d == 0 {
-                kernel_gaussian::<false, false>(&p, b, &mut g, &mut [], &mut []);
-                kernel_robust::<false>(&p, &r, b, &mut rb);
-                kernel_gaussian::<false, true>(&p, b, &mut cg, &mut s1, &mut k);
+                kernel_gaussian::<false, false>(&p, b, &mut g, &mut [], &mut [], &mut [0.0; BLOCK]);
+                kernel_robust::<false>(&p, &r, b, &mut rb, &mut [0.0; BLOCK]);
+                kernel_gaussian::<false, true>(&p, b, &mut cg, &mut s1, &mut k, &mut [0.0; BLOCK]);
             } else {
-                kernel_gaussian::<true, false>(&p, b, &mut g, &mut [], &mut []);
-                kernel_robust::<true>(&p, &r, b, &mut rb);
-                kernel_gaussian::<true, true>(&p, b, &mut cg, &mut s1, &mut k);
+                kernel_gaussian::<true, false>(&p, b, &mut g, &mut [], &mut [], &mut [0.0; BLOCK]);
+                kernel_robust::<true>(&p, &r, b, &mut rb, &mut [0.0; BLOCK]);
+                kernel_gaussian::<true, true>(&p, b, &mut cg, &mut s1, &mut k, &mut [0.0; BLOCK]);
             }
             want.extend([g, rb, cg, s1, k]);
         }
@@ -1033,12 +1065,12 @@ mod tests {
             s: &hs,
         };
         let mut lw = [0.0];
-        kernel_gaussian::<true, false>(&p, b, &mut lw, &mut [], &mut []);
+        kernel_gaussian::<true, false>(&p, b, &mut lw, &mut [], &mut [], &mut [0.0; BLOCK]);
         // 1e-14: mcl-math's transcendentals are within 2 ulp of std.
         assert!((lw[0] + 0.179_696_014_492_502_1).abs() < 1e-14, "{}", lw[0]);
         // The distance kernel on the same numbers reads 4.6 as a distance (r̂ = 5): different.
         let mut lg = [0.0];
-        kernel_gaussian::<false, false>(&p, b, &mut lg, &mut [], &mut []);
+        kernel_gaussian::<false, false>(&p, b, &mut lg, &mut [], &mut [], &mut [0.0; BLOCK]);
         assert!((lg[0] - lw[0]).abs() > 1.0, "{}", lg[0]);
     }
 
@@ -1071,7 +1103,7 @@ mod tests {
             let [mut s1, mut k] = [vec![0.0; n], vec![0.0; n]];
             let ran = dispatch_at(level, || {
                 headings_body(&pt, &mut hc, &mut hs);
-                gaussian_body::<false, true>(&p, plain, &mut g, &mut s1, &mut k);
+                gaussian_body::<false, true>(&p, plain, &mut g, &mut s1, &mut k, &mut [0.0; BLOCK]);
                 gaussian_body::<true, true>(
                     &p,
                     Block {
@@ -1082,6 +1114,7 @@ mod tests {
                     &mut d,
                     &mut s1,
                     &mut k,
+                    &mut [0.0; BLOCK],
                 );
                 correction_body(c, &s1, &k, &mut g);
             });
@@ -1101,15 +1134,30 @@ mod tests {
             &mut plain_d,
             &mut [],
             &mut [],
+            &mut [0.0; BLOCK],
         );
         assert!(same_bits(d, &plain_d));
         // The Gaussian log-weights minus the correction equal the plain kernel's (the
         // correction is checked below): recompute both through the dispatched entry points.
         let mut plain_g = vec![0.25; n];
-        kernel_gaussian::<false, false>(&p, plain, &mut plain_g, &mut [], &mut []);
+        kernel_gaussian::<false, false>(
+            &p,
+            plain,
+            &mut plain_g,
+            &mut [],
+            &mut [],
+            &mut [0.0; BLOCK],
+        );
         let mut common_g = vec![0.25; n];
         let [mut s1b, mut kb] = [vec![0.0; n], vec![0.0; n]];
-        kernel_gaussian::<false, true>(&p, plain, &mut common_g, &mut s1b, &mut kb);
+        kernel_gaussian::<false, true>(
+            &p,
+            plain,
+            &mut common_g,
+            &mut s1b,
+            &mut kb,
+            &mut [0.0; BLOCK],
+        );
         assert!(same_bits(&common_g, &plain_g));
         // Sums: two detections' residuals (the same pair twice), by a scalar loop with std.
         for i in 0..n {
