@@ -28,7 +28,7 @@
 
 use rand::Rng;
 
-use crate::normal::{box_muller_f32_halves, box_muller_wide};
+use crate::normal::{box_muller_f32_halves, box_muller_wide_radius, box_muller_wide_turn};
 use crate::{NORMAL_BLOCK, NORMAL_BLOCK_F32};
 
 /// Number of interleaved generators in a [`LaneRng`] (words per [`LaneRng::next_words`]).
@@ -115,14 +115,26 @@ impl LaneRng {
     pub fn normal_block(&mut self) -> [f64; NORMAL_BLOCK] {
         // The layout of `normals_from_words` on the 24 words, written out on the three rows:
         // calling it on the flattened rows was 1.1–1.3× slower in `sampling/odometry`
-        // (alternated three times, eighth session); the same values (tested below).
+        // (alternated three times, eighth session); the same values (tested below). The 16
+        // radii in one loop, then the angles and products: the same operations as
+        // `box_muller_wide` per pair, but the logarithm's and square root's chain no longer
+        // shares an iteration with the sine's (`sampling/odometry` 4–7 % faster on the AMD
+        // AVX2 machine, seventeenth session; in `f32` the same split was slower).
         let [a, b, c] = self.steps::<3>();
+        let mut r = [0.0; 2 * RNG_LANES];
+        for i in 0..RNG_LANES {
+            r[i] = box_muller_wide_radius(a[i]);
+            r[RNG_LANES + i] = box_muller_wide_radius(b[i]);
+        }
         let mut out = [0.0; NORMAL_BLOCK];
         for i in 0..RNG_LANES {
-            (out[i], out[2 * RNG_LANES + i]) = box_muller_wide(a[i], c[i] & 0xffff_ffff);
+            let (s, co) = box_muller_wide_turn(c[i] & 0xffff_ffff);
+            (out[i], out[2 * RNG_LANES + i]) = (r[i] * co, r[i] * s);
         }
         for i in 0..RNG_LANES {
-            (out[RNG_LANES + i], out[3 * RNG_LANES + i]) = box_muller_wide(b[i], c[i] >> 32);
+            let (s, co) = box_muller_wide_turn(c[i] >> 32);
+            (out[RNG_LANES + i], out[3 * RNG_LANES + i]) =
+                (r[RNG_LANES + i] * co, r[RNG_LANES + i] * s);
         }
         out
     }

@@ -68,18 +68,30 @@ pub fn box_muller(radius_bits: u64, angle_bits: u32) -> (f64, f64) {
 /// [`box_muller`] with the angle's 32 bits in the low half of a `u64` (`angle_bits < 2³²`).
 #[inline(always)]
 pub(crate) fn box_muller_wide(radius_bits: u64, angle_bits: u64) -> (f64, f64) {
-    debug_assert!(angle_bits >> 32 == 0);
+    let r = box_muller_wide_radius(radius_bits);
+    let (s, c) = box_muller_wide_turn(angle_bits);
+    (r * c, r * s)
+}
+
+/// The radius `sqrt(−2 ln U)` of [`box_muller_wide`] from its 64 radius bits.
+#[inline(always)]
+pub(crate) fn box_muller_wide_radius(radius_bits: u64) -> f64 {
     // 1 + m·2⁻⁵² built from bits, minus 1: exact; + 2⁻⁵³ centres the grid: exact.
     let u = (f64::from_bits(0x3ff0_0000_0000_0000 | (radius_bits >> 12)) - 1.0) + TWO_M53;
-    let r = (-2.0 * ln_normal(u)).sqrt();
+    (-2.0 * ln_normal(u)).sqrt()
+}
+
+/// `(sin 2πT, cos 2πT)` of [`box_muller_wide`] from its angle bits (`angle_bits < 2³²`).
+#[inline(always)]
+pub(crate) fn box_muller_wide_turn(angle_bits: u64) -> (f64, f64) {
+    debug_assert!(angle_bits >> 32 == 0);
     // a as f64 by the 2⁵² trick (exact), then (a + ½)·2⁻³².
     let a = f64::from_bits(0x4330_0000_0000_0000 | angle_bits) - TWO52;
     let t = (a + 0.5) * TWO_M32; // in (0, 1)
     // `sin_cos_turns(t)` without its range check (t is far inside it): the same reduction to
     // [−½, ½] turns, then the same kernel.
     let tr = t - ((t + ROUND_MAGIC) - ROUND_MAGIC);
-    let (s, c) = sin_cos_turns_half(tr);
-    (r * c, r * s)
+    sin_cos_turns_half(tr)
 }
 
 /// Normals produced by [`crate::LaneRng::normal_block_f32`]: 32 words, one pair per word.
