@@ -394,7 +394,8 @@ struct Pair {
 
 impl Pair {
     /// The Gaussian (r, φ) log-term at one sensor pose, without c0, the wrapped bearing
-    /// residual and its count (see [`Pair::bearing_term_and_residual`]).
+    /// residual and its count (see [`Pair::bearing_term_and_residual`]; `at` the pose's
+    /// predicted bearing, [`Pair::bearing`]).
     #[inline(always)]
     fn quad_and_residual(&self, sx: f64, sy: f64, st: f64, at: f64) -> (f64, f64, f64) {
         let dx = self.mx - sx;
@@ -405,10 +406,11 @@ impl Pair {
         ((-self.k_range * er).mul_add(er, b), eb, one)
     }
 
-    /// The bearing log-term at one sensor pose (`dx, dy` from the sensor to the landmark,
-    /// heading `st`): wrapped residual squared, or `bearing_undefined` at the landmark itself
-    /// (`defined` false, i.e. `dx = dy = 0`); with it the wrapped residual and 1, or 0 and 0
-    /// where the bearing is undefined (for the common bearing error's sums).
+    /// The bearing log-term at one sensor pose (`at` = `atan2(dy, dx)` of the difference from
+    /// the sensor to the landmark, [`Pair::bearing`]; heading `st`): wrapped residual squared,
+    /// or `bearing_undefined` at the landmark itself (`defined` false, i.e. `dx = dy = 0`);
+    /// with it the wrapped residual and 1, or 0 and 0 where the bearing is undefined (for the
+    /// common bearing error's sums).
     #[inline(always)]
     fn bearing_term_and_residual(&self, at: f64, st: f64, defined: bool) -> (f64, f64, f64) {
         let e = self.phi + st - at;
@@ -422,7 +424,7 @@ impl Pair {
 
     /// The Gaussian (d, φ) log-term of a depth reading at one sensor pose with heading
     /// cosine and sine `(c, s)`, without c0 (`r` is the measured depth, `d̂ = dx c + dy s`),
-    /// with the bearing residual and its count.
+    /// with the bearing residual and its count (`at` the predicted bearing, [`Pair::bearing`]).
     #[inline(always)]
     fn quad_depth_and_residual(
         &self,
