@@ -135,32 +135,7 @@ fn simulate_errors_exit_2_and_write_nothing() {
 /// The 5-second base scenario of the robustness tests with `extra` appended (the last table is
 /// `[sensor]`) and the lines starting with a key in `drop` removed.
 fn small_scenario(dir: &std::path::Path, drop: &[&str], extra: &str) -> String {
-    let base = r#"name = "t"
-seed = 1
-duration = 5.0
-control_rate = 10.0
-measurement_rate = 2.0
-
-[map]
-landmarks = [ { id = 1, x = 2.0, y = 3.0 }, { id = 2, x = -1.0, y = 4.0 } ]
-
-[trajectory]
-start = [0.0, 0.0, 0.0]
-waypoints = [[5.0, 0.0], [5.0, 5.0]]
-speed = 0.5
-max_turn_rate = 0.6
-
-[motion]
-model = "velocity"
-alpha = [0.01, 0.001, 0.001, 0.01, 0.0001, 0.0001]
-
-[sensor]
-max_range = 6.0
-field_of_view = 3.14159
-sigma_range = 0.1
-sigma_bearing = 0.05
-false_detection_rate = 0.1
-"#;
+    let base = include_str!("../crates/sim/tests/data/small.toml");
     let mut text: String = base
         .lines()
         .filter(|l| !drop.iter().any(|d| l.starts_with(d)))

@@ -96,6 +96,21 @@ fn mrclam_byte_order_mark_and_damaged_first_rows_are_not_headers() {
     assert_eq!(r.files[2].header.as_deref(), Some("time,v,w"));
 }
 
+/// [`tiny`] driven by one straight command of speed `v` from t = 0, and one empty frame at `t`.
+fn driven(v: f64, t: f64) -> Dataset {
+    let mut d = tiny();
+    d.controls = Controls::Velocity(vec![VelocityCommand {
+        t: 0.0,
+        v,
+        omega: 0.0,
+    }]);
+    d.frames = vec![MeasurementFrame {
+        t,
+        detections: vec![],
+    }];
+    d
+}
+
 fn tiny() -> Dataset {
     Dataset {
         name: "x".into(),
@@ -220,27 +235,12 @@ fn integration_never_returns_non_finite_or_out_of_bound_poses() {
     let e = integ.odometry_poses(&[0.0, 1e10], big).unwrap_err();
     assert!(e.to_string().contains("finite odometry poses"), "{e}");
 
-    let mut d = tiny();
-    d.controls = Controls::Velocity(vec![VelocityCommand {
-        t: 0.0,
-        v: 1e308,
-        omega: 0.0,
-    }]);
-    d.frames = vec![MeasurementFrame {
-        t: 1e300,
-        detections: vec![],
-    }];
-    assert!(d.with_integrated_odometry(Pose2::identity()).is_err());
-    let mut d = tiny();
-    d.controls = Controls::Velocity(vec![VelocityCommand {
-        t: 0.0,
-        v: 100.0,
-        omega: 0.0,
-    }]);
-    d.frames = vec![MeasurementFrame {
-        t: 1e11,
-        detections: vec![],
-    }];
+    assert!(
+        driven(1e308, 1e300)
+            .with_integrated_odometry(Pose2::identity())
+            .is_err()
+    );
+    let d = driven(100.0, 1e11);
     d.validate().unwrap();
     let e = d.with_integrated_odometry(Pose2::identity()).unwrap_err();
     assert!(e.to_string().contains("MAX_ABS_COORDINATE"), "{e}");

@@ -115,6 +115,8 @@ fn wrap_angle_stays_in_range_for_every_finite_angle() {
             assert!(w > -PI && w <= PI, "wrap_angle({v:e}) = {w}");
             // The true remainder, as libm's exactly reduced sin and cos give it.
             let want = v.sin().atan2(v.cos());
+            // 1e-15: both sides are a remainder in (−π, π] rounded once or twice (a few ulps of
+            // π = 4.4e-16 each); a wrong reduction is off by up to π.
             assert!(angle_diff(w, want).abs() < 1e-15, "{v:e}: {w} vs {want}");
             let p = Pose2::new(0.0, 0.0, v).unwrap();
             assert!(p.theta() > -PI && p.theta() <= PI, "{v:e}: {p}");

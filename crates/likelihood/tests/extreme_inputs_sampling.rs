@@ -178,6 +178,7 @@ fn jacobian_for_tiny_and_huge_distances() {
 fn predict_far_landmarks() {
     let (r, phi) = predict(&Pose2::IDENTITY, DVec2::new(1e200, -1e200));
     assert_eq!(r, 2f64.sqrt() * 1e200);
+    // 1e-15: an atan2 of the halved difference, within 2 ulp of −π/4 (ulp 1.1e-16).
     assert!((phi + std::f64::consts::FRAC_PI_4).abs() < 1e-15, "{phi}");
     let (r, phi) = predict(
         &Pose2::new(1.7e308, 0.0, 0.0).unwrap(),

@@ -805,32 +805,9 @@ pub const DEFAULT_TOLERANCE: f64 = 0.25;
 mod tests {
     use super::*;
 
-    const BASE: &str = r#"name = "t"
-seed = 1
-duration = 5.0
-control_rate = 10.0
-measurement_rate = 2.0
-
-[map]
-landmarks = [ { id = 1, x = 2.0, y = 3.0 }, { id = 2, x = -1.0, y = 4.0 } ]
-
-[trajectory]
-start = [0.0, 0.0, 0.0]
-waypoints = [[5.0, 0.0], [5.0, 5.0]]
-speed = 0.5
-max_turn_rate = 0.6
-
-[motion]
-model = "velocity"
-alpha = [0.01, 0.001, 0.001, 0.01, 0.0001, 0.0001]
-
-[sensor]
-max_range = 6.0
-field_of_view = 3.14159
-sigma_range = 0.1
-sigma_bearing = 0.05
-false_detection_rate = 0.1
-"#;
+    /// The small scenario the robustness tests share (with `tests/cli_simulate.rs` and
+    /// `tests/extreme_inputs.rs`): 5 s, two landmarks, two waypoints.
+    const BASE: &str = include_str!("../tests/data/small.toml");
 
     /// `BASE` with the line starting `from` replaced by `to`.
     fn with(from: &str, to: &str) -> String {

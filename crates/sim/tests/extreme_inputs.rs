@@ -2,33 +2,18 @@
 
 use mcl_sim::{Kidnap, MotionSpec, Scenario, ScenarioError, simulate};
 
-const BASE: &str = r#"name = "t"
-seed = 1
-duration = 5.0
-control_rate = 10.0
-measurement_rate = 2.0
-
-[map]
-landmarks = [ { id = 1, x = 2.0, y = 3.0 }, { id = 2, x = -1.0, y = 4.0 } ]
-
-[trajectory]
-start = [0.0, 0.0, 0.0]
-script = [ { duration = 5.0, v = 0.3, omega = 0.1 } ]
-
-[motion]
-model = "velocity"
-alpha = [0.01, 0.001, 0.001, 0.01, 0.0001, 0.0001]
-
-[sensor]
-max_range = 6.0
-field_of_view = 3.14159
-sigma_range = 0.1
-sigma_bearing = 0.05
-false_detection_rate = 0.1
-"#;
+/// The robustness tests' small scenario (`data/small.toml`, shared with the crate's unit tests
+/// and the CLI's), its waypoints replaced by one control script of the same 5 s.
+const BASE: &str = include_str!("data/small.toml");
+const WAYPOINTS: &str = "waypoints = [[5.0, 0.0], [5.0, 5.0]]\nspeed = 0.5\nmax_turn_rate = 0.6\n";
+const SCRIPT: &str = "script = [ { duration = 5.0, v = 0.3, omega = 0.1 } ]\n";
 
 fn base() -> Scenario {
-    Scenario::from_toml_str(BASE).unwrap()
+    assert!(
+        BASE.contains(WAYPOINTS),
+        "data/small.toml changed its waypoints"
+    );
+    Scenario::from_toml_str(&BASE.replace(WAYPOINTS, SCRIPT)).unwrap()
 }
 
 /// Catches: with a control script, the steering law's keys (`speed`, `max_turn_rate`,
