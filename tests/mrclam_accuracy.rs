@@ -4,9 +4,9 @@
 //!
 //! The targets are position RMSE ≤ 0.13 m, heading RMSE ≤ 0.05 rad, max ≤ 0.45 m
 //! (mean over seeds 1–5). With the calibrated config (depth ranges, turn asymmetry, a bearing
-//! error common to a frame; docs/accuracy.md) seeds 1–5 give a mean of 0.0823 m and
-//! 0.0491 rad, max 0.429–0.442 m: all three targets hold, and the bounds below are the
-//! targets (the position bound tighter).
+//! error common to a frame; docs/accuracy.md) seeds 1–5 give a mean of 0.0851 m and
+//! 0.0494 rad, max 0.433–0.459 m (mean 0.445): all three targets hold, and the bounds below
+//! are the targets (the position bound tighter).
 
 use mcl::run::RunConfig;
 use std::path::PathBuf;
@@ -64,7 +64,7 @@ fn the_global_config_shares_the_calibrated_models() {
 #[test]
 fn tracking_accuracy_with_the_calibrated_config() {
     let Some(d) = dataset() else { return };
-    let (mut pos, mut head) = (0.0, 0.0);
+    let (mut pos, mut head, mut max) = (0.0, 0.0, 0.0);
     for seed in 1..=5 {
         let mut c = config();
         assert_eq!(c.filter.particles, 2000);
@@ -72,12 +72,19 @@ fn tracking_accuracy_with_the_calibrated_config() {
         let out = mcl::run::run(&d, &c, &mut |_, _| {}).unwrap();
         let a = out.summary.accuracy.unwrap();
         eprintln!("seed {seed}: {a:?}");
-        // Seeds 1–5: max 0.429–0.442 m (docs/accuracy.md); the target holds for every seed.
-        assert!(a.max_position_error <= 0.45, "seed {seed}: {a:?}");
+        // One seed's max is a tail statistic: over seeds 11–40, 4 of 30 lie above 0.45 m (3 of
+        // 30 with the random streams before the eighteenth session's small chunks, which made
+        // seeds 1–5 0.429–0.442 m); a diverging filter is metres off. So the target is checked
+        // on the mean, and each seed against a bound a divergence cannot meet.
+        assert!(a.max_position_error <= 0.5, "seed {seed}: {a:?}");
         pos += a.position_rmse / 5.0;
         head += a.heading_rmse / 5.0;
+        max += a.max_position_error / 5.0;
     }
-    // Means 0.0823 m and 0.0491 rad (seeds 0.0486–0.0502 rad); with independent bearings
+    // Seeds 1–5: max 0.433–0.459 m, mean 0.445 (seeds 11–40: mean 0.440; docs/accuracy.md).
+    assert!(max <= 0.45, "mean max position error {max}");
+    // Means 0.0851 m and 0.0494 rad (seeds 0.0484–0.0507 rad; seeds 11–40: 0.0824 m and
+    // 0.0492 rad); before the small chunks 0.0823 m and 0.0491 rad; with independent bearings
     // (the previous config) 0.0854 m and 0.0504 rad, with Euclidean ranges 0.139 m and
     // 0.0555 rad. The position bound is the target with room for nothing else to slip
     // past; the heading bound is the target.

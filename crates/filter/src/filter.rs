@@ -23,30 +23,58 @@ use std::fmt;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// Particles per chunk. Every stage splits the set at these fixed boundaries and gives each chunk
-/// its own random stream, so results do not depend on how chunks are scheduled on threads.
-/// 2048 particles × 32 bytes (x, y, θ, log-weight) = 64 KiB: a chunk stays in L2 through the fused
-/// predict + update pass.
+/// Particles per chunk of a set of at least [`SMALL_SET`] particles. Every stage splits the set
+/// at fixed boundaries and gives each chunk its own random stream, so results do not depend on
+/// how chunks are scheduled on threads. 2048 particles × 32 bytes (x, y, θ, log-weight) =
+/// 64 KiB: a chunk stays in L2 through the fused predict + update pass. (8192 was no faster at
+/// N = 1e6 on two threads, `docs/performance.md`, eighteenth session.)
 pub const PARTICLE_CHUNK: usize = 2048;
 
-/// Particle count from which the per-chunk stages run on rayon's pool; below it they run
-/// serially on the calling thread. Speed only: the chunks, their streams and the order their
-/// sums are combined in are the same either way, so the bits are too. Chosen by measurement
-/// (`docs/performance.md`, fifth session): from two chunks on, two threads beat one on the idle
-/// VM (1.24–1.47× at N = 4096 and 6144, `mcl bench --particles 4096,6144 --threads 1,2
-/// --steps 500 --rounds 7`); a single chunk has nothing
-/// to share.
-const PARALLEL_MIN_PARTICLES: usize = 2 * PARTICLE_CHUNK;
+/// Particles per chunk of a set smaller than [`SMALL_SET`]: 1000 particles are two chunks, so
+/// two threads share them (16.1–16.2 against 21.7–21.9 µs per single-precision step at N = 1e3
+/// on the AMD AVX2 VM, `docs/performance.md`, eighteenth session). Large sets keep
+/// [`PARTICLE_CHUNK`]: with 512 there, the per-chunk work (the streams, the kernels' set-up)
+/// cost 0.5–7 % at N = 1e6 on two threads.
+pub const SMALL_CHUNK: usize = 512;
 
-/// Whether a pass over `n` particles goes to rayon's pool.
+/// Sets of fewer particles than this are cut into chunks of [`SMALL_CHUNK`], larger ones into
+/// chunks of [`PARTICLE_CHUNK`] ([`chunk_len`]).
+pub const SMALL_SET: usize = 2 * PARTICLE_CHUNK;
+
+/// The chunk length of a set of `n` particles: [`SMALL_CHUNK`] below [`SMALL_SET`], else
+/// [`PARTICLE_CHUNK`]. A function of `n` alone, so the chunks, their streams and their sums,
+/// and with them the bits, depend on the set's size and never on the thread count.
+///
+/// # Example
+/// ```
+/// use mcl_filter::{PARTICLE_CHUNK, SMALL_CHUNK, chunk_len};
+/// assert_eq!(chunk_len(1000), SMALL_CHUNK);
+/// assert_eq!(chunk_len(1_000_000), PARTICLE_CHUNK);
+/// ```
+pub const fn chunk_len(n: usize) -> usize {
+    if n < SMALL_SET {
+        SMALL_CHUNK
+    } else {
+        PARTICLE_CHUNK
+    }
+}
+
+/// Whether a pass over `n` particles goes to rayon's pool: from two chunks on, when the pool
+/// has more than one thread; a single chunk (or a one-thread pool) runs serially on the
+/// calling thread. Speed only: the chunks, their streams and the order
+/// their sums are combined in are the same either way, so the bits are too. Measured: two
+/// threads beat one from two chunks on (fifth session: 1.24–1.47× at N = 4096 and 6144 in
+/// chunks of 2048; eighteenth: 1.35–1.36× at N = 1e3 in chunks of 512, `docs/performance.md`).
+/// A one-thread pool skips rayon: its splitting cost about 1 % of a step at N = 1e3 (22.1
+/// against 21.9 µs).
 #[cfg(feature = "parallel")]
 #[inline]
 fn parallel_for(n: usize) -> bool {
-    n >= PARALLEL_MIN_PARTICLES
+    n > chunk_len(n) && rayon::current_num_threads() > 1
 }
 
-// A single chunk never goes to the pool.
-const _: () = assert!(PARALLEL_MIN_PARTICLES > PARTICLE_CHUNK);
+// A set of SMALL_SET particles is at least two large chunks; one just below it, many small ones.
+const _: () = assert!(SMALL_SET >= 2 * PARTICLE_CHUNK && SMALL_CHUNK < PARTICLE_CHUNK);
 
 /// Where Augmented MCL's injected particles come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -241,7 +269,8 @@ pub struct StepReport {
 /// Probabilistic Robotics, with log-weights and the corrections of probrob.md §5.6 and §6.
 ///
 /// # Determinism
-/// Every stage works on fixed chunks of [`PARTICLE_CHUNK`] particles; chunk `c` of stage `s` at
+/// Every stage works on fixed chunks of [`chunk_len`]`(N)` particles (KLD-sampling's draw, whose
+/// size is not known in advance, on chunks of [`PARTICLE_CHUNK`]); chunk `c` of stage `s` at
 /// step `t` draws from its own stream [`stream_rng`]`(seed, t, s, c)`; sums are formed per chunk
 /// and combined in chunk order (the resampler's own chunked passes likewise). The same seed
 /// therefore gives bit-identical particles and estimates at any thread count and with the
@@ -290,7 +319,7 @@ fn for_each_chunk<F>(x: &mut [f64], y: &mut [f64], t: &mut [f64], lw: &mut [f64]
 where
     F: Fn(usize, &mut [f64], &mut [f64], &mut [f64], &mut [f64]) + Sync + Send,
 {
-    let c = PARTICLE_CHUNK;
+    let c = chunk_len(x.len());
     #[cfg(feature = "parallel")]
     if parallel_for(x.len()) {
         use rayon::prelude::*;
@@ -318,7 +347,7 @@ fn for_each_particle_chunk<F>(p: &mut Particles, f: F)
 where
     F: Fn(usize, &mut [f64], &mut [f64], &mut [f64]) + Sync + Send,
 {
-    let c = PARTICLE_CHUNK;
+    let c = chunk_len(p.x.len());
     #[cfg(feature = "parallel")]
     if parallel_for(p.x.len()) {
         use rayon::prelude::*;
@@ -855,8 +884,9 @@ impl<M: MotionModel, S: MeasurementModel> ParticleFilter<M, S> {
         self.kld_bins.clear();
         self.ancestors.clear();
         let (mut count, mut injected, mut k) = (0usize, 0usize, 0usize);
-        // Batches of chunks: chunk `c` depends only on (seed, step, c), so the set depends
-        // neither on the batch size nor on the thread count.
+        // Batches of chunks of PARTICLE_CHUNK whatever the set's size (not known before the
+        // draw ends): chunk `c` depends only on (seed, step, c), so the set depends neither on
+        // the batch size nor on the thread count.
         const BATCH: usize = 4;
         let mut next_chunk = 0usize;
         'draw: while count < max {

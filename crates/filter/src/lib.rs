@@ -14,7 +14,7 @@ pub use estimate::{
 };
 pub use filter::{
     AugmentedConfig, FilterConfig, FilterError, Initialization, Injection, PARTICLE_CHUNK,
-    ParticleFilter, StepReport, UpdateStatus,
+    ParticleFilter, SMALL_CHUNK, SMALL_SET, StepReport, UpdateStatus, chunk_len,
 };
 pub use kld::{BinKey, KldConfig, KldError, SingleBinPolicy};
 pub use mcl_resample::{ResamplePolicy, Scheme, WeightError};

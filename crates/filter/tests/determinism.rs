@@ -185,6 +185,54 @@ where
     one
 }
 
+/// Sets below `SMALL_SET`, cut into chunks of `SMALL_CHUNK` (`mcl_filter::chunk_len`), which
+/// two threads share from two chunks on: 1000 particles (one full chunk and one of 488, the
+/// size of issue 9's small target) in double precision with the ESS policy, and `SMALL_SET − 1`
+/// particles (eight chunks, the last one short) in single precision with the policy "always".
+/// 25 steps each; one digest each.
+fn run_small() -> [u64; 2] {
+    use mcl_filter::{SMALL_CHUNK, SMALL_SET, chunk_len};
+    assert_eq!(
+        (chunk_len(1000), chunk_len(SMALL_SET - 1)),
+        (SMALL_CHUNK, SMALL_CHUNK)
+    );
+    let steps = 25;
+    let w = world(21, 10, steps, Some(12));
+    let prior = prior();
+    let mut plain = filter(FilterConfig::new(1000, 5), prior.clone());
+    let mut cfg = FilterConfig::new(SMALL_SET - 1, 8);
+    cfg.weight_precision = Precision::Single;
+    cfg.policy = ResamplePolicy::always();
+    let mut single = ParticleFilter::new(
+        motion_model().with_precision(Precision::Single),
+        sensor_model().with_precision(Precision::Single),
+        cfg,
+        prior,
+    )
+    .expect("valid filter");
+    for t in 0..steps {
+        plain
+            .step(&w.controls[t], &w.frames[t], &w.map)
+            .expect("valid frame");
+        single
+            .step(&w.controls[t], &w.frames[t], &w.map)
+            .expect("valid frame");
+    }
+    [digest(&plain), digest(&single)]
+}
+
+/// The digests of [`run_small`] on x86-64 Linux.
+#[cfg(all(target_arch = "x86_64", target_os = "linux"))]
+const GOLDEN_SMALL: Option<[u64; 2]> = Some([0x2d9c_a844_d634_5776, 0x7e1a_2780_a7ca_feeb]);
+#[cfg(not(all(target_arch = "x86_64", target_os = "linux")))]
+const GOLDEN_SMALL: Option<[u64; 2]> = None;
+
+/// The promise for small sets, whose chunks are `SMALL_CHUNK` long.
+#[test]
+fn small_sets_bit_identical_at_any_thread_count() {
+    same_at_any_thread_count("small-set", run_small, GOLDEN_SMALL);
+}
+
 /// The same promise for steps whose resample is due (the fused normalise-and-resample call).
 #[test]
 fn due_resample_bit_identical_at_any_thread_count() {
