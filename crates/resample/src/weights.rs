@@ -236,6 +236,37 @@ impl Default for Scan {
     }
 }
 
+impl Scan {
+    /// The scans of consecutive chunks combined in chunk order.
+    fn combine(scans: impl Iterator<Item = Scan>) -> Scan {
+        scans.fold(Scan::default(), |a, b| Scan {
+            max: a.max.max(b.max),
+            nan: a.nan.then(b.nan),
+            pos_inf: a.pos_inf.then(b.pos_inf),
+            neg_inf: a.neg_inf + b.neg_inf,
+        })
+    }
+
+    /// The error of a scan of `n` log-weights, if any: NaN before +∞ before all −∞.
+    fn check(&self, n: usize) -> Result<(), WeightError> {
+        if self.nan.count > 0 {
+            Err(WeightError::NotANumber {
+                count: self.nan.count,
+                first: self.nan.first,
+            })
+        } else if self.pos_inf.count > 0 {
+            Err(WeightError::PositiveInfinity {
+                count: self.pos_inf.count,
+                first: self.pos_inf.first,
+            })
+        } else if self.neg_inf == n {
+            Err(WeightError::AllZero { len: n })
+        } else {
+            Ok(())
+        }
+    }
+}
+
 fn scan(log_w: &[f64], start: usize) -> Scan {
     // Fast path, branch-free and vectorised: the maximum, whether anything is NaN or +∞, and
     // the −∞ count. Only a chunk with a NaN or a +∞ takes the exact scan that locates them.
@@ -606,28 +637,8 @@ impl LogWeights {
         map_chunks(&exec, par, n, scans, |_, r| {
             scan(&log_w[r.clone()], r.start)
         });
-        let total = scans.iter().fold(Scan::default(), |a, b| Scan {
-            max: a.max.max(b.max),
-            nan: a.nan.then(b.nan),
-            pos_inf: a.pos_inf.then(b.pos_inf),
-            neg_inf: a.neg_inf + b.neg_inf,
-        });
-        let err = if total.nan.count > 0 {
-            Some(WeightError::NotANumber {
-                count: total.nan.count,
-                first: total.nan.first,
-            })
-        } else if total.pos_inf.count > 0 {
-            Some(WeightError::PositiveInfinity {
-                count: total.pos_inf.count,
-                first: total.pos_inf.first,
-            })
-        } else if total.neg_inf == n {
-            Some(WeightError::AllZero { len: n })
-        } else {
-            None
-        };
-        if let Some(e) = err {
+        let total = Scan::combine(scans.iter().copied());
+        if let Err(e) = total.check(n) {
             self.reset_uniform(n);
             return Err(e);
         }
@@ -692,21 +703,7 @@ impl LogWeights {
             return Err(WeightError::Empty);
         }
         let s = scan(&self.log_w, 0);
-        if s.nan.count > 0 {
-            return Err(WeightError::NotANumber {
-                count: s.nan.count,
-                first: s.nan.first,
-            });
-        }
-        if s.pos_inf.count > 0 {
-            return Err(WeightError::PositiveInfinity {
-                count: s.pos_inf.count,
-                first: s.pos_inf.first,
-            });
-        }
-        if s.neg_inf == n {
-            return Err(WeightError::AllZero { len: n });
-        }
+        s.check(n)?;
         let (mut sum, mut sq) = (0.0, 0.0);
         for chunk in self.log_w.chunks(self.exec.chunk_len()) {
             let (a, b) = sums(chunk, s.max, self.precision);
