@@ -68,6 +68,10 @@ use mcl_math::Precision;
 /// a 32 KiB L1.
 pub(crate) const BLOCK: usize = 256;
 
+/// Detections per frame whose landmarks and constants a batch call resolves once (1.5 KiB on
+/// its stack); a longer frame resolves them per block.
+const RESOLVED: usize = 16;
+
 pub(crate) fn accumulate(
     model: &LandmarkModel,
     frame: &[Detection],
@@ -127,6 +131,37 @@ pub(crate) fn accumulate(
     // Single precision only where the model's constants fit f32 (`Domain::xy32`).
     let single = model.precision() == Precision::Single && dom.xy32.is_some();
     let mut sc = single.then(single::Scratch32::new);
+    // Each detection's landmark look-up (a SipHash) and constants, once per call instead of
+    // once per block: for frames of up to RESOLVED detections (longer ones resolve per block).
+    let resolve = |d: &Detection| {
+        let m = &d.measurement;
+        d.id.and_then(|id| map.get(id)).map(|l| {
+            let c = model.signature_constant(m, l);
+            let p = Pair {
+                mx: l.landmark_in_world.x,
+                my: l.landmark_in_world.y,
+                r: m.range,
+                phi: m.bearing,
+                c0: model.k.log_norm_rb + c,
+                k_range: model.k.k_range,
+                k_bearing: model.k.k_bearing,
+                bearing_undefined: model.k.bearing_undefined,
+            };
+            let robust = model.k.robust.map(|(ln_in, ln_out)| Robust {
+                signature: c,
+                ln_in,
+                ln_out,
+            });
+            (p, robust)
+        })
+    };
+    let mut resolved = [None; RESOLVED];
+    let cached = frame.len() <= RESOLVED;
+    if cached {
+        for (r, d) in resolved.iter_mut().zip(frame) {
+            *r = resolve(d);
+        }
+    }
     // The one bound the block check tests the coordinates against (xy32 ≤ xy64).
     let xy_check = if single {
         dom.xy32.unwrap_or(dom.xy64)
@@ -207,26 +242,11 @@ pub(crate) fn accumulate(
             }
             None => (&mut [], &mut []),
         };
-        for d in frame {
+        for (j, d) in frame.iter().enumerate() {
             let m = &d.measurement;
-            match d.id.and_then(|id| map.get(id)) {
-                Some(l) => {
-                    let c = model.signature_constant(m, l);
-                    let p = Pair {
-                        mx: l.landmark_in_world.x,
-                        my: l.landmark_in_world.y,
-                        r: m.range,
-                        phi: m.bearing,
-                        c0: model.k.log_norm_rb + c,
-                        k_range: model.k.k_range,
-                        k_bearing: model.k.k_bearing,
-                        bearing_undefined: model.k.bearing_undefined,
-                    };
-                    let robust = model.k.robust.map(|(ln_in, ln_out)| Robust {
-                        signature: c,
-                        ln_in,
-                        ln_out,
-                    });
+            let pair = if cached { resolved[j] } else { resolve(d) };
+            match pair {
+                Some((p, robust)) => {
                     // Robust and common are exclusive (the model refuses both).
                     let has_common = common.is_some();
                     if let Some(sc) = sc.as_mut() {

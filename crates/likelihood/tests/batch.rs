@@ -154,6 +154,39 @@ fn batch_matches_scalar() {
     }
 }
 
+/// A frame longer than the batch call resolves up front (16 detections; longer ones resolve
+/// their landmarks per block): 24 detections, each landmark seen three times, N over several
+/// blocks, still equal to the scalar path for every model variant. A fallback that skipped or
+/// misread a detection past the 16th would miss up to a third of the frame.
+#[test]
+fn batch_matches_scalar_on_long_frames() {
+    for (seed, unknown) in [(5, false), (6, true)] {
+        let mut c = case(seed, 700, unknown);
+        let once = c.frame.clone();
+        c.frame.extend(once.iter().cloned());
+        c.frame.extend(once);
+        assert_eq!(c.frame.len(), 24);
+        let n = c.x.len();
+        for model in models().into_iter().chain(common_models()) {
+            let mut lw = vec![0.0; n];
+            model
+                .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut lw)
+                .unwrap();
+            for i in 0..n {
+                let pose = Pose2::new_unchecked(c.x[i], c.y[i], c.theta[i]);
+                let want = model.log_likelihood(&pose, &c.frame, &c.map).unwrap();
+                // As in `batch_matches_scalar`.
+                let tol = 1e-10 * want.abs().max(1.0);
+                assert!(
+                    (lw[i] - want).abs() <= tol,
+                    "seed {seed} particle {i}: batch {} vs scalar {want} ({model:?})",
+                    lw[i]
+                );
+            }
+        }
+    }
+}
+
 /// The batch path adds; it does not overwrite. Two frames accumulated one after the other equal
 /// the two frames concatenated.
 #[test]
