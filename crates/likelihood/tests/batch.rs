@@ -130,27 +130,7 @@ fn batch_matches_scalar() {
         (3, 1, true),
         (4, 0, false),
     ] {
-        let c = case(seed, n, unknown);
-        for model in models().into_iter().chain(common_models()) {
-            let init: Vec<f64> = (0..n).map(|i| -0.01 * i as f64).collect();
-            let mut lw = init.clone();
-            model
-                .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut lw)
-                .unwrap();
-            for i in 0..n {
-                let pose = Pose2::new_unchecked(c.x[i], c.y[i], c.theta[i]);
-                let want = model.log_likelihood(&pose, &c.frame, &c.map).unwrap();
-                let got = lw[i] - init[i];
-                // Relative 1e-10: the batch kernel sums terms in another order and reduces the
-                // bearing residual by round-to-nearest instead of two wraps; terms reach ~1e4
-                // (a 1 m error at σ_r = 0.2 is 12.5, a 3 rad error at σ_φ = 0.05 is 1800).
-                let tol = 1e-10 * want.abs().max(1.0);
-                assert!(
-                    (got - want).abs() <= tol,
-                    "seed {seed} particle {i}: batch {got} vs scalar {want} ({model:?})"
-                );
-            }
-        }
+        assert_batch_matches_scalar(&case(seed, n, unknown), seed);
     }
 }
 
@@ -166,23 +146,32 @@ fn batch_matches_scalar_on_long_frames() {
         c.frame.extend(once.iter().cloned());
         c.frame.extend(once);
         assert_eq!(c.frame.len(), 24);
-        let n = c.x.len();
-        for model in models().into_iter().chain(common_models()) {
-            let mut lw = vec![0.0; n];
-            model
-                .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut lw)
-                .unwrap();
-            for i in 0..n {
-                let pose = Pose2::new_unchecked(c.x[i], c.y[i], c.theta[i]);
-                let want = model.log_likelihood(&pose, &c.frame, &c.map).unwrap();
-                // As in `batch_matches_scalar`.
-                let tol = 1e-10 * want.abs().max(1.0);
-                assert!(
-                    (lw[i] - want).abs() <= tol,
-                    "seed {seed} particle {i}: batch {} vs scalar {want} ({model:?})",
-                    lw[i]
-                );
-            }
+        assert_batch_matches_scalar(&c, seed);
+    }
+}
+
+/// The batch path's additions against the scalar `log_likelihood` of each particle, for every
+/// model of [`models`] and [`common_models`].
+fn assert_batch_matches_scalar(c: &Case, seed: u64) {
+    let n = c.x.len();
+    for model in models().into_iter().chain(common_models()) {
+        let init: Vec<f64> = (0..n).map(|i| -0.01 * i as f64).collect();
+        let mut lw = init.clone();
+        model
+            .accumulate_log_likelihood(&c.frame, &c.map, &c.x, &c.y, &c.theta, &mut lw)
+            .unwrap();
+        for i in 0..n {
+            let pose = Pose2::new_unchecked(c.x[i], c.y[i], c.theta[i]);
+            let want = model.log_likelihood(&pose, &c.frame, &c.map).unwrap();
+            let got = lw[i] - init[i];
+            // Relative 1e-10: the batch kernel sums terms in another order and reduces the
+            // bearing residual by round-to-nearest instead of two wraps; terms reach ~1e4
+            // (a 1 m error at σ_r = 0.2 is 12.5, a 3 rad error at σ_φ = 0.05 is 1800).
+            let tol = 1e-10 * want.abs().max(1.0);
+            assert!(
+                (got - want).abs() <= tol,
+                "seed {seed} particle {i}: batch {got} vs scalar {want} ({model:?})"
+            );
         }
     }
 }
